@@ -1,0 +1,2 @@
+//! `sslf`: the scene surface light field toolkit's command line.
+fn main() {}

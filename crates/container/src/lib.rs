@@ -1,0 +1,1 @@
+//! The `.sslf` container (stub; being written).

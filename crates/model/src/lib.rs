@@ -1,0 +1,1 @@
+//! The scene surface light field model (stub; being written).

@@ -1,0 +1,1 @@
+//! The capture simulator (stub; being written).
