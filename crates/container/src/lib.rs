@@ -1,1 +1,38 @@
-//! The `.sslf` container (stub; being written).
+//! The `.sslf` container: a scene surface light field on disk.
+//!
+//! This crate knows bytes, not light. It writes and reads the sections that format-spec/
+//! describes — the scene mesh, per-vertex radiance tables in CSR layout, light probes and their
+//! kd-tree, MessagePack metadata — with checked decoding of untrusted files, lazy chunked reads
+//! through a memory map, and atomic, deterministic, streaming writes.
+//!
+//! The modules follow the file: [`header`] (header and footer), [`section`] (the section table
+//! and kinds), [`chunk`] (chunk index), [`codec`] (shuffle and zstd), [`schema`] (what the
+//! sections mean together), [`reader`], [`writer`], [`validate`].
+
+pub mod bytes;
+mod cache;
+pub mod chunk;
+pub mod codec;
+pub mod error;
+pub mod fuzzing;
+pub mod header;
+pub mod limits;
+mod mapped;
+pub mod reader;
+pub mod schema;
+pub mod section;
+pub mod synthetic;
+pub mod validate;
+pub mod writer;
+
+pub use error::{ContainerError, Result};
+pub use limits::Limits;
+pub use reader::{Container, ReadStats};
+pub use schema::kdtree::{KdTreeData, KdTreeView};
+pub use schema::mesh::{FLAG_LIGHT_SOURCE, MeshData, MeshView};
+pub use schema::metadata::{Color, Coordinates, Metadata, Provenance, SourceFile};
+pub use schema::probes::{ProbeRecord, ProbeWriter, ProbesView};
+pub use schema::tables::{TableData, TablesData, TablesView};
+pub use section::{Codec, DType, Filter, Kind, SectionEntry, kinds};
+pub use validate::ValidationReport;
+pub use writer::{ContainerWriter, FileWriter, Storage, WriteOptions};

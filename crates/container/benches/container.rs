@@ -1,0 +1,2 @@
+//! Container benchmarks: open cost, one-probe reads, decode throughput against raw zstd, size against EXR.
+fn main() {}

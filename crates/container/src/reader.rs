@@ -1,0 +1,471 @@
+//! Opening a container and reading its sections lazily, chunk by chunk.
+
+use std::borrow::Cow;
+use std::ops::Range;
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, OnceLock};
+
+use bytemuck::Pod;
+
+use crate::bytes::crc32;
+use crate::cache::ChunkCache;
+use crate::chunk::{ChunkEntry, decode_index};
+use crate::codec;
+use crate::error::{ContainerError, Result};
+use crate::header::{FOOTER_LEN, Footer, Header};
+use crate::limits::Limits;
+use crate::mapped::Mapped;
+use crate::section::{Codec, DType, Filter, Kind, SectionEntry, decode_table};
+
+enum Backing {
+    Mapped(Mapped),
+    Owned(Vec<u8>),
+}
+
+impl Backing {
+    fn bytes(&self) -> &[u8] {
+        match self {
+            Backing::Mapped(m) => m.bytes(),
+            Backing::Owned(v) => v,
+        }
+    }
+}
+
+#[derive(Default)]
+struct SectionState {
+    verified: AtomicBool,
+    index: OnceLock<Arc<Vec<ChunkEntry>>>,
+}
+
+/// Counters of the work a container has done, to check that reads stay lazy.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ReadStats {
+    /// Chunks (or whole compressed sections) decompressed so far.
+    pub chunks_decoded: u64,
+    /// Bytes those chunks decoded to.
+    pub bytes_decoded: u64,
+    /// Reads answered from the chunk cache.
+    pub cache_hits: u64,
+}
+
+/// An open `.sslf` file: header, footer and section table decoded, everything else on demand.
+///
+/// It is `Send + Sync`: threads may read sections concurrently; decoded chunks are shared through
+/// a bounded cache.
+pub struct Container {
+    backing: Backing,
+    header: Header,
+    entries: Vec<SectionEntry>,
+    limits: Limits,
+    state: Vec<SectionState>,
+    cache: Mutex<ChunkCache>,
+    chunks_decoded: AtomicU64,
+    bytes_decoded: AtomicU64,
+    cache_hits: AtomicU64,
+}
+
+impl std::fmt::Debug for Container {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Container")
+            .field("header", &self.header)
+            .field("sections", &self.entries.len())
+            .field("len", &self.backing.bytes().len())
+            .finish()
+    }
+}
+
+impl Container {
+    /// Maps `path` and decodes its header, footer and section table; nothing else is read, so the
+    /// cost does not grow with the file's size.
+    ///
+    /// The file must not be modified while it is open (writers in this crate never modify a file
+    /// in place; they replace it).
+    pub fn open(path: impl AsRef<Path>) -> Result<Container> {
+        Self::open_with(path, Limits::default())
+    }
+
+    /// [`Container::open`] with explicit memory limits.
+    pub fn open_with(path: impl AsRef<Path>, limits: Limits) -> Result<Container> {
+        let path = path.as_ref();
+        let file = std::fs::File::open(path).map_err(|e| ContainerError::io(path, e))?;
+        let len = file
+            .metadata()
+            .map_err(|e| ContainerError::io(path, e))?
+            .len();
+        // Mapping an empty file fails on some systems; route it through the in-memory path,
+        // which reports it as truncated.
+        if len == 0 {
+            return Self::from_bytes_with(Vec::new(), limits);
+        }
+        let map = Mapped::new(&file).map_err(|e| ContainerError::io(path, e))?;
+        Self::from_backing(Backing::Mapped(map), limits)
+    }
+
+    /// A container over bytes already in memory (tests, fuzzing, network buffers).
+    pub fn from_bytes(bytes: Vec<u8>) -> Result<Container> {
+        Self::from_bytes_with(bytes, Limits::default())
+    }
+
+    /// [`Container::from_bytes`] with explicit memory limits.
+    pub fn from_bytes_with(bytes: Vec<u8>, limits: Limits) -> Result<Container> {
+        Self::from_backing(Backing::Owned(bytes), limits)
+    }
+
+    fn from_backing(backing: Backing, limits: Limits) -> Result<Container> {
+        let file = backing.bytes();
+        let header = Header::decode(file)?;
+        let footer = Footer::decode(file, &header)?;
+        if footer.section_count > limits.max_sections {
+            return Err(ContainerError::LimitExceeded {
+                where_: "section table".into(),
+                offset: footer.table_offset,
+                requested: u64::from(footer.section_count),
+                limit: u64::from(limits.max_sections),
+                what: "max_sections",
+            });
+        }
+        let table_end = file.len() as u64 - FOOTER_LEN;
+        let table = &file[footer.table_offset as usize..table_end as usize];
+        let computed = crc32(table);
+        if computed != footer.table_crc {
+            return Err(ContainerError::Checksum {
+                where_: "section table".into(),
+                offset: footer.table_offset,
+                stored: footer.table_crc,
+                computed,
+            });
+        }
+        let entries = decode_table(table, footer.table_offset, footer.section_count)?;
+        let state = entries.iter().map(|_| SectionState::default()).collect();
+        Ok(Container {
+            header,
+            state,
+            cache: Mutex::new(ChunkCache::new(limits.cache_bytes)),
+            entries,
+            limits,
+            backing,
+            chunks_decoded: AtomicU64::new(0),
+            bytes_decoded: AtomicU64::new(0),
+            cache_hits: AtomicU64::new(0),
+        })
+    }
+
+    /// The format version the file declares.
+    pub fn header(&self) -> Header {
+        self.header
+    }
+
+    /// The section table, in file order of entries.
+    pub fn sections(&self) -> &[SectionEntry] {
+        &self.entries
+    }
+
+    /// The limits this container was opened with.
+    pub fn limits(&self) -> &Limits {
+        &self.limits
+    }
+
+    /// Size of the file in bytes.
+    pub fn file_len(&self) -> u64 {
+        self.backing.bytes().len() as u64
+    }
+
+    /// What reading has cost so far.
+    pub fn stats(&self) -> ReadStats {
+        ReadStats {
+            chunks_decoded: self.chunks_decoded.load(Ordering::Relaxed),
+            bytes_decoded: self.bytes_decoded.load(Ordering::Relaxed),
+            cache_hits: self.cache_hits.load(Ordering::Relaxed),
+        }
+    }
+
+    /// The entry of a section by kind, if present.
+    pub fn section(&self, kind: Kind) -> Option<&SectionEntry> {
+        self.find(kind).map(|i| &self.entries[i])
+    }
+
+    fn find(&self, kind: Kind) -> Option<usize> {
+        self.entries.iter().position(|e| e.kind == kind)
+    }
+
+    fn require(&self, kind: Kind) -> Result<usize> {
+        self.find(kind).ok_or_else(|| {
+            ContainerError::MissingSection(kind.info().map_or("unknown", |i| i.name))
+        })
+    }
+
+    /// The stored bytes of entry `i` (bounds were checked when the table was decoded).
+    pub(crate) fn stored(&self, i: usize) -> &[u8] {
+        let e = &self.entries[i];
+        &self.backing.bytes()[e.offset as usize..(e.offset + e.stored_len) as usize]
+    }
+
+    /// File bytes `[a, b)` (callers pass ranges inside the file).
+    pub(crate) fn bytes_at(&self, a: u64, b: u64) -> &[u8] {
+        let f = self.backing.bytes();
+        &f[(a as usize).min(f.len())..(b as usize).min(f.len()).max((a as usize).min(f.len()))]
+    }
+
+    /// Checks entry `i`'s whole-section checksum (once; later calls are free).
+    pub(crate) fn verify_section(&self, i: usize) -> Result<()> {
+        if self.state[i].verified.load(Ordering::Acquire) {
+            return Ok(());
+        }
+        let e = &self.entries[i];
+        let computed = crc32(self.stored(i));
+        if computed != e.crc {
+            return Err(ContainerError::Checksum {
+                where_: e.kind.name(),
+                offset: e.offset,
+                stored: e.crc,
+                computed,
+            });
+        }
+        self.state[i].verified.store(true, Ordering::Release);
+        Ok(())
+    }
+
+    /// The chunk index of chunked entry `i`, decoded and checked once.
+    pub(crate) fn chunk_index(&self, i: usize) -> Result<Arc<Vec<ChunkEntry>>> {
+        if let Some(ix) = self.state[i].index.get() {
+            return Ok(ix.clone());
+        }
+        let ix = Arc::new(decode_index(
+            &self.entries[i],
+            self.stored(i),
+            self.limits.max_chunk_bytes,
+        )?);
+        let _ = self.state[i].index.set(ix.clone());
+        Ok(ix)
+    }
+
+    fn check_alloc(
+        &self,
+        e: &SectionEntry,
+        bytes: u64,
+        limit: u64,
+        what: &'static str,
+    ) -> Result<()> {
+        if bytes > limit {
+            return Err(ContainerError::LimitExceeded {
+                where_: e.kind.name(),
+                offset: e.offset,
+                requested: bytes,
+                limit,
+                what,
+            });
+        }
+        Ok(())
+    }
+
+    /// Decoded bytes of chunk `c` of entry `i` (for an unchunked zstd section, `c` is 0 and the
+    /// chunk is the whole section), through the cache.
+    pub(crate) fn decoded_chunk(&self, i: usize, c: u32) -> Result<Arc<Vec<u8>>> {
+        if let Some(v) = self.cache.lock().expect("cache lock").get((i, c)) {
+            self.cache_hits.fetch_add(1, Ordering::Relaxed);
+            return Ok(v);
+        }
+        let e = &self.entries[i];
+        let size = e.dtype().map_or(1, DType::size) as usize;
+        let filter = e.filter().unwrap_or(Filter::None);
+        let decoded = match e.codec() {
+            Some(Codec::Zstd) => {
+                self.check_alloc(
+                    e,
+                    e.decoded_len,
+                    self.limits.max_read_bytes,
+                    "max_read_bytes",
+                )?;
+                self.verify_section(i)?;
+                codec::decompress(
+                    self.stored(i),
+                    e.decoded_len as usize,
+                    &e.kind.name(),
+                    e.offset,
+                )?
+            }
+            Some(Codec::ChunkedZstd) => {
+                let ix = self.chunk_index(i)?;
+                let ch = ix.get(c as usize).ok_or_else(|| {
+                    ContainerError::format(e.kind.name(), e.offset, format!("no chunk {c}"))
+                })?;
+                let bytes = &self.stored(i)
+                    [ch.offset as usize..(ch.offset + u64::from(ch.stored_len)) as usize];
+                let abs = e.offset + ch.offset;
+                let w = format!("chunk {c} of {}", e.kind.name());
+                let computed = crc32(bytes);
+                if computed != ch.crc {
+                    return Err(ContainerError::Checksum {
+                        where_: w,
+                        offset: abs,
+                        stored: ch.crc,
+                        computed,
+                    });
+                }
+                // The size was checked against max_chunk_bytes when the index was decoded.
+                codec::decompress(
+                    bytes,
+                    (u64::from(ch.rows) * e.row_bytes()) as usize,
+                    &w,
+                    abs,
+                )?
+            }
+            _ => {
+                return Err(ContainerError::format(
+                    e.kind.name(),
+                    e.offset,
+                    format!("codec {} has no chunks", e.codec),
+                ));
+            }
+        };
+        let decoded = match filter {
+            Filter::Shuffle => codec::unshuffle(&decoded, size),
+            Filter::None => decoded,
+        };
+        self.chunks_decoded.fetch_add(1, Ordering::Relaxed);
+        self.bytes_decoded
+            .fetch_add(decoded.len() as u64, Ordering::Relaxed);
+        let v = Arc::new(decoded);
+        self.cache
+            .lock()
+            .expect("cache lock")
+            .insert((i, c), v.clone());
+        Ok(v)
+    }
+
+    /// Rows `rows` of section `kind` as values of type `T`, which must be the size of one scalar
+    /// or of one whole row (`[f32; 3]` for a three-component f32 section). Raw sections are borrowed straight from the map when aligned; others are decoded,
+    /// touching only the chunks that hold the rows.
+    pub fn read_rows<T: Pod>(&self, kind: Kind, rows: Range<u64>) -> Result<Cow<'_, [T]>> {
+        let i = self.require(kind)?;
+        self.read_entry_rows(i, rows)
+    }
+
+    pub(crate) fn read_entry_rows<T: Pod>(
+        &self,
+        i: usize,
+        rows: Range<u64>,
+    ) -> Result<Cow<'_, [T]>> {
+        let e = &self.entries[i];
+        let w = e.kind.name();
+        let size = e.dtype().map_or(1, DType::size);
+        let tsize = std::mem::size_of::<T>() as u64;
+        if tsize != size && tsize != e.row_bytes() {
+            return Err(ContainerError::format(
+                &w,
+                e.offset,
+                format!(
+                    "rows are {} × {}; asked as {tsize}-byte values",
+                    e.components,
+                    e.dtype().map_or("unknown", DType::name)
+                ),
+            ));
+        }
+        if rows.start > rows.end || rows.end > e.rows {
+            return Err(ContainerError::format(
+                &w,
+                e.offset,
+                format!(
+                    "rows {}..{} asked of a section with {} rows",
+                    rows.start, rows.end, e.rows
+                ),
+            ));
+        }
+        let rb = e.row_bytes();
+        let (a, b) = (rows.start * rb, rows.end * rb);
+        self.check_alloc(e, b - a, self.limits.max_read_bytes, "max_read_bytes")?;
+        match e.codec() {
+            Some(Codec::Raw) => {
+                self.verify_section(i)?;
+                let bytes = &self.stored(i)[a as usize..b as usize];
+                Ok(match bytemuck::try_cast_slice(bytes) {
+                    Ok(s) => Cow::Borrowed(s),
+                    Err(_) => Cow::Owned(bytemuck::pod_collect_to_vec(bytes)),
+                })
+            }
+            Some(Codec::Zstd) => {
+                let d = self.decoded_chunk(i, 0)?;
+                Ok(Cow::Owned(bytemuck::pod_collect_to_vec(
+                    &d[a as usize..b as usize],
+                )))
+            }
+            Some(Codec::ChunkedZstd) => {
+                let ix = self.chunk_index(i)?;
+                let mut out: Vec<u8> = Vec::with_capacity((b - a) as usize);
+                if rows.start < rows.end {
+                    let first =
+                        ix.partition_point(|c| c.first_row + u64::from(c.rows) <= rows.start);
+                    for (ci, ch) in ix.iter().enumerate().skip(first) {
+                        if ch.first_row >= rows.end {
+                            break;
+                        }
+                        let d = self.decoded_chunk(i, ci as u32)?;
+                        let lo = rows.start.max(ch.first_row) - ch.first_row;
+                        let hi = rows.end.min(ch.first_row + u64::from(ch.rows)) - ch.first_row;
+                        out.extend_from_slice(&d[(lo * rb) as usize..(hi * rb) as usize]);
+                    }
+                }
+                Ok(Cow::Owned(bytemuck::pod_collect_to_vec(&out)))
+            }
+            None => Err(ContainerError::format(
+                &w,
+                e.offset,
+                format!("unknown codec {}", e.codec),
+            )),
+        }
+    }
+
+    /// Rows of a float section as `f32`, widening half floats.
+    pub fn read_f32(&self, kind: Kind, rows: Range<u64>) -> Result<Cow<'_, [f32]>> {
+        let i = self.require(kind)?;
+        match self.entries[i].dtype() {
+            Some(DType::F16) => {
+                let h: Cow<'_, [u16]> = self.read_entry_rows(i, rows)?;
+                Ok(Cow::Owned(
+                    h.iter()
+                        .map(|&b| half::f16::from_bits(b).to_f32())
+                        .collect(),
+                ))
+            }
+            _ => self.read_entry_rows(i, rows),
+        }
+    }
+
+    /// Rows of a float section as `[f32; N]` rows (N = its component count), widening half floats.
+    pub fn read_f32_rows<const N: usize>(
+        &self,
+        kind: Kind,
+        rows: Range<u64>,
+    ) -> Result<Cow<'_, [[f32; N]]>> {
+        let i = self.require(kind)?;
+        match self.entries[i].dtype() {
+            Some(DType::F16) => {
+                let h: Cow<'_, [[u16; N]]> = self.read_entry_rows(i, rows)?;
+                Ok(Cow::Owned(
+                    h.iter()
+                        .map(|r| r.map(|b| half::f16::from_bits(b).to_f32()))
+                        .collect(),
+                ))
+            }
+            _ => self.read_entry_rows(i, rows),
+        }
+    }
+
+    /// All rows of a section as values of type `T` (scalars or whole rows).
+    pub fn read_all<T: Pod>(&self, kind: Kind) -> Result<Cow<'_, [T]>> {
+        let i = self.require(kind)?;
+        self.read_entry_rows(i, 0..self.entries[i].rows)
+    }
+
+    /// All rows of a float section as `f32`.
+    pub fn read_all_f32(&self, kind: Kind) -> Result<Cow<'_, [f32]>> {
+        let rows = self.section(kind).map_or(0, |e| e.rows);
+        self.read_f32(kind, 0..rows)
+    }
+
+    /// Row count of a section, 0 when absent.
+    pub fn rows(&self, kind: Kind) -> u64 {
+        self.section(kind).map_or(0, |e| e.rows)
+    }
+}

@@ -1,0 +1,278 @@
+//! Light probes: pose, projection, resolution, radiance scale and HDR image, streamed one probe at
+//! a time so that writing never holds more than one image.
+
+use std::borrow::Cow;
+use std::io::Write;
+
+use crate::error::{ContainerError, Result};
+use crate::reader::Container;
+use crate::section::{DType, kinds};
+use crate::writer::{ChunkedSection, ContainerWriter, Storage};
+
+use super::{check_offsets, count_mismatch};
+
+/// Largest decoded chunk a probe image is cut into (larger images take several chunks).
+pub const PROBE_CHUNK_BYTES: usize = 64 << 20;
+/// Largest finite half float; half-float probes are rescaled to stay at or below it.
+const F16_MAX: f32 = 65504.0;
+
+/// Everything about a probe but its pixels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ProbeRecord {
+    /// Position in the world.
+    pub position: [f32; 3],
+    /// World-from-probe rotation, row-major.
+    pub rotation: [f32; 9],
+    /// Projection code (conventions §4: 1 angular map, 2 Debevec angular map, 3 lat-long, 4 mirror ball).
+    pub projection: u32,
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// Radiance = scale × stored pixel value.
+    pub scale: f32,
+    /// Half-angle in radians of the missing cone around probe −Z (0 = none).
+    pub missing_cone: f32,
+}
+
+/// Streams probes into a container; see [`ContainerWriter::begin_probes`].
+pub struct ProbeWriter<'a, W: Write> {
+    pixels: ChunkedSection<'a, W>,
+    records: Vec<ProbeRecord>,
+    offsets: Vec<u64>,
+    half: bool,
+}
+
+impl<W: Write> ContainerWriter<W> {
+    /// Starts the probe sections. With `half`, pixels are stored as f16, each probe's `scale`
+    /// raised where needed so that no stored value exceeds f16's range.
+    pub fn begin_probes(&mut self, half: bool) -> Result<ProbeWriter<'_, W>> {
+        let dtype = if half { DType::F16 } else { DType::F32 };
+        Ok(ProbeWriter {
+            pixels: self.begin_chunked(kinds::PROBE_PIXELS, dtype, 3)?,
+            records: Vec::new(),
+            offsets: vec![0],
+            half,
+        })
+    }
+}
+
+impl<'a, W: Write> ProbeWriter<'a, W> {
+    /// Writes one probe; `pixels` is its image, row-major, `width × height` RGB values that are
+    /// finite and non-negative.
+    pub fn push(&mut self, record: ProbeRecord, pixels: &[[f32; 3]]) -> Result<()> {
+        let n = self.records.len();
+        let expected = u64::from(record.width) * u64::from(record.height);
+        if record.width == 0 || record.height == 0 || pixels.len() as u64 != expected {
+            return Err(ContainerError::InvalidInput(format!(
+                "probe {n}: {} pixels for a {}×{} image",
+                pixels.len(),
+                record.width,
+                record.height
+            )));
+        }
+        if !(record.scale.is_finite() && record.scale > 0.0) {
+            return Err(ContainerError::InvalidInput(format!(
+                "probe {n}: scale {} must be finite and positive",
+                record.scale
+            )));
+        }
+        if let Some(p) = pixels
+            .iter()
+            .position(|p| p.iter().any(|v| !v.is_finite() || *v < 0.0))
+        {
+            return Err(ContainerError::InvalidInput(format!(
+                "probe {n}: pixel {p} is {:?}; pixels must be finite and non-negative",
+                pixels[p]
+            )));
+        }
+        let mut record = record;
+        let rows_per_chunk = (PROBE_CHUNK_BYTES / if self.half { 6 } else { 12 }).max(1);
+        if self.half {
+            let max = pixels.iter().flatten().fold(0.0f32, |m, &v| m.max(v));
+            let factor = if max > F16_MAX { max / F16_MAX } else { 1.0 };
+            record.scale *= factor;
+            for part in pixels.chunks(rows_per_chunk) {
+                let h: Vec<[u16; 3]> = part
+                    .iter()
+                    .map(|p| p.map(|v| half::f16::from_f32((v / factor).min(F16_MAX)).to_bits()))
+                    .collect();
+                self.pixels.push(&h)?;
+            }
+        } else {
+            for part in pixels.chunks(rows_per_chunk) {
+                self.pixels.push(part)?;
+            }
+        }
+        self.offsets.push(self.pixels.rows());
+        self.records.push(record);
+        Ok(())
+    }
+
+    /// Number of probes written so far.
+    pub fn len(&self) -> usize {
+        self.records.len()
+    }
+
+    /// True when no probe has been written.
+    pub fn is_empty(&self) -> bool {
+        self.records.is_empty()
+    }
+
+    /// Writes the per-probe sections after the pixels and gives the writer back.
+    pub fn finish(self) -> Result<&'a mut ContainerWriter<W>> {
+        let ProbeWriter {
+            pixels,
+            records,
+            offsets,
+            ..
+        } = self;
+        let w = pixels.finish()?;
+        let pos: Vec<[f32; 3]> = records.iter().map(|r| r.position).collect();
+        let rot: Vec<[f32; 9]> = records.iter().map(|r| r.rotation).collect();
+        let layout: Vec<[u32; 4]> = records
+            .iter()
+            .map(|r| [r.projection, r.width, r.height, 0])
+            .collect();
+        let params: Vec<[f32; 2]> = records.iter().map(|r| [r.scale, r.missing_cone]).collect();
+        w.write_section(kinds::PROBE_POSITIONS, DType::F32, 3, &pos, Storage::Raw)?;
+        w.write_section(kinds::PROBE_ROTATIONS, DType::F32, 9, &rot, Storage::Raw)?;
+        w.write_section(kinds::PROBE_LAYOUT, DType::U32, 4, &layout, Storage::Raw)?;
+        w.write_section(kinds::PROBE_PARAMS, DType::F32, 2, &params, Storage::Raw)?;
+        w.write_section(
+            kinds::PROBE_PIXEL_OFFSETS,
+            DType::U64,
+            1,
+            &offsets,
+            Storage::Raw,
+        )?;
+        Ok(w)
+    }
+}
+
+/// The probes of a container: records read at once, images on demand.
+#[derive(Debug)]
+pub struct ProbesView<'a> {
+    container: &'a Container,
+    /// Probe positions.
+    pub positions: Cow<'a, [[f32; 3]]>,
+    /// World-from-probe rotations, row-major.
+    pub rotations: Cow<'a, [[f32; 9]]>,
+    /// Projection code, width, height, reserved.
+    pub layout: Cow<'a, [[u32; 4]]>,
+    /// Scale and missing-cone half-angle.
+    pub params: Cow<'a, [[f32; 2]]>,
+    /// CSR offsets into the pixel array.
+    pub pixel_offsets: Cow<'a, [u64]>,
+}
+
+impl ProbesView<'_> {
+    /// Number of probes.
+    pub fn len(&self) -> usize {
+        self.positions.len()
+    }
+
+    /// True when there are no probes.
+    pub fn is_empty(&self) -> bool {
+        self.positions.is_empty()
+    }
+
+    /// Probe `i`'s record.
+    pub fn record(&self, i: usize) -> ProbeRecord {
+        let l = self.layout[i];
+        ProbeRecord {
+            position: self.positions[i],
+            rotation: self.rotations[i],
+            projection: l[0],
+            width: l[1],
+            height: l[2],
+            scale: self.params[i][0],
+            missing_cone: self.params[i][1],
+        }
+    }
+
+    /// Probe `i`'s image as radiance (scale applied), decoding only its chunks.
+    pub fn image(&self, i: usize) -> Result<Vec<[f32; 3]>> {
+        if i >= self.len() {
+            return Err(ContainerError::format(
+                "probe",
+                0,
+                format!("no probe {i} of {}", self.len()),
+            ));
+        }
+        let rows = self.pixel_offsets[i]..self.pixel_offsets[i + 1];
+        let scale = self.params[i][0];
+        let px = self
+            .container
+            .read_f32_rows::<3>(kinds::PROBE_PIXELS, rows)?;
+        Ok(px.iter().map(|p| p.map(|v| v * scale)).collect())
+    }
+}
+
+impl Container {
+    /// The probes, or `None` when the file has none. Counts, offsets and image sizes are checked.
+    pub fn probes(&self) -> Result<Option<ProbesView<'_>>> {
+        if self.section(kinds::PROBE_POSITIONS).is_none() {
+            return Ok(None);
+        }
+        const W: &str = "probes";
+        let positions: Cow<'_, [[f32; 3]]> = self.read_all(kinds::PROBE_POSITIONS)?;
+        let rotations: Cow<'_, [[f32; 9]]> = self.read_all(kinds::PROBE_ROTATIONS)?;
+        let layout: Cow<'_, [[u32; 4]]> = self.read_all(kinds::PROBE_LAYOUT)?;
+        let params: Cow<'_, [[f32; 2]]> = self.read_all(kinds::PROBE_PARAMS)?;
+        let pixel_offsets: Cow<'_, [u64]> = self.read_all(kinds::PROBE_PIXEL_OFFSETS)?;
+        let n = positions.len() as u64;
+        for (name, len) in [
+            ("probe.rotations", rotations.len()),
+            ("probe.layout", layout.len()),
+            ("probe.params", params.len()),
+        ] {
+            if len as u64 != n {
+                return Err(count_mismatch(W, name, len as u64, "probe.positions", n));
+            }
+        }
+        if pixel_offsets.len() as u64 != n + 1 {
+            return Err(count_mismatch(
+                W,
+                "probe.pixel_offsets",
+                pixel_offsets.len() as u64,
+                "probe.positions + 1",
+                n + 1,
+            ));
+        }
+        if self.section(kinds::PROBE_PIXELS).is_none() {
+            return Err(ContainerError::MissingSection("probe.pixels"));
+        }
+        check_offsets(
+            &pixel_offsets,
+            self.rows(kinds::PROBE_PIXELS),
+            "probe.pixel_offsets",
+        )?;
+        for (i, l) in layout.iter().enumerate() {
+            let px = pixel_offsets[i + 1] - pixel_offsets[i];
+            if !(1..=4).contains(&l[0])
+                || l[1] == 0
+                || l[2] == 0
+                || u64::from(l[1]) * u64::from(l[2]) != px
+                || l[3] != 0
+            {
+                return Err(ContainerError::format(
+                    "probe.layout",
+                    self.section(kinds::PROBE_LAYOUT).map_or(0, |e| e.offset) + i as u64 * 16,
+                    format!(
+                        "probe {i}: projection {} with {}×{} pixels does not describe its {px} stored pixels",
+                        l[0], l[1], l[2]
+                    ),
+                ));
+            }
+        }
+        Ok(Some(ProbesView {
+            container: self,
+            positions,
+            rotations,
+            layout,
+            params,
+            pixel_offsets,
+        }))
+    }
+}
