@@ -1,2 +1,68 @@
-//! `sslf`: the scene surface light field toolkit's command line.
-fn main() {}
+//! `sslf`: the scene surface light field toolkit's command line. It only wires the library
+//! crates together; every piece of logic lives in them.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod cmd;
+
+/// Scene surface light fields: capture, convert, inspect, render, check.
+///
+/// A `.sslf` file holds a reconstructed scene mesh, per-vertex radiance tables for the light
+/// sources found in it, and the HDR light probes with their kd-tree (Yu et al., Optical
+/// Engineering 52(12), 2013). See format-spec/ for the bytes.
+#[derive(Parser)]
+#[command(name = "sslf", version, about, long_about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Print what a container holds: sections, sizes, compression ratios, counts, metadata.
+    Info {
+        /// The .sslf file.
+        file: PathBuf,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Check every checksum, chunk and cross-reference; exit non-zero with a precise message on
+    /// the first fault.
+    Validate {
+        /// The .sslf file.
+        file: PathBuf,
+    },
+    /// Run the main job on the bundled sample and write a report.
+    ///
+    /// At this stage of the project the job writes a synthetic light field container, reads it
+    /// back through the memory-mapped reader, validates it and reports what it holds; the
+    /// capture, conversion and rendered check join as they land.
+    Pipeline {
+        /// Folder for the outputs (created if missing).
+        #[arg(long, default_value = "out/sample")]
+        out: PathBuf,
+        /// Store radiance as half floats where values fit.
+        #[arg(long)]
+        half: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Info { file, json } => cmd::info::run(&file, json),
+        Command::Validate { file } => cmd::validate::run(&file),
+        Command::Pipeline { out, half } => cmd::pipeline::run(&out, half),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("sslf: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -35,6 +35,10 @@ impl ChunkCache {
         })
     }
 
+    pub(crate) fn contains(&self, key: Key) -> bool {
+        self.map.contains_key(&key)
+    }
+
     /// Inserts a chunk, evicting the least recently used ones to stay within budget. A chunk
     /// larger than the whole budget is not kept.
     pub(crate) fn insert(&mut self, key: Key, value: Arc<Vec<u8>>) {

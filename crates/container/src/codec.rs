@@ -20,20 +20,54 @@ pub fn shuffle(data: &[u8], size: usize) -> Vec<u8> {
     out
 }
 
-/// Inverts [`shuffle`] in place of a fresh buffer.
+/// Inverts [`shuffle`] into a fresh buffer.
 pub fn unshuffle(data: &[u8], size: usize) -> Vec<u8> {
+    let mut out = vec![0u8; data.len()];
+    unshuffle_into(data, size, &mut out);
+    out
+}
+
+/// Inverts [`shuffle`] into `out`, which has the length of `data`.
+pub fn unshuffle_into(data: &[u8], size: usize, out: &mut [u8]) {
     if size <= 1 {
-        return data.to_vec();
+        out.copy_from_slice(data);
+        return;
     }
     let n = data.len() / size;
-    let mut out = vec![0u8; data.len()];
-    for b in 0..size {
-        let plane = &data[b * n..(b + 1) * n];
-        for (i, &v) in plane.iter().enumerate() {
-            out[i * size + b] = v;
+    match size {
+        // The common cases get loops without bounds checks, which the compiler vectorizes.
+        2 => {
+            let (p0, p1) = data.split_at(n);
+            for ((o, &a), &b) in out.chunks_exact_mut(2).zip(p0).zip(&p1[..n]) {
+                o[0] = a;
+                o[1] = b;
+            }
+        }
+        4 => {
+            let (p0, rest) = data.split_at(n);
+            let (p1, rest) = rest.split_at(n);
+            let (p2, p3) = rest.split_at(n);
+            for ((((o, &a), &b), &c), &d) in out
+                .chunks_exact_mut(4)
+                .zip(p0)
+                .zip(p1)
+                .zip(p2)
+                .zip(&p3[..n])
+            {
+                o[0] = a;
+                o[1] = b;
+                o[2] = c;
+                o[3] = d;
+            }
+        }
+        _ => {
+            for b in 0..size {
+                for (i, &v) in data[b * n..(b + 1) * n].iter().enumerate() {
+                    out[i * size + b] = v;
+                }
+            }
         }
     }
-    out
 }
 
 /// Compresses one buffer as a single zstd frame at `level` (deterministic for a given level).
@@ -42,30 +76,30 @@ pub(crate) fn compress(data: &[u8], level: i32) -> Result<Vec<u8>> {
         .map_err(|e| ContainerError::InvalidInput(format!("zstd compression failed: {e}")))
 }
 
-/// Decompresses one zstd frame into exactly `decoded_len` bytes (the length the section table
-/// gives, already checked against the memory budget), never more.
-pub(crate) fn decompress(
+/// Decompresses one zstd frame into `out`, whose length is the one the section table gives
+/// (already checked against the memory budget); the frame must fill it exactly, never more.
+pub(crate) fn decompress_into(
     stored: &[u8],
-    decoded_len: usize,
+    out: &mut [u8],
     where_: &str,
     offset: u64,
-) -> Result<Vec<u8>> {
-    let mut out = vec![0u8; decoded_len];
-    let n = zstd::bulk::decompress_to_buffer(stored, &mut out[..]).map_err(|e| {
+) -> Result<()> {
+    let want = out.len();
+    let n = zstd::bulk::decompress_to_buffer(stored, out).map_err(|e| {
         ContainerError::format(
             where_,
             offset,
-            format!("zstd data does not decode to {decoded_len} bytes: {e}"),
+            format!("zstd data does not decode to {want} bytes: {e}"),
         )
     })?;
-    if n != decoded_len {
+    if n != want {
         return Err(ContainerError::format(
             where_,
             offset,
-            format!("zstd data decodes to {n} bytes, the table says {decoded_len}"),
+            format!("zstd data decodes to {n} bytes, the table says {want}"),
         ));
     }
-    Ok(out)
+    Ok(())
 }
 
 #[cfg(test)]
@@ -79,15 +113,23 @@ mod tests {
         assert_eq!(s, [1, 5, 2, 6, 3, 7, 4, 8]);
         assert_eq!(unshuffle(&s, 4), data);
         assert_eq!(shuffle(&data, 1), data);
+        let long: Vec<u8> = (0..=255u8).cycle().take(1000).collect();
+        for size in [2, 4, 8] {
+            assert_eq!(unshuffle(&shuffle(&long, size), size), long, "size {size}");
+        }
         assert!(shuffle(&[], 4).is_empty());
     }
 
     #[test]
-    fn decompress_refuses_more_than_the_table_says() {
+    fn decompress_refuses_more_or_less_than_the_table_says() {
         let z = compress(&[7u8; 1000], 3).unwrap();
-        assert!(decompress(&z, 999, "t", 0).is_err());
-        assert!(decompress(&z, 1001, "t", 0).is_err());
-        assert_eq!(decompress(&z, 1000, "t", 0).unwrap(), vec![7u8; 1000]);
-        assert!(decompress(&z[..z.len() - 1], 1000, "t", 0).is_err());
+        let run = |n: usize, z: &[u8]| {
+            let mut out = vec![0u8; n];
+            decompress_into(z, &mut out, "t", 0).map(|_| out)
+        };
+        assert!(run(999, &z).is_err());
+        assert!(run(1001, &z).is_err());
+        assert_eq!(run(1000, &z).unwrap(), vec![7u8; 1000]);
+        assert!(run(1000, &z[..z.len() - 1]).is_err());
     }
 }

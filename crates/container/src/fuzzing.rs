@@ -58,3 +58,25 @@ pub fn write_read_write(data: &[u8]) {
     let second = copy(&c2);
     assert!(first == second, "write-read-write changed the bytes");
 }
+
+/// The header, footer and section-table decoders alone, on arbitrary bytes.
+pub fn parse_header_and_table(data: &[u8]) {
+    let _ = Container::from_bytes_with(data.to_vec(), fuzz_limits());
+}
+
+/// The metadata decoder alone, on arbitrary MessagePack.
+pub fn parse_metadata(data: &[u8]) {
+    let _ = rmp_serde::from_slice::<crate::Metadata>(data);
+}
+
+/// Runs the fuzz target called `name` on `data`; `false` for an unknown name.
+pub fn run_target(name: &str, data: &[u8]) -> bool {
+    match name {
+        "open_and_read" => open_and_read(data),
+        "write_read_write" => write_read_write(data),
+        "header" => parse_header_and_table(data),
+        "metadata" => parse_metadata(data),
+        _ => return false,
+    }
+    true
+}

@@ -259,18 +259,12 @@ impl Container {
         Ok(())
     }
 
-    /// Decoded bytes of chunk `c` of entry `i` (for an unchunked zstd section, `c` is 0 and the
-    /// chunk is the whole section), through the cache.
-    pub(crate) fn decoded_chunk(&self, i: usize, c: u32) -> Result<Arc<Vec<u8>>> {
-        if let Some(v) = self.cache.lock().expect("cache lock").get((i, c)) {
-            self.cache_hits.fetch_add(1, Ordering::Relaxed);
-            return Ok(v);
-        }
+    /// The stored bytes of chunk `c` of entry `i` (for an unchunked zstd section, chunk 0 is the
+    /// whole section) with their checksum verified, its decoded length, name and file offset.
+    fn chunk_source(&self, i: usize, c: u32) -> Result<(&[u8], usize, String, u64)> {
         let e = &self.entries[i];
-        let size = e.dtype().map_or(1, DType::size) as usize;
-        let filter = e.filter().unwrap_or(Filter::None);
-        let decoded = match e.codec() {
-            Some(Codec::Zstd) => {
+        match e.codec() {
+            Some(Codec::Zstd) if c == 0 => {
                 self.check_alloc(
                     e,
                     e.decoded_len,
@@ -278,20 +272,20 @@ impl Container {
                     "max_read_bytes",
                 )?;
                 self.verify_section(i)?;
-                codec::decompress(
+                Ok((
                     self.stored(i),
                     e.decoded_len as usize,
-                    &e.kind.name(),
+                    e.kind.name(),
                     e.offset,
-                )?
+                ))
             }
             Some(Codec::ChunkedZstd) => {
                 let ix = self.chunk_index(i)?;
                 let ch = ix.get(c as usize).ok_or_else(|| {
                     ContainerError::format(e.kind.name(), e.offset, format!("no chunk {c}"))
                 })?;
-                let bytes = &self.stored(i)
-                    [ch.offset as usize..(ch.offset + u64::from(ch.stored_len)) as usize];
+                let start = ch.offset as usize;
+                let bytes = &self.stored(i)[start..start + ch.stored_len as usize];
                 let abs = e.offset + ch.offset;
                 let w = format!("chunk {c} of {}", e.kind.name());
                 let computed = crc32(bytes);
@@ -304,34 +298,61 @@ impl Container {
                     });
                 }
                 // The size was checked against max_chunk_bytes when the index was decoded.
-                codec::decompress(
-                    bytes,
-                    (u64::from(ch.rows) * e.row_bytes()) as usize,
-                    &w,
-                    abs,
-                )?
+                Ok((bytes, (u64::from(ch.rows) * e.row_bytes()) as usize, w, abs))
             }
-            _ => {
-                return Err(ContainerError::format(
-                    e.kind.name(),
-                    e.offset,
-                    format!("codec {} has no chunks", e.codec),
-                ));
-            }
-        };
-        let decoded = match filter {
-            Filter::Shuffle => codec::unshuffle(&decoded, size),
-            Filter::None => decoded,
-        };
+            _ => Err(ContainerError::format(
+                e.kind.name(),
+                e.offset,
+                format!("codec {} has no chunk {c}", e.codec),
+            )),
+        }
+    }
+
+    /// Decodes chunk `c` of entry `i` into `dst`, which has exactly its decoded length.
+    fn decode_chunk_into(&self, i: usize, c: u32, dst: &mut [u8]) -> Result<()> {
+        thread_local! {
+            static SCRATCH: std::cell::RefCell<Vec<u8>> = const { std::cell::RefCell::new(Vec::new()) };
+        }
+        let (stored, len, w, abs) = self.chunk_source(i, c)?;
+        debug_assert_eq!(len, dst.len());
+        let e = &self.entries[i];
+        match e.filter().unwrap_or(Filter::None) {
+            Filter::None => codec::decompress_into(stored, dst, &w, abs)?,
+            Filter::Shuffle => SCRATCH.with(|s| -> Result<()> {
+                let mut s = s.borrow_mut();
+                if s.len() < len {
+                    s.resize(len, 0);
+                }
+                codec::decompress_into(stored, &mut s[..len], &w, abs)?;
+                codec::unshuffle_into(&s[..len], e.dtype().map_or(1, DType::size) as usize, dst);
+                Ok(())
+            })?,
+        }
         self.chunks_decoded.fetch_add(1, Ordering::Relaxed);
-        self.bytes_decoded
-            .fetch_add(decoded.len() as u64, Ordering::Relaxed);
-        let v = Arc::new(decoded);
+        self.bytes_decoded.fetch_add(len as u64, Ordering::Relaxed);
+        Ok(())
+    }
+
+    /// Decoded bytes of chunk `c` of entry `i`, through the cache.
+    pub(crate) fn decoded_chunk(&self, i: usize, c: u32) -> Result<Arc<Vec<u8>>> {
+        if let Some(v) = self.cache.lock().expect("cache lock").get((i, c)) {
+            self.cache_hits.fetch_add(1, Ordering::Relaxed);
+            return Ok(v);
+        }
+        let len = self.chunk_source(i, c)?.1;
+        let mut v = vec![0u8; len];
+        self.decode_chunk_into(i, c, &mut v)?;
+        let v = Arc::new(v);
         self.cache
             .lock()
             .expect("cache lock")
             .insert((i, c), v.clone());
         Ok(v)
+    }
+
+    /// True when chunk `c` of entry `i` is in the cache.
+    fn cached(&self, i: usize, c: u32) -> bool {
+        self.cache.lock().expect("cache lock").contains((i, c))
     }
 
     /// Rows `rows` of section `kind` as values of type `T`, which must be the size of one scalar
@@ -392,7 +413,9 @@ impl Container {
             }
             Some(Codec::ChunkedZstd) => {
                 let ix = self.chunk_index(i)?;
-                let mut out: Vec<u8> = Vec::with_capacity((b - a) as usize);
+                let mut out: Vec<T> = vec![T::zeroed(); ((b - a) / tsize) as usize];
+                let dst: &mut [u8] = bytemuck::cast_slice_mut(&mut out);
+                let mut at = 0usize;
                 if rows.start < rows.end {
                     let first =
                         ix.partition_point(|c| c.first_row + u64::from(c.rows) <= rows.start);
@@ -400,13 +423,23 @@ impl Container {
                         if ch.first_row >= rows.end {
                             break;
                         }
-                        let d = self.decoded_chunk(i, ci as u32)?;
-                        let lo = rows.start.max(ch.first_row) - ch.first_row;
-                        let hi = rows.end.min(ch.first_row + u64::from(ch.rows)) - ch.first_row;
-                        out.extend_from_slice(&d[(lo * rb) as usize..(hi * rb) as usize]);
+                        let lo = (rows.start.max(ch.first_row) - ch.first_row) * rb;
+                        let hi =
+                            (rows.end.min(ch.first_row + u64::from(ch.rows)) - ch.first_row) * rb;
+                        let n = (hi - lo) as usize;
+                        let whole = lo == 0 && hi == u64::from(ch.rows) * rb;
+                        if whole && !self.cached(i, ci as u32) {
+                            // A whole chunk goes straight to the caller: caching it would only
+                            // keep a second copy of what the caller now owns.
+                            self.decode_chunk_into(i, ci as u32, &mut dst[at..at + n])?;
+                        } else {
+                            let d = self.decoded_chunk(i, ci as u32)?;
+                            dst[at..at + n].copy_from_slice(&d[lo as usize..hi as usize]);
+                        }
+                        at += n;
                     }
                 }
-                Ok(Cow::Owned(bytemuck::pod_collect_to_vec(&out)))
+                Ok(Cow::Owned(out))
             }
             None => Err(ContainerError::format(
                 &w,
@@ -462,6 +495,25 @@ impl Container {
     pub fn read_all_f32(&self, kind: Kind) -> Result<Cow<'_, [f32]>> {
         let rows = self.section(kind).map_or(0, |e| e.rows);
         self.read_f32(kind, 0..rows)
+    }
+
+    /// The chunk index of a chunked section, decoded and checked once.
+    pub fn chunks(&self, kind: Kind) -> Result<Arc<Vec<ChunkEntry>>> {
+        let i = self.require(kind)?;
+        if self.entries[i].codec() != Some(Codec::ChunkedZstd) {
+            return Err(ContainerError::format(
+                kind.name(),
+                self.entries[i].offset,
+                "not a chunked section",
+            ));
+        }
+        self.chunk_index(i)
+    }
+
+    /// The stored (possibly compressed) bytes of a section, as in the file; checksums are not
+    /// verified here (tools and benchmarks look at raw bytes through this).
+    pub fn stored_bytes(&self, kind: Kind) -> Option<&[u8]> {
+        self.find(kind).map(|i| self.stored(i))
     }
 
     /// Row count of a section, 0 when absent.

@@ -128,13 +128,34 @@ fn reading_one_probe_decodes_only_its_chunk() {
     let s = c.stats();
     assert_eq!(s.chunks_decoded, 1);
     assert_eq!(s.bytes_decoded, 32 * 16 * 12);
-    p.image(3).unwrap();
+    // A whole chunk goes to the caller without a cached copy; part of one is cached.
+    let part = c
+        .read_f32_rows::<3>(kinds::PROBE_PIXELS, 5 * 512 + 3..5 * 512 + 9)
+        .unwrap();
+    assert_eq!(part.len(), 6);
+    let again = c
+        .read_f32_rows::<3>(kinds::PROBE_PIXELS, 5 * 512..5 * 512 + 4)
+        .unwrap();
+    assert_eq!(again.len(), 4);
+    let s = c.stats();
     assert_eq!(
-        c.stats().chunks_decoded,
-        1,
-        "the second read comes from the cache"
+        (s.chunks_decoded, s.cache_hits),
+        (2, 1),
+        "probe 5's chunk decoded once, then hit"
     );
-    assert_eq!(c.stats().cache_hits, 1);
+}
+
+#[test]
+fn tables_share_chunks_through_the_cache() {
+    let c = open(&SPEC, WriteOptions::default());
+    let t = c.tables().unwrap().unwrap();
+    for i in 0..t.len() {
+        t.table(i).unwrap();
+    }
+    // 20 small tables fit one chunk per array: four arrays, each decoded once.
+    let s = c.stats();
+    assert_eq!(s.chunks_decoded, 4);
+    assert_eq!(s.cache_hits, 4 * 19);
 }
 
 #[test]

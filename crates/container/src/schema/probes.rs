@@ -202,10 +202,14 @@ impl ProbesView<'_> {
         }
         let rows = self.pixel_offsets[i]..self.pixel_offsets[i + 1];
         let scale = self.params[i][0];
-        let px = self
+        let mut px = self
             .container
-            .read_f32_rows::<3>(kinds::PROBE_PIXELS, rows)?;
-        Ok(px.iter().map(|p| p.map(|v| v * scale)).collect())
+            .read_f32_rows::<3>(kinds::PROBE_PIXELS, rows)?
+            .into_owned();
+        if scale != 1.0 {
+            px.iter_mut().flatten().for_each(|v| *v *= scale);
+        }
+        Ok(px)
     }
 }
 
