@@ -1,1 +1,35 @@
-//! The scene surface light field model (stub; being written).
+//! The scene surface light field model (Yu, Zhou, Hu, Zhao, Opt. Eng. 52(12), 2013).
+//!
+//! The mathematics the converters and the reader share, with no file I/O:
+//! - [`image`]: linear HDR images in memory;
+//! - [`projection`]: probe pixel ↔ direction (Eq. 1, Eq. 5; conventions.md §2–4), bilinear
+//!   lookup, pixel solid angles;
+//! - [`mesh`] and [`raycast`]: the scene mesh and watertight ray casting over an obvhs BVH;
+//! - [`pose`]: stage positions (Eq. 2), pose composition (Eq. 3), Bundler `bundle.out`;
+//! - [`table`]: angular radiance tables (Sec. 3.1.3; conventions.md §5);
+//! - [`kdtree`] and [`idw`]: the probe index (conventions.md §6) and indirect light (Eq. 6);
+//! - [`lights`]: light-source extraction (Sec. 3.1.1), Otsu on log luminance.
+//!
+//! Geometry follows `format-spec/conventions.md` (normative).
+
+pub mod error;
+pub mod idw;
+pub mod image;
+pub mod kdtree;
+pub mod lights;
+pub mod mesh;
+pub mod pose;
+pub mod projection;
+pub mod raycast;
+pub mod table;
+
+pub use error::ModelError;
+pub use idw::{IdwQuery, IdwSample, idw_estimate, idw_weights};
+pub use image::HdrImage;
+pub use kdtree::{KdTree, KdTreeView, Neighbor};
+pub use lights::{LightExtraction, ProbeView, extract_light_triangles, light_source_vertices};
+pub use mesh::Mesh;
+pub use pose::{Pose, stage_positions};
+pub use projection::{Projection, from_spherical, sample_bilinear, sample_world, spherical_angles};
+pub use raycast::{Hit, RayCaster};
+pub use table::{RadianceTable, TableData, interpolate_over_triangle, vertex_samples};

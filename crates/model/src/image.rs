@@ -1,0 +1,77 @@
+//! Linear HDR images held in memory.
+
+/// Linear HDR RGB image, row-major, row 0 at the top.
+///
+/// Pixel (i, j) is column `i`, row `j` (conventions.md §3); the value is linear radiance.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct HdrImage {
+    /// Width in pixels (number of columns).
+    pub width: u32,
+    /// Height in pixels (number of rows).
+    pub height: u32,
+    /// `width * height` RGB values, row-major from the top-left.
+    pub pixels: Vec<[f32; 3]>,
+}
+
+impl HdrImage {
+    /// A black (all zeros) image of the given size.
+    pub fn new(width: u32, height: u32) -> Self {
+        Self {
+            width,
+            height,
+            pixels: vec![[0.0; 3]; width as usize * height as usize],
+        }
+    }
+
+    /// Index into `pixels` of column `i`, row `j`, or `None` outside the image (or when
+    /// `pixels` is shorter than `width * height`).
+    pub fn index(&self, i: u32, j: u32) -> Option<usize> {
+        if i < self.width && j < self.height {
+            let k = j as usize * self.width as usize + i as usize;
+            (k < self.pixels.len()).then_some(k)
+        } else {
+            None
+        }
+    }
+
+    /// The pixel at column `i`, row `j`; black outside the image (a documented fallback,
+    /// never a panic).
+    pub fn get(&self, i: u32, j: u32) -> [f32; 3] {
+        self.index(i, j).map_or([0.0; 3], |k| self.pixels[k])
+    }
+
+    /// Sets the pixel at column `i`, row `j`; writes outside the image are ignored.
+    pub fn set(&mut self, i: u32, j: u32, rgb: [f32; 3]) {
+        if let Some(k) = self.index(i, j) {
+            self.pixels[k] = rgb;
+        }
+    }
+}
+
+/// Rec. 709 relative luminance of a linear RGB value, the brightness used for light extraction.
+pub fn luminance(rgb: [f32; 3]) -> f32 {
+    0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn new_get_set_roundtrip_and_bounds() {
+        let mut img = HdrImage::new(3, 2);
+        assert_eq!(img.pixels.len(), 6);
+        img.set(2, 1, [1.0, 2.0, 3.0]);
+        assert_eq!(img.get(2, 1), [1.0, 2.0, 3.0]);
+        assert_eq!(img.pixels[5], [1.0, 2.0, 3.0]);
+        img.set(3, 0, [9.0; 3]); // ignored
+        assert_eq!(img.get(3, 0), [0.0; 3]);
+        assert_eq!(img.get(0, 2), [0.0; 3]);
+        assert!(img.pixels.iter().all(|p| p[0] != 9.0));
+    }
+
+    #[test]
+    fn luminance_of_white_is_one() {
+        assert!((luminance([1.0, 1.0, 1.0]) - 1.0).abs() < 1e-6);
+    }
+}

@@ -1,0 +1,472 @@
+//! Light-source extraction (Sec. 3.1.1): Otsu's threshold on each probe's log luminance, the
+//! bright pixels cast onto the mesh, hit counts per triangle, and a second Otsu on the counts.
+//!
+//! **Why log luminance.** Otsu picks the threshold that best separates two classes of a
+//! histogram. HDR radiance spans many decades (a lamp can be 10⁴–10⁶ times a dark wall): on a
+//! linear histogram nearly every pixel falls in the first bin and the split lands inside the
+//! lamp's own distribution or at an outlier. On `ln(luminance)` each decade gets equal room, so
+//! the dark room and the lights form two separable modes, which is the paper's "intensity much
+//! higher than other areas" criterion. Luminance is Rec. 709 `Y` of the linear RGB.
+
+use glam::Vec3;
+
+use crate::image::{HdrImage, luminance};
+use crate::pose::Pose;
+use crate::projection::{Projection, in_missing_cone};
+use crate::raycast::RayCaster;
+
+/// Histogram bins used by [`otsu_threshold`].
+pub const OTSU_BINS: usize = 256;
+
+/// Otsu's threshold of finite `values`: the value `t` maximizing the between-class variance
+/// of `{v ≤ t}` and `{v > t}` on a [`OTSU_BINS`]-bin histogram over `[min, max]`.
+///
+/// Non-finite values are ignored. `None` when fewer than two distinct finite values exist (a
+/// constant image has no split). When several splits tie (e.g. a two-valued image, where every
+/// split between the two values is optimal) the middle of the tied range is returned.
+pub fn otsu_threshold(values: impl IntoIterator<Item = f32>) -> Option<f32> {
+    let vals: Vec<f64> = values
+        .into_iter()
+        .filter(|v| v.is_finite())
+        .map(|v| v as f64)
+        .collect();
+    let (mn, mx) = vals
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    if vals.is_empty() || mx <= mn {
+        return None;
+    }
+    let width = (mx - mn) / OTSU_BINS as f64;
+    let bin = |v: f64| (((v - mn) / width) as usize).min(OTSU_BINS - 1);
+    let mut hist = [0u64; OTSU_BINS];
+    for &v in &vals {
+        hist[bin(v)] += 1;
+    }
+    let total = vals.len() as f64;
+    let centre = |b: usize| mn + (b as f64 + 0.5) * width;
+    let sum_all: f64 = (0..OTSU_BINS).map(|b| hist[b] as f64 * centre(b)).sum();
+    let (mut w0, mut s0) = (0.0f64, 0.0f64);
+    let mut var = [f64::NEG_INFINITY; OTSU_BINS];
+    for b in 0..OTSU_BINS - 1 {
+        w0 += hist[b] as f64;
+        s0 += hist[b] as f64 * centre(b);
+        let w1 = total - w0;
+        if w0 == 0.0 || w1 == 0.0 {
+            continue;
+        }
+        let m0 = s0 / w0;
+        let m1 = (sum_all - s0) / w1;
+        var[b] = w0 * w1 * (m0 - m1) * (m0 - m1);
+    }
+    let best = var.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if !best.is_finite() {
+        return None;
+    }
+    let tie = best * (1.0 - 1e-12);
+    let first = var.iter().position(|&v| v >= tie)?;
+    let last = var.iter().rposition(|&v| v >= tie)?;
+    // Split after bin k means the threshold is bin k's upper edge; take the middle of ties.
+    let edge = |k: usize| mn + (k as f64 + 1.0) * width;
+    Some(((edge(first) + edge(last)) / 2.0) as f32)
+}
+
+/// The bright-pixel luminance threshold of an HDR image: `exp` of Otsu's threshold on
+/// `ln(Y)` (see the module doc for why log). A pixel is bright when `Y > threshold`.
+///
+/// Robust to bad pixels: NaN and ±∞ luminance are ignored (never bright, except +∞, which
+/// [`bright_mask`] counts as bright); zero and negative luminance (lossy codecs produce
+/// negatives) are placed at the smallest positive luminance in the image, i.e. they count as
+/// the darkest pixels. `None` for an image with fewer than two distinct usable levels.
+pub fn log_luminance_threshold(img: &HdrImage) -> Option<f32> {
+    luminance_threshold(img.pixels.iter().map(|p| luminance(*p)))
+}
+
+/// [`log_luminance_threshold`] over any set of luminance values (e.g. only a probe's valid
+/// pixels).
+pub fn luminance_threshold(lum: impl IntoIterator<Item = f32>) -> Option<f32> {
+    let lum: Vec<f32> = lum.into_iter().filter(|v| v.is_finite()).collect();
+    let floor = lum
+        .iter()
+        .copied()
+        .filter(|v| *v > 0.0)
+        .fold(f32::INFINITY, f32::min);
+    if !floor.is_finite() {
+        return None;
+    }
+    let t = otsu_threshold(lum.iter().map(|&v| v.max(floor).ln()))?;
+    Some((t as f64).exp() as f32)
+}
+
+/// Whether a luminance is bright against `threshold` (+∞ is, NaN is not).
+fn is_bright(y: f32, threshold: f32) -> bool {
+    y == f32::INFINITY || (y.is_finite() && y > threshold)
+}
+
+/// Which pixels of `img` are bright (luminance above [`log_luminance_threshold`]; +∞ counts as
+/// bright, NaN never). All false when the image has no threshold (constant image).
+pub fn bright_mask(img: &HdrImage) -> Vec<bool> {
+    match log_luminance_threshold(img) {
+        Some(t) => img
+            .pixels
+            .iter()
+            .map(|p| is_bright(luminance(*p), t))
+            .collect(),
+        None => vec![false; img.pixels.len()],
+    }
+}
+
+/// One probe as light extraction sees it.
+#[derive(Clone, Copy, Debug)]
+pub struct ProbeView<'a> {
+    /// The probe's HDR image.
+    pub image: &'a HdrImage,
+    /// Its projection.
+    pub projection: Projection,
+    /// Its pose (position and world-from-probe rotation).
+    pub pose: Pose,
+    /// Half-angle of its missing cone around probe −Z (0 for none).
+    pub missing_cone: f32,
+}
+
+/// The result of light-source extraction.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LightExtraction {
+    /// Each probe's luminance threshold (`None`: no bright pixels, e.g. a constant image).
+    pub pixel_thresholds: Vec<Option<f32>>,
+    /// Bright pixels cast, over all probes.
+    pub rays_cast: u64,
+    /// Hits per triangle (indexed like the mesh's triangles).
+    pub hit_counts: Vec<u32>,
+    /// Minimum hit count a triangle needs to be a light source (Otsu on the non-zero counts).
+    pub count_threshold: u32,
+    /// The light-source triangles, ascending.
+    pub triangles: Vec<u32>,
+}
+
+/// Otsu threshold on per-triangle hit counts: the minimum count kept. Only triangles with at
+/// least one hit take part ("only a small part of patches contain intersections"; counting the
+/// many zeros would always split at zero). When all hit triangles have the same count, all are
+/// kept (threshold = that count). `0` when nothing was hit.
+pub fn count_threshold(hit_counts: &[u32]) -> u32 {
+    let nz: Vec<u32> = hit_counts.iter().copied().filter(|&c| c > 0).collect();
+    let Some(&min) = nz.iter().min() else {
+        return 0;
+    };
+    match otsu_threshold(nz.iter().map(|&c| c as f32)) {
+        // Counts are integers: keep those strictly above the split.
+        Some(t) => (t.floor() as u32 + 1).max(min),
+        None => min,
+    }
+}
+
+/// The vertices of the light-source triangles, ascending and without repeats: where the
+/// anisotropic point lights of Sec. 3.1.2 are created. Out-of-range triangle numbers are
+/// skipped.
+pub fn light_source_vertices(triangles: &[[u32; 3]], light_triangles: &[u32]) -> Vec<u32> {
+    let mut v: Vec<u32> = light_triangles
+        .iter()
+        .filter_map(|&t| triangles.get(t as usize))
+        .flatten()
+        .copied()
+        .collect();
+    v.sort_unstable();
+    v.dedup();
+    v
+}
+
+/// Light-source extraction over all probes (Sec. 3.1.1 steps 1–4): bright pixels (Otsu on log
+/// luminance per probe) are cast from the probe centre along their pixel-centre direction;
+/// hits are counted per triangle; triangles with fewer hits than Otsu's threshold on the
+/// counts are dropped; the rest are the light sources. Pixels outside the projection's valid
+/// region or in the missing cone are left out of both the threshold and the casting.
+pub fn extract_light_triangles(probes: &[ProbeView<'_>], caster: &RayCaster) -> LightExtraction {
+    let mut hit_counts = vec![0u32; caster.triangle_count()];
+    let mut pixel_thresholds = Vec::with_capacity(probes.len());
+    let mut rays_cast = 0u64;
+    for probe in probes {
+        let img = probe.image;
+        let (w, h) = (img.width, img.height);
+        if img.pixels.len() != w as usize * h as usize {
+            pixel_thresholds.push(None);
+            continue;
+        }
+        // Valid pixels only: outside the disk or in the missing cone there is no light, and
+        // their zeros would skew the histogram.
+        let dirs: Vec<Option<Vec3>> = (0..img.pixels.len())
+            .map(|k| {
+                let (i, j) = ((k % w as usize) as u32, (k / w as usize) as u32);
+                probe
+                    .projection
+                    .pixel_dir(i, j, w, h)
+                    .filter(|d| !in_missing_cone(*d, probe.missing_cone))
+            })
+            .collect();
+        let thr = luminance_threshold(
+            img.pixels
+                .iter()
+                .zip(&dirs)
+                .filter(|(_, d)| d.is_some())
+                .map(|(p, _)| luminance(*p)),
+        );
+        pixel_thresholds.push(thr);
+        let Some(thr) = thr else {
+            continue;
+        };
+        if !probe.pose.position.is_finite() {
+            continue;
+        }
+        for (p, d) in img.pixels.iter().zip(&dirs) {
+            let Some(d) = d else {
+                continue;
+            };
+            if !is_bright(luminance(*p), thr) {
+                continue;
+            }
+            let w: Vec3 = probe.pose.dir_to_world(*d);
+            rays_cast += 1;
+            if let Some(h) = caster.closest_hit(probe.pose.position, w, f32::INFINITY) {
+                if let Some(c) = hit_counts.get_mut(h.triangle as usize) {
+                    *c += 1;
+                }
+            }
+        }
+    }
+    let count_threshold = count_threshold(&hit_counts);
+    let triangles = hit_counts
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| **c > 0 && **c >= count_threshold)
+        .map(|(t, _)| t as u32)
+        .collect();
+    LightExtraction {
+        pixel_thresholds,
+        rays_cast,
+        hit_counts,
+        count_threshold,
+        triangles,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::raycast::tests::box_room;
+    use proptest::prelude::*;
+
+    fn image_from(values: &[f32], width: u32) -> HdrImage {
+        let height = values.len() as u32 / width;
+        let mut img = HdrImage::new(width, height);
+        for (k, v) in values.iter().enumerate() {
+            img.pixels[k] = [*v; 3];
+        }
+        img
+    }
+
+    #[test]
+    fn otsu_on_a_constant_image() {
+        let img = image_from(&[0.7; 64], 8);
+        assert_eq!(log_luminance_threshold(&img), None);
+        assert!(bright_mask(&img).iter().all(|b| !b));
+        assert_eq!(otsu_threshold([]), None);
+        assert_eq!(otsu_threshold([3.0]), None);
+    }
+
+    #[test]
+    fn otsu_on_a_two_valued_image() {
+        // 60 pixels at 0.1, 4 at 1000: the threshold sits between (geometric middle in log).
+        let mut v = vec![0.1f32; 60];
+        v.extend([1000.0; 4]);
+        let img = image_from(&v, 8);
+        let t = log_luminance_threshold(&img).unwrap();
+        assert!(t > 0.1 && t < 1000.0);
+        // Middle of the tied range in log space: √(0.1·1000) = 10 (up to one bin).
+        assert!((t.ln() - 10f32.ln()).abs() < 0.1, "{t}");
+        let m = bright_mask(&img);
+        assert_eq!(m.iter().filter(|b| **b).count(), 4);
+        // Plain Otsu golden: values {0, 0, 1, 1} split at 0.5.
+        let t = otsu_threshold([0.0, 0.0, 1.0, 1.0]).unwrap();
+        assert!((t - 0.5).abs() < 1e-2, "{t}");
+    }
+
+    #[test]
+    fn otsu_with_nan_inf_and_negative_pixels() {
+        let mut v = vec![0.5f32; 50];
+        v.extend([200.0; 6]);
+        v.extend([
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            -3.0,
+            -1e-4,
+            0.0,
+            0.5,
+            0.5,
+        ]);
+        let img = image_from(&v, 8);
+        let t = log_luminance_threshold(&img).unwrap();
+        assert!(t.is_finite() && t > 0.5 && t < 200.0, "{t}");
+        let m = bright_mask(&img);
+        // The six lamps and the +∞ pixel; never NaN, −∞, or the negatives.
+        assert_eq!(m.iter().filter(|b| **b).count(), 7);
+        assert!(!m[56] && m[57] && !m[58] && !m[59] && !m[60] && !m[61]);
+        let all_bad = image_from(&[f32::NAN, -1.0, 0.0, f32::NEG_INFINITY], 2);
+        assert_eq!(log_luminance_threshold(&all_bad), None);
+    }
+
+    #[test]
+    fn otsu_radiance_from_1e_minus6_to_1e6() {
+        // A dark room spread over 1e-6..1e-2 and lamps at 1e4..1e6, in one image.
+        let mut v = Vec::new();
+        for k in 0..240 {
+            v.push(10f32.powf(-6.0 + 4.0 * k as f32 / 239.0));
+        }
+        for k in 0..16 {
+            v.push(10f32.powf(4.0 + 2.0 * k as f32 / 15.0));
+        }
+        let img = image_from(&v, 16);
+        let t = log_luminance_threshold(&img).unwrap();
+        assert!(t > 1e-2 && t < 1e4, "{t}");
+        assert_eq!(bright_mask(&img).iter().filter(|b| **b).count(), 16);
+        // On a linear histogram the split would land among the lamps, not below them.
+        let lin = otsu_threshold(v.iter().copied()).unwrap();
+        assert!(lin > 1e4, "linear Otsu misses most lamps: {lin}");
+    }
+
+    #[test]
+    fn count_threshold_cases() {
+        assert_eq!(count_threshold(&[]), 0);
+        assert_eq!(count_threshold(&[0, 0]), 0);
+        assert_eq!(count_threshold(&[0, 5, 5, 0]), 5);
+        // Stray hits (1, 2) vs a lamp (40, 45, 50).
+        let t = count_threshold(&[1, 0, 2, 40, 45, 50, 0]);
+        assert!(t > 2 && t <= 40, "{t}");
+    }
+
+    /// A box room with a bright ceiling patch, seen by two lat-long probes.
+    #[test]
+    fn extraction_finds_the_lamp_triangles() {
+        let (mut p, mut t) = box_room(Vec3::ZERO, Vec3::new(4.0, 4.0, 3.0));
+        // A lamp: a small quad just under the ceiling (facing down), triangles 12 and 13.
+        let base = p.len() as u32;
+        p.extend([
+            Vec3::new(1.5, 1.5, 2.99),
+            Vec3::new(2.5, 1.5, 2.99),
+            Vec3::new(2.5, 2.5, 2.99),
+            Vec3::new(1.5, 2.5, 2.99),
+        ]);
+        t.push([base, base + 2, base + 1]);
+        t.push([base, base + 3, base + 2]);
+        let rc = RayCaster::new(&p, &t);
+        let (w, h) = (64u32, 32u32);
+        let poses = [
+            Pose::at(Vec3::new(1.0, 1.2, 1.5)),
+            Pose::at(Vec3::new(3.0, 2.8, 1.2)),
+        ];
+        let mut images = Vec::new();
+        for pose in &poses {
+            let mut img = HdrImage::new(w, h);
+            for j in 0..h {
+                for i in 0..w {
+                    let d = Projection::LatLong.pixel_dir(i, j, w, h).unwrap();
+                    let hit = rc.closest_hit(pose.position, d, 100.0).unwrap();
+                    // Specular glints (every 97th pixel) give the walls stray hits, as the
+                    // paper's window reflections do; the count Otsu must drop them.
+                    let glint = (j * w + i) % 97 == 5;
+                    let v = if hit.triangle >= 12 || glint {
+                        5000.0
+                    } else {
+                        0.2 + 0.1 * (i % 3) as f32
+                    };
+                    img.set(i, j, [v; 3]);
+                }
+            }
+            images.push(img);
+        }
+        let views: Vec<ProbeView> = images
+            .iter()
+            .zip(poses)
+            .map(|(image, pose)| ProbeView {
+                image,
+                projection: Projection::LatLong,
+                pose,
+                missing_cone: 0.0,
+            })
+            .collect();
+        let ex = extract_light_triangles(&views, &rc);
+        assert_eq!(ex.triangles, vec![12, 13], "{ex:?}");
+        assert_eq!(light_source_vertices(&t, &ex.triangles), vec![8, 9, 10, 11]);
+        assert_eq!(light_source_vertices(&t, &[99]), Vec::<u32>::new());
+        assert!(
+            ex.hit_counts[..12].iter().any(|c| *c > 0),
+            "glints hit the walls"
+        );
+        assert!(ex.rays_cast > 0);
+        assert_eq!(
+            ex.hit_counts.iter().map(|c| *c as u64).sum::<u64>(),
+            ex.rays_cast
+        );
+    }
+
+    /// Outside-the-disk zeros of an angular-map probe do not take part in its threshold.
+    ///
+    /// Valid pixels: 40 % at 100, 40 % at 10, 20 % at 1 (by disk area, r = θ/π). Otsu on their
+    /// log10 values {2, 1, 0}: split {0,1}|{2} scores 0.6·0.4·(2 − 0.667)² = 0.427 against
+    /// {0}|{1,2}'s 0.2·0.8·1.5² = 0.36, so only the 100s are bright. Counting the ~21 % of
+    /// outside zeros (floored to 1) would flip it to 0.526 vs 0.512 and make the 10s bright too.
+    #[test]
+    fn threshold_uses_valid_pixels_only() {
+        let (w, h) = (64u32, 64u32);
+        let level = |d: Vec3| {
+            let r = d.z.clamp(-1.0, 1.0).acos() / std::f32::consts::PI;
+            if r < 0.4f32.sqrt() {
+                100.0
+            } else if r < 0.8f32.sqrt() {
+                10.0
+            } else {
+                1.0
+            }
+        };
+        let mut img = HdrImage::new(w, h);
+        let mut brightest = 0u64;
+        for j in 0..h {
+            for i in 0..w {
+                if let Some(d) = Projection::AngularMap.pixel_dir(i, j, w, h) {
+                    img.set(i, j, [level(d); 3]);
+                    brightest += (level(d) == 100.0) as u64;
+                }
+            }
+        }
+        let whole = log_luminance_threshold(&img).unwrap();
+        assert!(whole > 1.0 && whole < 10.0, "whole-image threshold {whole}");
+        let rc = RayCaster::new(&[], &[]);
+        let view = ProbeView {
+            image: &img,
+            projection: Projection::AngularMap,
+            pose: Pose::default(),
+            missing_cone: 0.0,
+        };
+        let ex = extract_light_triangles(&[view], &rc);
+        let t = ex.pixel_thresholds[0].unwrap();
+        assert!(t > 10.0 && t < 100.0, "valid-pixel threshold {t}");
+        assert_eq!(ex.rays_cast, brightest);
+    }
+
+    proptest! {
+        #[test]
+        fn prop_otsu_within_range(v in prop::collection::vec(prop_oneof![
+            1e-6f32..1e6, Just(f32::NAN), Just(f32::INFINITY), Just(-1.0f32), Just(0.0f32)], 0..200)) {
+            let img = image_from(&v, 1);
+            if let Some(t) = log_luminance_threshold(&img) {
+                prop_assert!(t.is_finite() && t > 0.0);
+                let fin: Vec<f32> = v.iter().copied().filter(|x| x.is_finite() && *x > 0.0).collect();
+                let lo = fin.iter().copied().fold(f32::INFINITY, f32::min);
+                let hi = fin.iter().copied().fold(0.0, f32::max);
+                prop_assert!(t >= lo * 0.999 && t <= hi * 1.001, "{} not in [{}, {}]", t, lo, hi);
+            }
+            let m = bright_mask(&img);
+            prop_assert_eq!(m.len(), v.len());
+        }
+    }
+}

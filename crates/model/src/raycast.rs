@@ -1,0 +1,692 @@
+//! Ray casting against the scene mesh: an obvhs BVH2 for traversal, a watertight ray–triangle
+//! test in `f64` for the leaves.
+//!
+//! obvhs's own `Triangle::intersect` is a Möller–Trumbore test whose source notes it is not
+//! watertight (rays through shared edges can slip between triangles). The leaf test here is
+//! therefore our own: Woop, Benthin and Wald, "Watertight ray/triangle intersection" (JCGT
+//! 2013), evaluated in `f64` relative to the ray origin. Each edge function is computed from
+//! the two edge vertices alone, so the two triangles sharing an edge get exactly opposite values
+//! and a ray through the edge (or a shared vertex) hits at least one of them; `f64` keeps it
+//! precise for scenes far from the origin.
+
+use std::time::Duration;
+
+use glam::{DVec3, Vec3, Vec3A};
+use obvhs::{
+    BvhBuildParams,
+    aabb::Aabb,
+    bvh2::{Bvh2, builder::build_bvh2},
+    ray::{Ray, RayHit},
+};
+
+/// A ray's closest intersection with the mesh.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    /// Distance along the (normalized) ray direction.
+    pub t: f32,
+    /// Index of the triangle hit, in the input triangle list.
+    pub triangle: u32,
+    /// Barycentric weights of the triangle's vertices a, b, c at the hit (sum to 1).
+    pub barycentric: [f32; 3],
+    /// The hit point, computed from the barycentric weights (not from `t`) for precision.
+    pub point: Vec3,
+    /// Unit geometric normal `normalize((b − a) × (c − a))` of the triangle hit.
+    pub geometric_normal: Vec3,
+}
+
+/// Ray caster over one mesh: closest hit and any-hit queries. `Send + Sync`; built once.
+#[derive(Clone)]
+pub struct RayCaster {
+    /// `None` when no triangle can be hit (empty mesh or all degenerate).
+    bvh: Option<Bvh2>,
+    /// Triangle corners in BVH primitive order.
+    tris: Vec<[Vec3; 3]>,
+    /// Input index of each entry of `tris`.
+    ids: Vec<u32>,
+    /// Number of input triangles.
+    count: usize,
+    /// Largest absolute coordinate of any vertex (scale for offsets).
+    magnitude: f32,
+    /// Diagonal length of the mesh's bounding box.
+    extent: f32,
+}
+
+impl std::fmt::Debug for RayCaster {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RayCaster")
+            .field("triangles", &self.count)
+            .field("hittable", &self.tris.len())
+            .field("magnitude", &self.magnitude)
+            .field("extent", &self.extent)
+            .finish()
+    }
+}
+
+/// Precomputed per-ray data of the watertight test.
+struct WatertightRay {
+    origin: DVec3,
+    kx: usize,
+    ky: usize,
+    kz: usize,
+    sx: f64,
+    sy: f64,
+    sz: f64,
+}
+
+impl WatertightRay {
+    fn new(origin: Vec3, dir: Vec3) -> Self {
+        let d = dir.as_dvec3();
+        let a = d.abs();
+        let kz = if a.x >= a.y && a.x >= a.z {
+            0
+        } else if a.y >= a.z {
+            1
+        } else {
+            2
+        };
+        let mut kx = (kz + 1) % 3;
+        let mut ky = (kx + 1) % 3;
+        if d[kz] < 0.0 {
+            std::mem::swap(&mut kx, &mut ky);
+        }
+        WatertightRay {
+            origin: origin.as_dvec3(),
+            kx,
+            ky,
+            kz,
+            sx: d[kx] / d[kz],
+            sy: d[ky] / d[kz],
+            sz: 1.0 / d[kz],
+        }
+    }
+
+    /// `(t, [wa, wb, wc])` of a hit with `t_min < t ≤ t_max`, else `None`. Degenerate triangles
+    /// (zero determinant) never hit.
+    fn intersect(&self, tri: &[Vec3; 3], t_min: f64, t_max: f64) -> Option<(f64, [f64; 3])> {
+        let a = tri[0].as_dvec3() - self.origin;
+        let b = tri[1].as_dvec3() - self.origin;
+        let c = tri[2].as_dvec3() - self.origin;
+        let (kx, ky, kz) = (self.kx, self.ky, self.kz);
+        let ax = a[kx] - self.sx * a[kz];
+        let ay = a[ky] - self.sy * a[kz];
+        let bx = b[kx] - self.sx * b[kz];
+        let by = b[ky] - self.sy * b[kz];
+        let cx = c[kx] - self.sx * c[kz];
+        let cy = c[ky] - self.sy * c[kz];
+        let u = cx * by - cy * bx;
+        let v = ax * cy - ay * cx;
+        let w = bx * ay - by * ax;
+        if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
+            return None;
+        }
+        let det = u + v + w;
+        if det == 0.0 || !det.is_finite() {
+            return None;
+        }
+        let az = self.sz * a[kz];
+        let bz = self.sz * b[kz];
+        let cz = self.sz * c[kz];
+        let t = (u * az + v * bz + w * cz) / det;
+        if t.is_nan() || t <= t_min || t > t_max {
+            return None;
+        }
+        Some((t, [u / det, v / det, w / det]))
+    }
+}
+
+/// A normalized ray direction, or `None` for zero/non-finite input.
+fn unit_dir(origin: Vec3, dir: Vec3) -> Option<Vec3> {
+    if !origin.is_finite() || !dir.is_finite() {
+        return None;
+    }
+    dir.try_normalize()
+}
+
+impl RayCaster {
+    /// Builds the BVH over the mesh's triangles.
+    ///
+    /// Triangles with an out-of-range index, a non-finite corner, or zero area are kept in the
+    /// count but can never be hit (they are left out of the BVH). Each triangle's box is padded
+    /// by a few ulps of its coordinates so the `f32` box test of obvhs never culls a ray that
+    /// the `f64` triangle test would hit.
+    pub fn new(positions: &[Vec3], triangles: &[[u32; 3]]) -> Self {
+        let mut tris = Vec::new();
+        let mut ids = Vec::new();
+        let mut lo = Vec3::splat(f32::INFINITY);
+        let mut hi = Vec3::splat(f32::NEG_INFINITY);
+        for (t, tri) in triangles.iter().enumerate() {
+            let corners = tri.map(|v| positions.get(v as usize).copied());
+            let [Some(a), Some(b), Some(c)] = corners else {
+                continue;
+            };
+            if !(a.is_finite() && b.is_finite() && c.is_finite()) {
+                continue;
+            }
+            let area2 = (b.as_dvec3() - a.as_dvec3()).cross(c.as_dvec3() - a.as_dvec3());
+            if area2 == DVec3::ZERO {
+                continue;
+            }
+            lo = lo.min(a.min(b).min(c));
+            hi = hi.max(a.max(b).max(c));
+            tris.push([a, b, c]);
+            ids.push(t as u32);
+        }
+        let (magnitude, extent) = if tris.is_empty() {
+            (0.0, 0.0)
+        } else {
+            (lo.abs().max(hi.abs()).max_element(), (hi - lo).length())
+        };
+        let bvh = if tris.is_empty() {
+            None
+        } else {
+            let aabbs: Vec<Aabb> = tris
+                .iter()
+                .map(|[a, b, c]| {
+                    let mn = a.min(*b).min(*c);
+                    let mx = a.max(*b).max(*c);
+                    let pad = 4.0 * f32::EPSILON * (mn.abs().max(mx.abs()).max_element())
+                        + 1e-6 * (mx - mn).max_element()
+                        + f32::MIN_POSITIVE;
+                    Aabb::new(Vec3A::from(mn - pad), Vec3A::from(mx + pad))
+                })
+                .collect();
+            let bvh = build_bvh2(
+                &aabbs,
+                BvhBuildParams::fast_build(),
+                &mut Duration::default(),
+            );
+            Some(bvh)
+        };
+        // Reorder triangles into BVH primitive order.
+        let (tris, ids) = match &bvh {
+            Some(b) => (
+                b.primitive_indices
+                    .iter()
+                    .map(|&k| tris[k as usize])
+                    .collect(),
+                b.primitive_indices
+                    .iter()
+                    .map(|&k| ids[k as usize])
+                    .collect(),
+            ),
+            None => (tris, ids),
+        };
+        RayCaster {
+            bvh,
+            tris,
+            ids,
+            count: triangles.len(),
+            magnitude,
+            extent,
+        }
+    }
+
+    /// Number of triangles the caster was built over (including unhittable ones).
+    pub fn triangle_count(&self) -> usize {
+        self.count
+    }
+
+    /// Diagonal of the mesh's bounding box (0 for an empty mesh): the scene's size.
+    pub fn scene_extent(&self) -> f32 {
+        self.extent
+    }
+
+    /// The closest hit along `origin + t·dir` with `0 < t ≤ t_max` (distances along the
+    /// normalized direction). `None` on a miss, or for a zero/non-finite ray or a NaN or
+    /// non-positive `t_max`.
+    pub fn closest_hit(&self, origin: Vec3, dir: Vec3, t_max: f32) -> Option<Hit> {
+        self.closest_hit_in(origin, dir, 0.0, t_max)
+    }
+
+    /// [`Self::closest_hit`] restricted to `t_min < t ≤ t_max`.
+    pub fn closest_hit_in(&self, origin: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> Option<Hit> {
+        let dir = unit_dir(origin, dir)?;
+        let bvh = self.bvh.as_ref()?;
+        if t_min.is_nan() || t_max.is_nan() || t_max <= t_min {
+            return None;
+        }
+        let wray = WatertightRay::new(origin, dir);
+        let ray = Ray::new(Vec3A::from(origin), Vec3A::from(dir), t_min.max(0.0), t_max);
+        let mut best: Option<(f64, usize, [f64; 3])> = None;
+        let mut hit = RayHit::none();
+        bvh.ray_traverse(ray, &mut hit, |_ray, k| {
+            let limit = best.map_or(t_max as f64, |b| b.0);
+            match wray.intersect(&self.tris[k], t_min as f64, limit) {
+                Some((t, w)) => {
+                    // Keep the exact closest in f64, report an f32 t to the traversal.
+                    if best.is_none_or(|b| t < b.0) {
+                        best = Some((t, k, w));
+                    }
+                    t as f32
+                }
+                None => f32::INFINITY,
+            }
+        });
+        let (t, k, w) = best?;
+        let [a, b, c] = self.tris[k];
+        let p = a.as_dvec3() * w[0] + b.as_dvec3() * w[1] + c.as_dvec3() * w[2];
+        Some(Hit {
+            t: t as f32,
+            triangle: self.ids[k],
+            barycentric: [w[0] as f32, w[1] as f32, w[2] as f32],
+            point: p.as_vec3(),
+            geometric_normal: (b - a).cross(c - a).normalize_or_zero(),
+        })
+    }
+
+    /// Reference for [`Self::closest_hit`] without the BVH: every triangle tested with the same
+    /// watertight test (for tests and benchmarks). Ties at equal `t` may name a different
+    /// triangle than the BVH search.
+    pub fn closest_hit_brute_force(&self, origin: Vec3, dir: Vec3, t_max: f32) -> Option<Hit> {
+        let dir = unit_dir(origin, dir)?;
+        if t_max.is_nan() || t_max <= 0.0 {
+            return None;
+        }
+        let wray = WatertightRay::new(origin, dir);
+        let mut best: Option<(f64, usize, [f64; 3])> = None;
+        for (k, tri) in self.tris.iter().enumerate() {
+            let limit = best.map_or(t_max as f64, |b| b.0);
+            if let Some((t, w)) = wray.intersect(tri, 0.0, limit) {
+                if best.is_none_or(|b| t < b.0) {
+                    best = Some((t, k, w));
+                }
+            }
+        }
+        let (t, k, w) = best?;
+        let [a, b, c] = self.tris[k];
+        let p = a.as_dvec3() * w[0] + b.as_dvec3() * w[1] + c.as_dvec3() * w[2];
+        Some(Hit {
+            t: t as f32,
+            triangle: self.ids[k],
+            barycentric: [w[0] as f32, w[1] as f32, w[2] as f32],
+            point: p.as_vec3(),
+            geometric_normal: (b - a).cross(c - a).normalize_or_zero(),
+        })
+    }
+
+    /// Whether anything is hit along `origin + t·dir` with `0 < t < t_max` (any-hit, stops at
+    /// the first). A zero/non-finite ray or a NaN/non-positive `t_max` is never occluded.
+    pub fn occluded(&self, origin: Vec3, dir: Vec3, t_max: f32) -> bool {
+        self.occluded_in(origin, dir, 0.0, t_max)
+    }
+
+    /// [`Self::occluded`] restricted to `t_min < t < t_max`.
+    pub fn occluded_in(&self, origin: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> bool {
+        let Some(dir) = unit_dir(origin, dir) else {
+            return false;
+        };
+        let Some(bvh) = self.bvh.as_ref() else {
+            return false;
+        };
+        if t_min.is_nan() || t_max.is_nan() || t_max <= t_min {
+            return false;
+        }
+        let wray = WatertightRay::new(origin, dir);
+        let ray = Ray::new(Vec3A::from(origin), Vec3A::from(dir), t_min.max(0.0), t_max);
+        // Strictly below t_max: an end point lying on a surface does not occlude itself.
+        let limit = (t_max as f64).next_down_compat();
+        !bvh.ray_traverse_miss(ray, |_ray, k| {
+            match wray.intersect(&self.tris[k], t_min as f64, limit) {
+                Some((t, _)) => (t as f32).min(t_max.next_down_compat()),
+                None => f32::INFINITY,
+            }
+        })
+    }
+
+    /// Whether the segment from `a` (a probe) to `b` (a scene point) is blocked.
+    ///
+    /// Both ends may lie on surfaces (a scene point always does; a probe may stand on a
+    /// floor), so hits within the scale-aware offset distance of an end need care: near `b`
+    /// they are ignored (the point's own surface); near `a` they count only when the segment
+    /// enters a surface through its front face (`dir · n < 0`), so a probe lying on a floor
+    /// sees the room above it but not the space under the floor. Coincident ends are never
+    /// occluded.
+    pub fn segment_occluded(&self, a: Vec3, b: Vec3) -> bool {
+        let d = b - a;
+        let len = d.length();
+        if !len.is_finite() || len == 0.0 {
+            return false;
+        }
+        let ea = self.offset_distance(a);
+        let eb = self.offset_distance(b);
+        if ea + eb < len && self.occluded_in(a, d, ea, len - eb) {
+            return true;
+        }
+        // Near the probe end: front-face entries only.
+        let Some(dir) = unit_dir(a, d) else {
+            return false;
+        };
+        let near = ea.min(len - eb.min(len));
+        self.any_hit_where(a, dir, -(ea as f64), near as f64, |tri| {
+            let n = (tri[1] - tri[0]).cross(tri[2] - tri[0]);
+            n.dot(dir) < 0.0
+        })
+    }
+
+    /// Any hit with `t_min < t ≤ t_max` (`t_min` may be negative) on a triangle accepted by
+    /// `accept`.
+    fn any_hit_where(
+        &self,
+        origin: Vec3,
+        dir: Vec3,
+        t_min: f64,
+        t_max: f64,
+        accept: impl Fn(&[Vec3; 3]) -> bool,
+    ) -> bool {
+        let Some(bvh) = self.bvh.as_ref() else {
+            return false;
+        };
+        if t_min.is_nan() || t_max.is_nan() || t_max <= t_min || t_max < 0.0 {
+            return false;
+        }
+        let wray = WatertightRay::new(origin, dir);
+        let ray = Ray::new(
+            Vec3A::from(origin),
+            Vec3A::from(dir),
+            0.0,
+            t_max as f32 * 2.0 + f32::MIN_POSITIVE,
+        );
+        let mut found = false;
+        bvh.ray_traverse_anyhit(ray, |_ray, k| {
+            if !found
+                && accept(&self.tris[k])
+                && wray.intersect(&self.tris[k], t_min, t_max).is_some()
+            {
+                found = true;
+            }
+        });
+        found
+    }
+
+    /// The self-intersection offset distance at `p`: `8 ε (|p|∞ + scene size)`, about 8 ulps
+    /// of the coordinates there, so it grows with their magnitude (a room 10 km from the
+    /// origin, where an `f32` ulp is ~1 mm, gets ~1 cm; a 10 m room at the origin ~10 µm).
+    pub fn offset_distance(&self, p: Vec3) -> f32 {
+        let mag = if p.is_finite() {
+            p.abs().max_element()
+        } else {
+            0.0
+        };
+        8.0 * f32::EPSILON * (mag + self.extent) + f32::MIN_POSITIVE
+    }
+
+    /// Origin offset off a surface along n that scales with the coordinates' magnitude (a room
+    /// 10 km from the origin still works). `n` need not be unit; a zero or non-finite `n`
+    /// returns `p` unchanged. Offset towards the side a ray will leave on (pass `-n` for rays
+    /// going into the surface).
+    pub fn offset_ray_origin(&self, p: Vec3, n: Vec3) -> Vec3 {
+        match n.try_normalize() {
+            Some(n) if p.is_finite() => p + n * self.offset_distance(p),
+            _ => p,
+        }
+    }
+}
+
+/// `next_down` for stable Rust versions older than the std method (1.86).
+trait NextDown {
+    fn next_down_compat(self) -> Self;
+}
+
+impl NextDown for f32 {
+    fn next_down_compat(self) -> f32 {
+        if self.is_nan() || self == f32::NEG_INFINITY {
+            return self;
+        }
+        if self == 0.0 {
+            return -f32::from_bits(1);
+        }
+        let bits = self.to_bits();
+        if self > 0.0 {
+            f32::from_bits(bits - 1)
+        } else {
+            f32::from_bits(bits + 1)
+        }
+    }
+}
+
+impl NextDown for f64 {
+    fn next_down_compat(self) -> f64 {
+        if self.is_nan() || self == f64::NEG_INFINITY {
+            return self;
+        }
+        if self == 0.0 {
+            return -f64::from_bits(1);
+        }
+        let bits = self.to_bits();
+        if self > 0.0 {
+            f64::from_bits(bits - 1)
+        } else {
+            f64::from_bits(bits + 1)
+        }
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    /// A closed axis-aligned box room [o, o + size], triangles facing inwards.
+    pub(crate) fn box_room(o: Vec3, size: Vec3) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+        let mut p = Vec::new();
+        for k in 0..8u32 {
+            p.push(
+                o + size * Vec3::new((k & 1) as f32, ((k >> 1) & 1) as f32, ((k >> 2) & 1) as f32),
+            );
+        }
+        // Quads (inward-facing): -z floor, +z ceiling, -x, +x, -y, +y.
+        let quads = [
+            [1, 3, 2, 0],
+            [6, 7, 5, 4],
+            [2, 6, 4, 0],
+            [5, 7, 3, 1],
+            [4, 5, 1, 0],
+            [3, 7, 6, 2],
+        ];
+        let mut t = Vec::new();
+        for q in quads {
+            t.push([q[0], q[1], q[2]]);
+            t.push([q[0], q[2], q[3]]);
+        }
+        (p, t)
+    }
+
+    #[test]
+    fn closest_hit_in_box_and_inward_normals() {
+        let (p, t) = box_room(Vec3::ZERO, Vec3::new(4.0, 3.0, 2.5));
+        let mesh = crate::mesh::Mesh {
+            positions: p.clone(),
+            normals: vec![],
+            triangles: t.clone(),
+        };
+        assert_eq!(
+            mesh.geometric_normal(0),
+            Vec3::Z,
+            "floor faces up, into the room"
+        );
+        let rc = RayCaster::new(&p, &t);
+        assert_eq!(rc.triangle_count(), 12);
+        let h = rc
+            .closest_hit(Vec3::new(1.0, 1.0, 1.0), Vec3::Z, f32::INFINITY)
+            .unwrap();
+        assert!((h.t - 1.5).abs() < 1e-5);
+        assert!((h.point - Vec3::new(1.0, 1.0, 2.5)).length() < 1e-5);
+        assert!(
+            (h.geometric_normal - -Vec3::Z).length() < 1e-6,
+            "ceiling faces in"
+        );
+        assert!(h.triangle == 2 || h.triangle == 3);
+        let s: f32 = h.barycentric.iter().sum();
+        assert!((s - 1.0).abs() < 1e-5 && h.barycentric.iter().all(|w| *w >= 0.0));
+        // t_max shorter than the wall: miss.
+        assert!(
+            rc.closest_hit(Vec3::new(1.0, 1.0, 1.0), Vec3::Z, 1.0)
+                .is_none()
+        );
+        assert!(rc.occluded(Vec3::new(1.0, 1.0, 1.0), Vec3::X, 10.0));
+        assert!(!rc.occluded(Vec3::new(1.0, 1.0, 1.0), Vec3::X, 2.9));
+        assert!(rc.closest_hit(Vec3::ONE, Vec3::ZERO, 1.0).is_none());
+        assert!(rc.closest_hit(Vec3::NAN, Vec3::X, 1.0).is_none());
+        assert!(!rc.occluded(Vec3::ONE, Vec3::X, f32::NAN));
+    }
+
+    #[test]
+    fn ray_caster_is_send_and_sync() {
+        fn check<T: Send + Sync>() {}
+        check::<RayCaster>();
+        check::<Hit>();
+    }
+
+    #[test]
+    fn empty_and_degenerate_meshes_never_hit() {
+        let rc = RayCaster::new(&[], &[]);
+        assert!(rc.closest_hit(Vec3::ZERO, Vec3::X, 1e9).is_none());
+        assert!(!rc.occluded(Vec3::ZERO, Vec3::X, 1e9));
+        let p = [Vec3::ZERO, Vec3::X, Vec3::X * 2.0, Vec3::Y];
+        let rc = RayCaster::new(&p, &[[0, 1, 2], [0, 0, 3], [0, 1, 9]]);
+        assert_eq!(rc.triangle_count(), 3);
+        assert!(
+            rc.closest_hit(Vec3::new(0.5, 0.0, 1.0), -Vec3::Z, 10.0)
+                .is_none()
+        );
+        // A single valid triangle among degenerate ones is still hit, with its input index.
+        let rc = RayCaster::new(&p, &[[0, 0, 3], [0, 1, 3]]);
+        let h = rc
+            .closest_hit(Vec3::new(0.25, 0.25, 1.0), -Vec3::Z, 10.0)
+            .unwrap();
+        assert_eq!(h.triangle, 1);
+        assert!((h.t - 1.0).abs() < 1e-6);
+        // Barycentric weights of a, b, c: point = 0.5·a + 0.25·b + 0.25·c.
+        assert!((h.barycentric[0] - 0.5).abs() < 1e-6 && (h.barycentric[1] - 0.25).abs() < 1e-6);
+        assert_eq!(h.geometric_normal, Vec3::Z);
+    }
+
+    /// Rays through a shared edge and a shared vertex of a fan must not slip through.
+    #[test]
+    fn watertight_shared_edges_and_vertices() {
+        // A fan of 8 triangles around the origin in the z = 0 plane.
+        let mut p = vec![Vec3::ZERO];
+        for k in 0..8 {
+            let a = k as f32 * std::f32::consts::TAU / 8.0;
+            p.push(Vec3::new(a.cos(), a.sin(), 0.0));
+        }
+        let t: Vec<[u32; 3]> = (0..8).map(|k| [0, 1 + k, 1 + (k + 1) % 8]).collect();
+        let rc = RayCaster::new(&p, &t);
+        // Through the shared centre vertex, from many slanted directions.
+        for k in 0..64 {
+            let a = k as f32 * 0.1;
+            let o = Vec3::new(a.cos(), a.sin(), 1.0) * 0.37;
+            let d = -o;
+            assert!(rc.closest_hit(o, d, 10.0).is_some(), "vertex ray {k}");
+        }
+        // Through points on each shared edge.
+        for k in 0..8 {
+            for s in [0.1f32, 0.333, 0.5, 0.9] {
+                let e = p[1 + k] * s;
+                let o = e + Vec3::new(0.013, -0.027, 1.0);
+                assert!(rc.closest_hit(o, e - o, 10.0).is_some(), "edge {k} at {s}");
+            }
+        }
+    }
+
+    #[test]
+    fn grazing_rays_and_offsets() {
+        let (p, t) = box_room(Vec3::ZERO, Vec3::splat(2.0));
+        let rc = RayCaster::new(&p, &t);
+        // A ray skimming the floor from an offset origin hits the far wall, not the floor.
+        let floor = Vec3::new(0.5, 1.0, 0.0);
+        let o = rc.offset_ray_origin(floor, Vec3::Z);
+        assert!(o.z > 0.0);
+        let h = rc.closest_hit(o, Vec3::X, 10.0).unwrap();
+        assert!((h.point.x - 2.0).abs() < 1e-4, "{h:?}");
+        // Nearly grazing: 1e-4 rad downwards from 1 mm up hits the floor at ~10 m: beyond
+        // the wall at x = 2, so the wall is hit.
+        let d = Vec3::new(1.0, 0.0, -1e-4);
+        let h = rc.closest_hit(Vec3::new(0.5, 1.0, 1e-3), d, 10.0).unwrap();
+        assert!((h.point.x - 2.0).abs() < 1e-3);
+        // Leaving the floor upwards does not hit the floor itself.
+        let h = rc.closest_hit(o, Vec3::new(0.3, 0.1, 1.0), 10.0).unwrap();
+        assert!(h.point.z > 1.0);
+        assert_eq!(rc.offset_ray_origin(floor, Vec3::ZERO), floor);
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(256))]
+        /// A closed box is watertight: every ray from inside hits it, at a finite point on
+        /// the box, including rays aimed exactly at edges and corners.
+        #[test]
+        fn prop_closed_box_never_leaks(
+            o in (0.01f32..0.99, 0.01f32..0.99, 0.01f32..0.99),
+            target in (0usize..8, 0.0f32..1.0, 0usize..3),
+            far in proptest::bool::ANY,
+        ) {
+            let base = if far { Vec3::new(1.0e4, -2.0e4, 5.0e3) } else { Vec3::ZERO };
+            let size = Vec3::new(3.0, 2.0, 2.5);
+            let (p, t) = box_room(base, size);
+            let rc = RayCaster::new(&p, &t);
+            let origin = base + size * Vec3::new(o.0, o.1, o.2);
+            // Aim at a corner, or at a point along an edge from that corner.
+            let corner = p[target.0];
+            let mut aim = corner;
+            aim[target.2] = base[target.2] + size[target.2] * target.1;
+            let h = rc.closest_hit(origin, aim - origin, f32::INFINITY);
+            proptest::prop_assert!(h.is_some(), "leak towards {}", aim);
+            let h = h.unwrap();
+            proptest::prop_assert!(h.point.is_finite() && h.t > 0.0);
+            let tol = if far { 2e-2 } else { 1e-4 };
+            proptest::prop_assert!((h.point - aim).length() < tol * (1.0 + (aim - origin).length()), "{} vs {}", h.point, aim);
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+        /// The BVH search finds exactly what testing every triangle finds, on random triangle
+        /// soups (some degenerate), and any-hit agrees with closest-hit.
+        #[test]
+        fn prop_bvh_matches_brute_force(
+            verts in proptest::collection::vec((-5.0f32..5.0, -5.0f32..5.0, -5.0f32..5.0), 3..60),
+            tris in proptest::collection::vec((0u32..60, 0u32..60, 0u32..60), 1..80),
+            rays in proptest::collection::vec(((-6.0f32..6.0, -6.0f32..6.0, -6.0f32..6.0), (-1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0)), 16),
+        ) {
+            let p: Vec<Vec3> = verts.iter().map(|v| Vec3::new(v.0, v.1, v.2)).collect();
+            let t: Vec<[u32; 3]> = tris.iter().map(|t| [t.0 % p.len() as u32, t.1 % p.len() as u32, t.2 % p.len() as u32]).collect();
+            let rc = RayCaster::new(&p, &t);
+            for (o, d) in rays {
+                let (o, d) = (Vec3::new(o.0, o.1, o.2), Vec3::new(d.0, d.1, d.2));
+                let a = rc.closest_hit(o, d, 20.0);
+                let b = rc.closest_hit_brute_force(o, d, 20.0);
+                proptest::prop_assert_eq!(a.is_some(), b.is_some());
+                if let (Some(a), Some(b)) = (a, b) {
+                    proptest::prop_assert_eq!(a.t, b.t);
+                    proptest::prop_assert!(a.point.is_finite() && a.barycentric.iter().all(|w| w.is_finite()));
+                    proptest::prop_assert!(rc.occluded(o, d, a.t * 1.001 + 1e-6));
+                    proptest::prop_assert!(!rc.occluded(o, d, a.t * 0.999));
+                }
+            }
+        }
+    }
+
+    /// A room 10 km from the origin: offsets still clear the surface and walls still block.
+    #[test]
+    fn huge_coordinate_offsets() {
+        let o = Vec3::new(1.0e4, -1.0e4, 1.0e4);
+        let (p, t) = box_room(o, Vec3::new(4.0, 3.0, 2.5));
+        let rc = RayCaster::new(&p, &t);
+        let floor = o + Vec3::new(1.3, 1.7, 0.0);
+        let start = rc.offset_ray_origin(floor, Vec3::Z);
+        assert!(start.z > floor.z, "offset survives f32 rounding");
+        for k in 0..32 {
+            let a = k as f32 * 0.19;
+            let d = Vec3::new(a.cos(), a.sin(), 0.05);
+            let h = rc.closest_hit(start, d, 100.0).unwrap();
+            // Never the floor (normal +Z) we start on.
+            assert!(h.geometric_normal.z <= 0.5, "self-hit at {k}: {h:?}");
+        }
+        // Straight up hits the ceiling 2.5 m above.
+        let h = rc.closest_hit(start, Vec3::Z, 100.0).unwrap();
+        assert!((h.point.z - (o.z + 2.5)).abs() < 5e-3);
+        // Two floor points see each other; a point outside does not see in.
+        let q = o + Vec3::new(3.1, 2.2, 0.0);
+        assert!(!rc.segment_occluded(floor, q));
+        assert!(rc.segment_occluded(floor + Vec3::Z, o + Vec3::new(-1.0, 1.0, 1.0)));
+    }
+}
