@@ -6,7 +6,7 @@ use thiserror::Error;
 ///
 /// One enum for the whole crate so callers match on one type; `#[non_exhaustive]` so new
 /// failure modes can be added without a breaking change.
-#[derive(Debug, Clone, PartialEq, Error)]
+#[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum ModelError {
     /// A mesh's triangle refers to a vertex index that does not exist.
@@ -73,4 +73,7 @@ pub enum ModelError {
     /// Spade rejected a point during triangulation.
     #[error("triangulation failed: {0}")]
     Triangulation(String),
+    /// Storing or loading through the container failed.
+    #[error(transparent)]
+    Container(#[from] sslf_container::ContainerError),
 }

@@ -174,40 +174,11 @@ impl<'a> KdTreeView<'a> {
     }
 
     /// Full check of conventions.md §6: `index` is a permutation of `0..n` and every node's
-    /// subranges respect its split (O(n log n)).
+    /// subranges respect its split (O(n log n)). The rules are the container's; this calls its
+    /// checker so that they are written once.
     pub fn validate_layout(&self) -> Result<(), ModelError> {
-        let n = self.index.len();
-        let mut seen = vec![false; n];
-        for (s, &i) in self.index.iter().enumerate() {
-            if i as usize >= n || seen[i as usize] {
-                return Err(ModelError::InvalidKdTree(format!(
-                    "index is not a permutation (slot {s} holds {i})"
-                )));
-            }
-            seen[i as usize] = true;
-        }
-        let mut stack = vec![(0usize, n)];
-        while let Some((lo, hi)) = stack.pop() {
-            if lo >= hi {
-                continue;
-            }
-            let m = lo + (hi - lo) / 2;
-            let ax = self.axis[m] as usize;
-            let v = self.pos[m][ax];
-            if let Some(s) = (lo..m).find(|&s| self.pos[s][ax] > v) {
-                return Err(ModelError::InvalidKdTree(format!(
-                    "slot {s} is above node {m}'s split"
-                )));
-            }
-            if let Some(s) = (m + 1..hi).find(|&s| self.pos[s][ax] < v) {
-                return Err(ModelError::InvalidKdTree(format!(
-                    "slot {s} is below node {m}'s split"
-                )));
-            }
-            stack.push((lo, m));
-            stack.push((m + 1, hi));
-        }
-        Ok(())
+        sslf_container::schema::kdtree::check_layout(self.index, self.pos, self.axis)
+            .map_err(|e| ModelError::InvalidKdTree(e.to_string()))
     }
 
     /// The `k` nearest probes with distance strictly below `max_distance`, nearest first

@@ -8,7 +8,9 @@
 //! - [`pose`]: stage positions (Eq. 2), pose composition (Eq. 3), Bundler `bundle.out`;
 //! - [`table`]: angular radiance tables (Sec. 3.1.3; conventions.md §5);
 //! - [`kdtree`] and [`idw`]: the probe index (conventions.md §6) and indirect light (Eq. 6);
-//! - [`lights`]: light-source extraction (Sec. 3.1.1), Otsu on log luminance.
+//! - [`lights`]: light-source extraction (Sec. 3.1.1), Otsu on log luminance;
+//! - [`store`]: the light field stored in and loaded from a `.sslf` container, through the
+//!   container crate (this crate never touches file bytes itself).
 //!
 //! Geometry follows `format-spec/conventions.md` (normative).
 
@@ -21,6 +23,7 @@ pub mod mesh;
 pub mod pose;
 pub mod projection;
 pub mod raycast;
+pub mod store;
 pub mod table;
 
 pub use error::ModelError;
@@ -32,4 +35,5 @@ pub use mesh::Mesh;
 pub use pose::{Pose, stage_positions};
 pub use projection::{Projection, from_spherical, sample_bilinear, sample_world, spherical_angles};
 pub use raycast::{Hit, RayCaster};
+pub use store::{LightField, LightFieldWriter, ProbeInfo, ProbeStream};
 pub use table::{RadianceTable, TableData, interpolate_over_triangle, vertex_samples};

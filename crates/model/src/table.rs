@@ -71,19 +71,18 @@ impl AxisFrame {
 
     /// Disk coordinates `(θ/π)(cos φ, sin φ)` of a unit direction (§5 step 2).
     ///
-    /// `θ = acos(clamp(ω·a, −1, 1))` as the spec writes it (note: `acos` near 1 resolves θ only
-    /// to ~3e-4 rad in `f32`), `φ = atan2(ω·bt, ω·t)`. Non-unit input is normalized; a zero or
-    /// non-finite direction maps to the centre (documented fallback).
+    /// `θ = atan2(|(ω·t, ω·bt)|, ω·a)` (accurate near the axis, where `acos` of a dot product
+    /// resolves only ~3e-4 rad in `f32`), `φ = atan2(ω·bt, ω·t)`. Non-unit input is normalized;
+    /// a zero or non-finite direction maps to the centre (documented fallback).
     pub fn to_disk(&self, w: Vec3) -> Vec2 {
         let Some(w) = w.try_normalize() else {
             return Vec2::ZERO;
         };
-        let theta = w.dot(self.axis).clamp(-1.0, 1.0).acos();
-        let r = theta / std::f32::consts::PI;
-        // (cos φ, sin φ) of φ = atan2(ω·bt, ω·t), without the atan2 and sin_cos round trip
-        // (equal up to rounding); φ = atan2(0, 0) = 0 on the axis and at −a.
         let (x, y) = (w.dot(self.t), w.dot(self.bt));
         let h = x.hypot(y);
+        let r = h.atan2(w.dot(self.axis)) / std::f32::consts::PI;
+        // (cos φ, sin φ) of φ = atan2(ω·bt, ω·t), without the atan2 and sin_cos round trip
+        // (equal up to rounding); φ = atan2(0, 0) = 0 on the axis and at −a.
         if h == 0.0 {
             return Vec2::new(r, 0.0);
         }
@@ -845,7 +844,8 @@ mod tests {
             assert!((f.t.length() - 1.0).abs() < 1e-5 && (f.bt.length() - 1.0).abs() < 1e-5);
             assert!(f.t.dot(f.bt).abs() < 1e-5 && f.t.dot(f.axis).abs() < 1e-5);
             assert!((f.t.cross(f.bt) - f.axis).length() < 1e-5, "right-handed");
-            assert_eq!(f.to_disk(f.axis), Vec2::ZERO);
+            // The axis maps to the centre up to the frame's own rounding (|a·t| ~ 1e-8).
+            assert!(f.to_disk(f.axis).length() < 1e-7, "{:?}", f.to_disk(f.axis));
             let w = (f.axis + 0.7 * f.t - 0.2 * f.bt).normalize();
             assert!((f.from_disk(f.to_disk(w)) - w).length() < 1e-4);
         }
