@@ -118,6 +118,26 @@ pub fn crc32(data: &[u8]) -> u32 {
     crc32fast::hash(data)
 }
 
+/// Checks that the CRC-32 of `data` is `stored`, naming the checksummed structure and its
+/// absolute offset on mismatch.
+pub(crate) fn check_crc(
+    data: &[u8],
+    stored: u32,
+    where_: impl Into<String>,
+    offset: u64,
+) -> Result<()> {
+    let computed = crc32(data);
+    if computed != stored {
+        return Err(ContainerError::Checksum {
+            where_: where_.into(),
+            offset,
+            stored,
+            computed,
+        });
+    }
+    Ok(())
+}
+
 /// Checked `a + b` for file offsets, with an error naming the structure.
 pub(crate) fn add(a: u64, b: u64, what: &str, at: u64) -> Result<u64> {
     a.checked_add(b)

@@ -45,15 +45,7 @@ pub(crate) fn decode_index(
     let index_start = section.stored_len - index_len;
     let index_abs = section.offset + index_start;
     let index = &stored[index_start as usize..];
-    let computed = crate::bytes::crc32(index);
-    if computed != section.index_crc {
-        return Err(ContainerError::Checksum {
-            where_: w,
-            offset: index_abs,
-            stored: section.index_crc,
-            computed,
-        });
-    }
+    crate::bytes::check_crc(index, section.index_crc, &w, index_abs)?;
     let mut c = Cursor::new(index, index_abs, "chunk index");
     let mut chunks = Vec::with_capacity(section.chunk_count as usize);
     let mut next_row = 0u64;

@@ -1,6 +1,6 @@
 //! The fixed-size header at the start of the file and the footer at its end (spec §2, §3).
 
-use crate::bytes::{Cursor, Encoder, crc32};
+use crate::bytes::{Cursor, Encoder, check_crc, crc32};
 use crate::error::{ContainerError, Result};
 
 /// The first nine bytes of every `.sslf` file: `\x89 S S L F \r \n \x1a \n`.
@@ -160,15 +160,7 @@ impl Footer {
             ));
         }
         let stored = u32::from_le_bytes(bytes[56..60].try_into().expect("4 bytes"));
-        let computed = crc32(&bytes[..56]);
-        if stored != computed {
-            return Err(ContainerError::Checksum {
-                where_: W.into(),
-                offset: at,
-                stored,
-                computed,
-            });
-        }
+        check_crc(&bytes[..56], stored, W, at)?;
         let mut c = Cursor::new(bytes, at, W);
         let table_offset = c.u64()?;
         let table_len_at = c.offset();

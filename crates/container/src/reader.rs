@@ -8,7 +8,7 @@ use std::sync::{Arc, Mutex, OnceLock};
 
 use bytemuck::Pod;
 
-use crate::bytes::crc32;
+use crate::bytes::check_crc;
 use crate::cache::ChunkCache;
 use crate::chunk::{ChunkEntry, decode_index};
 use crate::codec;
@@ -127,15 +127,12 @@ impl Container {
         }
         let table_end = file.len() as u64 - FOOTER_LEN;
         let table = &file[footer.table_offset as usize..table_end as usize];
-        let computed = crc32(table);
-        if computed != footer.table_crc {
-            return Err(ContainerError::Checksum {
-                where_: "section table".into(),
-                offset: footer.table_offset,
-                stored: footer.table_crc,
-                computed,
-            });
-        }
+        check_crc(
+            table,
+            footer.table_crc,
+            "section table",
+            footer.table_offset,
+        )?;
         let entries = decode_table(table, footer.table_offset, footer.section_count)?;
         let state = entries.iter().map(|_| SectionState::default()).collect();
         Ok(Container {
@@ -213,15 +210,7 @@ impl Container {
             return Ok(());
         }
         let e = &self.entries[i];
-        let computed = crc32(self.stored(i));
-        if computed != e.crc {
-            return Err(ContainerError::Checksum {
-                where_: e.kind.name(),
-                offset: e.offset,
-                stored: e.crc,
-                computed,
-            });
-        }
+        check_crc(self.stored(i), e.crc, e.kind.name(), e.offset)?;
         self.state[i].verified.store(true, Ordering::Release);
         Ok(())
     }
@@ -288,15 +277,7 @@ impl Container {
                 let bytes = &self.stored(i)[start..start + ch.stored_len as usize];
                 let abs = e.offset + ch.offset;
                 let w = format!("chunk {c} of {}", e.kind.name());
-                let computed = crc32(bytes);
-                if computed != ch.crc {
-                    return Err(ContainerError::Checksum {
-                        where_: w,
-                        offset: abs,
-                        stored: ch.crc,
-                        computed,
-                    });
-                }
+                check_crc(bytes, ch.crc, &w, abs)?;
                 // The size was checked against max_chunk_bytes when the index was decoded.
                 Ok((bytes, (u64::from(ch.rows) * e.row_bytes()) as usize, w, abs))
             }
