@@ -85,11 +85,12 @@ fn main() {
         cells: 64,
         tables: 2000,
     };
+    // About 1 MiB: one 512 × 256 probe and a few tables.
     let small = Spec {
         probes: 1,
-        width: 256,
+        width: 512,
         cells: 16,
-        tables: 50,
+        tables: 200,
     };
     let big_path = dir.path().join("big.sslf");
     let small_path = dir.path().join("small.sslf");
