@@ -1,0 +1,300 @@
+//! The capture sidecar (`format-spec/sidecar.md`): one JSON file per output set describing
+//! every image of the set — where it was taken, how, and how noisy the simulator thinks it
+//! is — so a comparison can tell reconstruction error from Monte Carlo noise.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::{IoError, Result};
+
+/// The `format` value of a sidecar.
+pub const SIDECAR_FORMAT: &str = "sslf-capture-sidecar";
+/// The sidecar version this crate writes.
+pub const SIDECAR_VERSION: u32 = 1;
+/// File name of the sidecar inside each output folder.
+pub const SIDECAR_FILE: &str = "sidecar.json";
+
+/// What an output set holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OutputKind {
+    /// HDR probe panoramas of the stage groups (converter input).
+    Probes,
+    /// HDR probe panoramas at held-out positions (scoring only; never converter input).
+    HeldOutProbes,
+    /// 8-bit exposure brackets of some stage probes.
+    Brackets,
+    /// A Levoy–Hanrahan light slab.
+    LightSlab,
+    /// An ILF plane of probes.
+    IlfPlane,
+    /// Ground truth of a virtual object: direct, indirect and both.
+    ObjectView,
+}
+
+/// Which light transport the simulator computed, and why.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct EffectsRecord {
+    /// Emission seen directly (area lights, the sun disc, the environment).
+    pub emission: bool,
+    /// Direct light from area lights, with shadow rays.
+    pub area_lights: bool,
+    /// Direct light from the sun, with shadow rays.
+    pub sun: bool,
+    /// Environment lookups on rays leaving the scene.
+    pub environment: bool,
+    /// Largest number of diffuse reflections along a path (1 = direct lighting only).
+    pub bounces: u32,
+    /// One line per decision, in words.
+    pub reasons: Vec<String>,
+}
+
+/// One image of an output set.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ImageRecord {
+    /// File name, relative to the sidecar's folder.
+    pub file: String,
+    /// Centre of projection in world coordinates (scene units).
+    pub position: [f32; 3],
+    /// World-from-camera rotation, row-major 3 × 3 (probe frame of conventions.md §2; for
+    /// perspective and slab cameras, columns are right, up and backward (−view)).
+    pub rotation: [f32; 9],
+    /// Stage group name (probes and brackets).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub group: Option<String>,
+    /// Index within the group, the held-out set or the slab/plane grid (row-major `v·n_u + u`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub index: Option<u32>,
+    /// Grid cell `[u, v]` (slabs and ILF planes).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grid: Option<[u32; 2]>,
+    /// Exposure time in seconds (brackets).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exposure_time: Option<f32>,
+    /// The HDR image a bracket was made from, relative to the sidecar's folder.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source: Option<String>,
+    /// `"direct"`, `"indirect"` or `"both"` (object views).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub component: Option<String>,
+    /// The simulator's noise estimate: RMS over valid pixels and channels of the standard
+    /// error of the pixel mean (radiance units; 0 for brackets).
+    pub noise_rms: f32,
+    /// Mean radiance over valid pixels, per channel.
+    pub mean: [f32; 3],
+}
+
+/// Camera-response parameters of brackets: `z = round(255 · min(1, gain·t·L)^(1/gamma))`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ResponseRecord {
+    /// Gamma of the response.
+    pub gamma: f32,
+    /// Gain (exposure scale) of the response.
+    pub gain: f32,
+}
+
+/// Geometry of a light slab (as in the scene file's `SlabSpec`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SlabRecord {
+    /// Corner of the uv rectangle.
+    pub uv_origin: [f32; 3],
+    /// uv edge along u.
+    pub uv_u: [f32; 3],
+    /// uv edge along v.
+    pub uv_v: [f32; 3],
+    /// Cameras along u and v.
+    pub n: [u32; 2],
+    /// Corner of the st rectangle.
+    pub st_origin: [f32; 3],
+    /// st edge along s (image columns).
+    pub st_s: [f32; 3],
+    /// st edge along t (image rows, bottom to top).
+    pub st_t: [f32; 3],
+}
+
+/// A perspective camera (object views).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CameraRecord {
+    /// Vertical field of view in degrees.
+    pub vfov_deg: f32,
+    /// Point the camera looks at.
+    pub look_at: [f32; 3],
+}
+
+/// The virtual object of an object view.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ObjectRecord {
+    /// Mesh path as given in the scene file.
+    pub path: String,
+    /// World-space axis-aligned bounds after placement: `[min, max]`.
+    pub bounds: [[f32; 3]; 2],
+    /// Diffuse albedo.
+    pub albedo: [f32; 3],
+    /// Triangles.
+    pub triangles: u32,
+}
+
+/// A sidecar: everything about one output set.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Sidecar {
+    /// Always `"sslf-capture-sidecar"`.
+    pub format: String,
+    /// Always 1.
+    pub version: u32,
+    /// What the set holds.
+    pub kind: OutputKind,
+    /// Name of the set (group set, slab, plane or view name).
+    pub name: String,
+    /// The scene file the set was rendered from, as given to the simulator.
+    pub scene: String,
+    /// Length unit of positions.
+    pub units: String,
+    /// Seed of the random streams.
+    pub seed: u64,
+    /// Samples per pixel.
+    pub spp: u32,
+    /// The light transport simulated.
+    pub effects: EffectsRecord,
+    /// Image projection: `"lat-long"`, `"angular-map"`, `"perspective"` or `"light-slab"`.
+    pub projection: String,
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// Missing-cone half-angle around probe −Z in radians (0 = none).
+    pub missing_cone: f32,
+    /// The images.
+    pub images: Vec<ImageRecord>,
+    /// Camera response (brackets).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub response: Option<ResponseRecord>,
+    /// Slab geometry (light slabs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub slab: Option<SlabRecord>,
+    /// Camera (object views).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub camera: Option<CameraRecord>,
+    /// The virtual object (object views).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub object: Option<ObjectRecord>,
+}
+
+impl Sidecar {
+    /// Writes the sidecar as pretty JSON, atomically.
+    pub fn write(&self, path: &Path) -> Result<()> {
+        crate::write_json_atomic(path, self)
+    }
+
+    /// Reads a sidecar, checking its format and version.
+    pub fn read(path: &Path) -> Result<Sidecar> {
+        let s: Sidecar = crate::atomic::read_json(path)?;
+        if s.format != SIDECAR_FORMAT || s.version != SIDECAR_VERSION {
+            return Err(IoError::invalid(
+                path,
+                format!("not an {SIDECAR_FORMAT} version {SIDECAR_VERSION} file"),
+            ));
+        }
+        Ok(s)
+    }
+}
+
+impl ImageRecord {
+    /// The image's pose: `position` and the world-from-camera `rotation` (stored row-major).
+    pub fn pose(&self) -> sslf_model::Pose {
+        let r = self.rotation;
+        sslf_model::Pose {
+            position: glam::Vec3::from_array(self.position),
+            rotation: glam::Mat3::from_cols_array(&r).transpose(),
+        }
+    }
+}
+
+/// Reads the sidecar of an output folder and every HDR image it lists (EXR or Radiance
+/// `.hdr`), in sidecar order: what a converter needs to load a probe set. Sets of 8-bit
+/// images (brackets) are an error: read those with [`crate::ldr::read_ppm`].
+pub fn read_image_set(dir: &Path) -> Result<(Sidecar, Vec<sslf_model::HdrImage>)> {
+    let sc = Sidecar::read(&dir.join(SIDECAR_FILE))?;
+    if sc.kind == OutputKind::Brackets {
+        return Err(IoError::invalid(
+            dir,
+            "a bracket set holds 8-bit images, not HDR",
+        ));
+    }
+    let mut images = Vec::with_capacity(sc.images.len());
+    for rec in &sc.images {
+        let path = dir.join(&rec.file);
+        let img = crate::hdr::read_hdr_image(&path)?;
+        if img.width != sc.width || img.height != sc.height {
+            return Err(IoError::invalid(
+                &path,
+                format!(
+                    "{}x{} image in a {}x{} set",
+                    img.width, img.height, sc.width, sc.height
+                ),
+            ));
+        }
+        images.push(img);
+    }
+    Ok((sc, images))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sidecar_roundtrips_and_checks_its_format() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join(SIDECAR_FILE);
+        let mut s = Sidecar {
+            format: SIDECAR_FORMAT.into(),
+            version: SIDECAR_VERSION,
+            kind: OutputKind::HeldOutProbes,
+            name: "held-out".into(),
+            scene: "scene.json".into(),
+            units: "m".into(),
+            seed: 7,
+            spp: 16,
+            effects: EffectsRecord::default(),
+            projection: "lat-long".into(),
+            width: 64,
+            height: 32,
+            missing_cone: 0.35,
+            images: vec![ImageRecord {
+                file: "held_00.exr".into(),
+                position: [1.0, 2.0, 3.0],
+                rotation: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+                noise_rms: 0.01,
+                ..Default::default()
+            }],
+            response: None,
+            slab: None,
+            camera: None,
+            object: None,
+        };
+        s.write(&p).unwrap();
+        let img = sslf_model::HdrImage::new(64, 32);
+        crate::hdr::write_exr_image(&dir.path().join("held_00.exr"), &img).unwrap();
+        let (back, images) = read_image_set(dir.path()).unwrap();
+        assert_eq!(back, s);
+        assert_eq!(images, vec![img]);
+        assert_eq!(s.images[0].pose().rotation, glam::Mat3::IDENTITY);
+        // Row-major Rz(90°) = [[0, −1, 0], [1, 0, 0], [0, 0, 1]] turns probe +X to world +Y.
+        let turned = ImageRecord {
+            rotation: [0.0, -1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+            ..Default::default()
+        };
+        assert_eq!(turned.pose().dir_to_world(glam::Vec3::X), glam::Vec3::Y);
+        let text = std::fs::read_to_string(&p).unwrap();
+        assert!(text.contains("\"kind\": \"held-out-probes\""));
+        assert!(
+            !text.contains("exposure_time"),
+            "absent options are left out"
+        );
+        assert_eq!(Sidecar::read(&p).unwrap(), s);
+        s.format = "other".into();
+        s.write(&p).unwrap();
+        assert!(Sidecar::read(&p).is_err());
+    }
+}

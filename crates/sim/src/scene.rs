@@ -1,0 +1,478 @@
+//! The scene as the simulator sees it: triangles with materials, a BVH, the emitters with a
+//! power CDF, the sun, the environment map, and the topology facts the planner needs.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use glam::{Mat3, Vec3};
+use sslf_io::scene::{Environment, Material, SceneFile, SceneGeometry, Sun};
+use sslf_model::projection::{Projection, sample_bilinear};
+use sslf_model::{HdrImage, Mesh, RayCaster};
+
+use crate::SimError;
+
+/// The sun as sampled: a uniform disc of angular radius `radius` around `dir`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SunLight {
+    /// Unit world direction towards the sun's centre.
+    pub dir: Vec3,
+    /// Radiance of the disc.
+    pub radiance: Vec3,
+    /// Angular radius (radians).
+    pub radius: f32,
+    /// `1 − cos(radius)`, computed as `2 sin²(radius/2)` (no cancellation).
+    pub one_minus_cos: f32,
+}
+
+impl SunLight {
+    /// From the scene file's description (a zero direction falls back to +Z; the scene
+    /// file's validation rejects it).
+    pub fn new(sun: &Sun) -> Self {
+        let half = (0.5 * sun.angular_radius).sin();
+        Self {
+            dir: Vec3::from_array(sun.direction).normalize_or(Vec3::Z),
+            radiance: Vec3::from_array(sun.radiance),
+            radius: sun.angular_radius,
+            one_minus_cos: 2.0 * half * half,
+        }
+    }
+
+    /// Solid angle of the disc, `2π (1 − cos r)`.
+    pub fn solid_angle(&self) -> f32 {
+        std::f32::consts::TAU * self.one_minus_cos
+    }
+
+    /// Whether the unit direction `d` points into the disc.
+    pub fn contains(&self, d: Vec3) -> bool {
+        let c = d.dot(self.dir);
+        c > 0.0
+            && (1.0 - c) <= self.one_minus_cos
+            && d.cross(self.dir).length_squared() <= {
+                let s = self.radius.sin();
+                s * s
+            }
+    }
+}
+
+/// A distant environment: a map, pre-scaled and clamped, and its orientation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EnvLight {
+    /// The map (a probe-frame image, +Z up), values already `scale`d, clamped and ≥ 0.
+    pub image: HdrImage,
+    /// Its projection (unknown names fall back to lat-long; the scene file rejects them).
+    pub projection: Projection,
+    /// Map-from-world rotation (the inverse of the map's placement about +Z).
+    pub map_from_world: Mat3,
+    /// Largest value in the map after scaling and clamping (a bound for the planner).
+    pub max_radiance: f32,
+}
+
+impl EnvLight {
+    /// Prepares a map: negatives (lossy codecs) → 0, × scale, then clamp.
+    pub fn new(mut image: HdrImage, env: &Environment) -> Self {
+        let clamp = env.clamp.unwrap_or(f32::INFINITY);
+        let mut max = 0.0f32;
+        for p in &mut image.pixels {
+            for c in p.iter_mut() {
+                let v = if c.is_finite() {
+                    c.max(0.0) * env.scale
+                } else {
+                    0.0
+                };
+                *c = v.min(clamp);
+                max = max.max(*c);
+            }
+        }
+        Self {
+            image,
+            projection: Projection::from_name(&env.projection).unwrap_or(Projection::LatLong),
+            map_from_world: Mat3::from_rotation_z(-env.rotate_z_deg.to_radians()),
+            max_radiance: max,
+        }
+    }
+
+    /// Radiance arriving from world direction `d` (bilinear).
+    pub fn radiance(&self, d: Vec3) -> Vec3 {
+        sample_bilinear(&self.image, self.projection, self.map_from_world * d)
+            .map_or(Vec3::ZERO, Vec3::from_array)
+    }
+}
+
+/// Emitting triangles with a CDF proportional to emitted power (luminance × area).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Emitters {
+    /// Triangle indices.
+    pub triangles: Vec<u32>,
+    /// Cumulative power fractions, last = 1.
+    pub cdf: Vec<f32>,
+    /// Probability of picking each triangle.
+    pub pick: Vec<f32>,
+    /// Total power `Σ π · lum(Le) · area` (W, luminance-weighted).
+    pub total_power: f32,
+    /// Largest emitted radiance over emitters and channels.
+    pub max_radiance: f32,
+}
+
+/// Everything the renderer needs about a scene.
+#[derive(Debug)]
+pub struct Scene {
+    /// Triangles (vertex normals computed).
+    pub mesh: Mesh,
+    /// Materials.
+    pub materials: Vec<Material>,
+    /// Names of `materials`.
+    pub material_names: Vec<String>,
+    /// Material of each triangle.
+    pub triangle_materials: Vec<u32>,
+    /// The BVH.
+    pub caster: RayCaster,
+    /// The sun, if the scene has one.
+    pub sun: Option<SunLight>,
+    /// The environment, if the scene has one.
+    pub environment: Option<EnvLight>,
+    /// Emitting triangles.
+    pub emitters: Emitters,
+    /// Edges used by an odd number of triangles (after welding equal positions): openings.
+    /// Zero means the mesh is closed (watertight).
+    pub boundary_edges: usize,
+    /// Connected components and which are closed.
+    pub topology: Topology,
+    /// Whether every vertex lies on or behind every triangle's plane (a convex body seen from
+    /// outside, or a single plane): then no surface sees another, and light reflected once
+    /// leaves the scene.
+    pub convex: bool,
+    /// Length unit of positions.
+    pub units: String,
+}
+
+/// `1/π`.
+pub const INV_PI: f32 = std::f32::consts::FRAC_1_PI;
+
+fn luminance(v: Vec3) -> f32 {
+    sslf_model::image::luminance(v.to_array())
+}
+
+impl Scene {
+    /// Loads a scene file: geometry, materials, sun and environment map (paths relative to
+    /// the file).
+    pub fn load(path: &Path) -> Result<(Scene, SceneFile), SimError> {
+        let file = sslf_io::scene::load_scene_file(path)?;
+        let geo = file.load_geometry(path)?;
+        let env = match &file.environment {
+            Some(e) => {
+                let img = sslf_io::hdr::read_hdr_image(&SceneFile::resolve(path, &e.path))?;
+                Some(EnvLight::new(img, e))
+            }
+            None => None,
+        };
+        let scene = Scene::new(geo, file.sun.as_ref().map(SunLight::new), env, &file.units)?;
+        Ok((scene, file))
+    }
+
+    /// Builds a scene from loaded geometry and lights.
+    pub fn new(
+        geo: SceneGeometry,
+        sun: Option<SunLight>,
+        environment: Option<EnvLight>,
+        units: &str,
+    ) -> Result<Scene, SimError> {
+        if geo.triangle_materials.len() != geo.mesh.triangles.len()
+            || geo
+                .triangle_materials
+                .iter()
+                .any(|&m| m as usize >= geo.materials.len())
+        {
+            return Err(SimError::Invalid("triangle materials do not match".into()));
+        }
+        if geo.mesh.triangles.is_empty() {
+            return Err(SimError::Invalid("the scene has no triangles".into()));
+        }
+        let mesh = geo.mesh.to_model_mesh();
+        mesh.validate()?;
+        let caster = RayCaster::new(&mesh.positions, &mesh.triangles);
+        let mut scene = Scene {
+            boundary_edges: 0,
+            topology: topology(&mesh),
+            convex: is_convex(&mesh),
+            mesh,
+            materials: geo.materials,
+            material_names: geo.material_names,
+            triangle_materials: geo.triangle_materials,
+            caster,
+            sun,
+            environment,
+            emitters: Emitters::default(),
+            units: units.to_string(),
+        };
+        scene.emitters = scene.build_emitters();
+        scene.boundary_edges = scene.topology.boundary_edges;
+        Ok(scene)
+    }
+
+    /// The same scene with another mesh added (a virtual object), all its triangles of
+    /// material `albedo`; the BVH and topology facts are rebuilt.
+    pub fn with_object(
+        &self,
+        object: &sslf_io::mesh::MeshData,
+        albedo: [f32; 3],
+    ) -> Result<Scene, SimError> {
+        let mut mesh = sslf_io::mesh::MeshData {
+            positions: self.mesh.positions.clone(),
+            triangles: self.mesh.triangles.clone(),
+            triangle_groups: vec![0; self.mesh.triangles.len()],
+            groups: vec!["scene".into()],
+        };
+        let mut tri_mat = self.triangle_materials.clone();
+        let mut materials = self.materials.clone();
+        let mut names = self.material_names.clone();
+        materials.push(Material {
+            albedo,
+            emission: [0.0; 3],
+        });
+        names.push("<object>".into());
+        let k = (materials.len() - 1) as u32;
+        mesh.append(object);
+        tri_mat.extend(std::iter::repeat_n(k, object.triangles.len()));
+        Scene::new(
+            SceneGeometry {
+                mesh,
+                materials,
+                material_names: names,
+                triangle_materials: tri_mat,
+            },
+            self.sun,
+            self.environment.clone(),
+            &self.units,
+        )
+    }
+
+    /// Material of triangle `t`.
+    pub fn material(&self, t: u32) -> &Material {
+        &self.materials[self.triangle_materials[t as usize] as usize]
+    }
+
+    /// Largest albedo over the materials of all triangles and channels.
+    pub fn max_albedo(&self) -> f32 {
+        let mut used = vec![false; self.materials.len()];
+        for &m in &self.triangle_materials {
+            used[m as usize] = true;
+        }
+        self.materials
+            .iter()
+            .zip(used)
+            .filter(|(_, u)| *u)
+            .flat_map(|(m, _)| m.albedo)
+            .fold(0.0, f32::max)
+    }
+
+    fn build_emitters(&self) -> Emitters {
+        let mut e = Emitters::default();
+        let mut acc = 0.0f64;
+        let mut powers = Vec::new();
+        for t in 0..self.mesh.triangles.len() as u32 {
+            let le = Vec3::from_array(self.material(t).emission);
+            let area = self.mesh.triangle_area(t);
+            let p = std::f32::consts::PI * luminance(le).max(le.max_element() * 1e-3) * area;
+            if le.max_element() > 0.0 && area > 0.0 && p > 0.0 {
+                e.triangles.push(t);
+                powers.push(p as f64);
+                acc += p as f64;
+                e.max_radiance = e.max_radiance.max(le.max_element());
+            }
+        }
+        let mut run = 0.0f64;
+        for p in &powers {
+            run += p;
+            e.cdf.push((run / acc) as f32);
+            e.pick.push((p / acc) as f32);
+        }
+        if let Some(last) = e.cdf.last_mut() {
+            *last = 1.0;
+        }
+        e.total_power = acc as f32;
+        e
+    }
+
+    /// Whether `p` lies inside a closed component of the mesh (so that no ray from it can
+    /// leave the scene, whatever open sheets such as lamps lie around it): rays in two fixed
+    /// directions both cross that component's surface an odd number of times. Any doubt
+    /// answers `false`, which only makes the planner keep distant lights on.
+    pub fn encloses(&self, p: Vec3) -> bool {
+        let topo = &self.topology;
+        if !topo.closed.iter().any(|&c| c) {
+            return false;
+        }
+        let dirs = [
+            Vec3::new(0.267_261_24, 0.534_522_5, 0.801_783_7),
+            Vec3::new(-0.619_422_3, 0.185_826_7, -0.762_725_6),
+        ];
+        let crossings = |d: Vec3| {
+            let mut n = vec![0u32; topo.closed.len()];
+            let mut t0 = 0.0f32;
+            let mut hits = 0;
+            while let Some(h) = self.caster.closest_hit_in(p, d, t0, f32::INFINITY) {
+                n[topo.triangle_component[h.triangle as usize] as usize] += 1;
+                t0 = h.t + self.caster.offset_distance(h.point);
+                hits += 1;
+                if hits > 100_000 {
+                    break;
+                }
+            }
+            n
+        };
+        let (a, b) = (crossings(dirs[0]), crossings(dirs[1]));
+        (0..topo.closed.len()).any(|c| topo.closed[c] && a[c] % 2 == 1 && b[c] % 2 == 1)
+    }
+}
+
+/// Edge-connected components of a mesh (vertices welded by exact position) and whether each
+/// is closed (every edge used by an even number of its triangles).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Topology {
+    /// Component of each triangle.
+    pub triangle_component: Vec<u32>,
+    /// Whether each component is closed.
+    pub closed: Vec<bool>,
+    /// Edges used by an odd number of triangles, over the whole mesh.
+    pub boundary_edges: usize,
+}
+
+fn find(parent: &mut [u32], mut x: u32) -> u32 {
+    while parent[x as usize] != x {
+        parent[x as usize] = parent[parent[x as usize] as usize];
+        x = parent[x as usize];
+    }
+    x
+}
+
+/// Components and boundary edges of `mesh`.
+pub fn topology(mesh: &Mesh) -> Topology {
+    let mut ids: HashMap<[u32; 3], u32> = HashMap::new();
+    let canon: Vec<u32> = mesh
+        .positions
+        .iter()
+        .map(|p| {
+            let key = [p.x, p.y, p.z].map(|c| (c + 0.0).to_bits());
+            let n = ids.len() as u32;
+            *ids.entry(key).or_insert(n)
+        })
+        .collect();
+    let mut parent: Vec<u32> = (0..ids.len() as u32).collect();
+    let mut edges: HashMap<(u32, u32), u32> = HashMap::new();
+    for t in &mesh.triangles {
+        let v = t.map(|i| canon[i as usize]);
+        for (a, b) in [(v[0], v[1]), (v[1], v[2]), (v[2], v[0])] {
+            if a != b {
+                *edges.entry((a.min(b), a.max(b))).or_insert(0) += 1;
+            }
+            let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+            if ra != rb {
+                parent[ra as usize] = rb;
+            }
+        }
+    }
+    let mut comp_of_root: HashMap<u32, u32> = HashMap::new();
+    let mut vertex_comp = vec![0u32; parent.len()];
+    for v in 0..parent.len() as u32 {
+        let r = find(&mut parent, v);
+        let n = comp_of_root.len() as u32;
+        vertex_comp[v as usize] = *comp_of_root.entry(r).or_insert(n);
+    }
+    let mut closed = vec![true; comp_of_root.len()];
+    let mut boundary_edges = 0;
+    for (&(a, _), &count) in &edges {
+        if count % 2 == 1 {
+            boundary_edges += 1;
+            closed[vertex_comp[a as usize] as usize] = false;
+        }
+    }
+    let triangle_component = mesh
+        .triangles
+        .iter()
+        .map(|t| vertex_comp[canon[t[0] as usize] as usize])
+        .collect();
+    Topology {
+        triangle_component,
+        closed,
+        boundary_edges,
+    }
+}
+
+/// Whether every vertex is on or behind every triangle's plane (tolerance 1e-5 of the
+/// scene size). Checked exhaustively up to 20 000 triangles; larger meshes answer `false`.
+pub fn is_convex(mesh: &Mesh) -> bool {
+    if mesh.triangles.len() > 20_000 {
+        return false;
+    }
+    let (lo, hi) = mesh.positions.iter().fold(
+        (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+        |(l, h), p| (l.min(*p), h.max(*p)),
+    );
+    let eps = 1e-5 * (hi - lo).length().max(1e-12);
+    for t in 0..mesh.triangles.len() as u32 {
+        let n = mesh.geometric_normal(t);
+        if n == Vec3::ZERO {
+            continue;
+        }
+        let a = mesh.positions[mesh.triangles[t as usize][0] as usize];
+        if mesh.positions.iter().any(|p| (*p - a).dot(n) > eps) {
+            return false;
+        }
+    }
+    true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sun_disc_membership_and_solid_angle() {
+        let s = SunLight::new(&Sun {
+            direction: [0.0, 0.0, 2.0],
+            radiance: [1.0; 3],
+            angular_radius: 0.01,
+        });
+        assert_eq!(s.dir, Vec3::Z);
+        // 2π(1 − cos r) ≈ π r² for small r.
+        assert!((s.solid_angle() - std::f32::consts::PI * 1e-4).abs() < 1e-8);
+        let tilt = |a: f32| Vec3::new(a.sin(), 0.0, a.cos());
+        assert!(s.contains(tilt(0.0099)));
+        assert!(!s.contains(tilt(0.0101)));
+        assert!(!s.contains(-Vec3::Z));
+    }
+
+    #[test]
+    fn topology_counts_openings_per_component() {
+        // One open square (4 boundary edges) and one closed tetrahedron.
+        let positions = vec![
+            Vec3::ZERO,
+            Vec3::X,
+            Vec3::new(1.0, 1.0, 0.0),
+            Vec3::Y,
+            Vec3::new(5.0, 0.0, 0.0),
+            Vec3::new(6.0, 0.0, 0.0),
+            Vec3::new(5.0, 1.0, 0.0),
+            Vec3::new(5.0, 0.0, 1.0),
+        ];
+        let triangles = vec![
+            [0, 1, 2],
+            [0, 2, 3],
+            [4, 6, 5],
+            [4, 5, 7],
+            [5, 6, 7],
+            [6, 4, 7],
+        ];
+        let mesh = Mesh {
+            positions,
+            normals: Vec::new(),
+            triangles,
+        };
+        let t = topology(&mesh);
+        assert_eq!(t.boundary_edges, 4);
+        assert_eq!(t.closed.len(), 2);
+        assert!(!t.closed[t.triangle_component[0] as usize]);
+        assert!(t.closed[t.triangle_component[2] as usize]);
+        assert!(!is_convex(&mesh));
+    }
+}

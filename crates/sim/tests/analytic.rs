@@ -1,0 +1,332 @@
+//! Analytic checks: the closed furnace, irradiance from an emitting quad, the sun's shadow edge.
+
+mod common;
+
+use std::f32::consts::PI;
+
+use common::Builder;
+use glam::{Mat3, Vec3};
+use sslf_io::scene::Sun;
+use sslf_model::Pose;
+use sslf_model::projection::Projection;
+use sslf_sim::camera::ProbeCamera;
+use sslf_sim::render::{irradiance, render};
+use sslf_sim::scene::SunLight;
+use sslf_sim::{RenderSettings, Scene, analyse};
+
+fn probe(p: Vec3, w: u32, h: u32) -> ProbeCamera {
+    ProbeCamera {
+        pose: Pose {
+            position: p,
+            rotation: Mat3::IDENTITY,
+        },
+        projection: Projection::LatLong,
+        width: w,
+        height: h,
+        missing_cone: 0.0,
+    }
+}
+
+/// A closed box, every wall of albedo a emitting Le: the radiance everywhere is Le/(1 − a)
+/// with unlimited bounces, and Le·Σ_{k=0..K} a^k with K reflections.
+#[test]
+fn furnace_radiance_is_le_over_one_minus_a() {
+    let (a, le) = (0.5f32, 1.0f32);
+    let mut b = Builder::default();
+    let m = b.material(a, le);
+    b.cube(m, Vec3::ZERO, Vec3::ONE, true);
+    let scene = Scene::new(b.geo, None, None, "m").unwrap();
+    let settings = RenderSettings {
+        spp: 64,
+        seed: 3,
+        tolerance: 0.01,
+        max_bounces: 16,
+        ..Default::default()
+    };
+    let c = Vec3::splat(0.5);
+    let plan = analyse(&scene, &settings, &[c]);
+    // 0.5^(k−1) ≥ 0.01 ⇔ k ≤ 1 + 6.64: seven reflections.
+    assert_eq!(plan.bounces, 7, "{}", plan.report());
+    let k = plan.bounces as i32;
+    let truncated = le * (1.0 - a.powi(k + 1)) / (1.0 - a);
+    let infinite = le / (1.0 - a);
+    // The dropped tail is exactly a^(K+1)/(1−a)·Le = 0.0078: within the tolerance bound.
+    assert!((infinite - truncated) / infinite <= settings.tolerance);
+    let r = render(
+        &scene,
+        &plan,
+        &probe(c, 16, 8),
+        settings.spp,
+        settings.seed,
+        1,
+    );
+    let mean = r.mean[0];
+    eprintln!(
+        "furnace: mean {mean} truncated {truncated} infinite {infinite} noise_rms {}",
+        r.noise_rms
+    );
+    // 8192 paths. Next-event estimation inside a box is heavy-tailed (cos·cos/r² near the
+    // edges), so the sample standard error is itself noisy: seeds 1–6 gave means 1.966–2.008
+    // (within 1.3 % of the truncated sum). Tolerances: 2.5 % of the truncated sum, and 2 % of
+    // Le/(1 − a), whose gap to the truncated sum (0.4 %) is inside the bounce tolerance.
+    assert!(
+        (mean - truncated).abs() / truncated < 0.025,
+        "mean {mean} vs truncated {truncated}"
+    );
+    assert!(
+        (mean - infinite).abs() / infinite < 0.02,
+        "mean {mean} vs Le/(1−a) = {infinite}"
+    );
+    // All channels agree (grey), and direct = Le + a·Le (emission + one reflection).
+    let d = r.direct.pixels.iter().map(|p| p[1]).sum::<f32>() / 128.0;
+    assert!((d - (le + a * le)).abs() < 0.03, "direct part {d}");
+    // The paper's angular map (Eq. 1) with a 30° missing cone: the same radiance inside the
+    // disk, exactly 0 outside it and in the cone.
+    let cam = ProbeCamera {
+        projection: Projection::AngularMap,
+        missing_cone: 30f32.to_radians(),
+        ..probe(c, 16, 16)
+    };
+    let r = render(&scene, &plan, &cam, 256, 4, 2);
+    let (mut sum, mut n) = (0.0f32, 0);
+    for j in 0..16 {
+        for i in 0..16 {
+            let v = r.total.get(i, j)[0];
+            match Projection::AngularMap.pixel_dir(i, j, 16, 16) {
+                Some(dir) if !sslf_model::projection::in_missing_cone(dir, cam.missing_cone) => {
+                    sum += v;
+                    n += 1;
+                }
+                _ => assert_eq!(v, 0.0, "pixel ({i}, {j}) has no valid direction"),
+            }
+        }
+    }
+    let mean = sum / n as f32;
+    eprintln!("angular map: mean {mean} over {n} pixels");
+    // 35 840 paths. Heavy tails again (see above): seeds 1–8 gave means 1.973–2.044, within
+    // 2.6 % of the truncated sum. A 3 % tolerance.
+    assert!(
+        (mean - truncated).abs() / truncated < 0.03,
+        "angular map mean {mean} vs {truncated}"
+    );
+}
+
+/// Form factor from a point to a parallel rectangle X·h by Y·h with one corner above it.
+fn corner_factor(x: f32, y: f32) -> f32 {
+    let (sx, sy) = ((1.0 + x * x).sqrt(), (1.0 + y * y).sqrt());
+    (x / sx * (y / sx).atan() + y / sy * (x / sy).atan()) / (2.0 * PI)
+}
+
+fn quad_light(le: f32, s: f32, h: f32) -> Scene {
+    let mut b = Builder::default();
+    let m = b.material(0.0, le);
+    // Square [−s, s]² at height h, facing down (−z).
+    b.quad(
+        m,
+        Vec3::new(-s, -s, h),
+        Vec3::new(-s, s, h),
+        Vec3::new(s, s, h),
+        Vec3::new(s, -s, h),
+    );
+    Scene::new(b.geo, None, None, "m").unwrap()
+}
+
+/// Irradiance under an emitting square, against the closed-form form factor, at the centre
+/// and off-centre (sum of four corner rectangles).
+#[test]
+fn quad_irradiance_matches_closed_form() {
+    let (le, s, h) = (5.0f32, 0.5f32, 1.0f32);
+    let scene = quad_light(le, s, h);
+    let settings = RenderSettings::default();
+    let plan = analyse(&scene, &settings, &[Vec3::ZERO]);
+    assert!(plan.area_lights && !plan.sun && !plan.environment);
+    for (dx, dy) in [(0.0f32, 0.0f32), (0.3, -0.2)] {
+        let f: f32 = [
+            (s + dx, s + dy),
+            (s - dx, s + dy),
+            (s + dx, s - dy),
+            (s - dx, s - dy),
+        ]
+        .iter()
+        .map(|&(x, y)| corner_factor(x / h, y / h))
+        .sum();
+        let exact = PI * le * f;
+        let e = irradiance(&scene, &plan, Vec3::new(dx, dy, 0.0), Vec3::Z, 20_000, 9)[0];
+        eprintln!("quad ({dx},{dy}): {e} vs exact {exact}");
+        // 20 000 area samples of a smooth integrand: relative standard error ≈ 0.2 %.
+        assert!(
+            (e - exact).abs() / exact < 0.01,
+            "({dx},{dy}): {e} vs {exact}"
+        );
+    }
+}
+
+/// The same irradiance from rendered probes, lat-long and the paper's angular map (Eq. 1):
+/// Σ L cos θ Ω over the upper hemisphere. This checks the camera rays, emission seen directly
+/// and the model's pixel solid angles for both projections.
+#[test]
+fn probe_integrates_to_quad_irradiance() {
+    let (le, s, h) = (5.0f32, 0.5f32, 1.0f32);
+    let scene = quad_light(le, s, h);
+    let settings = RenderSettings::default();
+    let plan = analyse(&scene, &settings, &[Vec3::ZERO]);
+    let exact = PI * le * 4.0 * corner_factor(s / h, s / h);
+    for (proj, w, hh) in [
+        (Projection::LatLong, 64u32, 32u32),
+        (Projection::AngularMap, 64, 64),
+    ] {
+        let cam = ProbeCamera {
+            projection: proj,
+            ..probe(Vec3::ZERO, w, hh)
+        };
+        let r = render(&scene, &plan, &cam, 16, 1, 2);
+        let mut e = 0.0f64;
+        for j in 0..hh {
+            for i in 0..w {
+                if let Some(d) = proj.pixel_dir(i, j, w, hh)
+                    && d.z > 0.0
+                {
+                    let om = proj.pixel_solid_angle(i, j, w, hh);
+                    e += (r.total.get(i, j)[0] * d.z * om) as f64;
+                }
+            }
+        }
+        eprintln!("{proj:?} probe integral {e} vs exact {exact}");
+        // Pixels straddling the square's edges are averaged over 16 stratified samples; cos θ
+        // is taken at the pixel centre: a 2 % discretization tolerance.
+        assert!(
+            ((e as f32) - exact).abs() / exact < 0.02,
+            "{proj:?}: {e} vs {exact}"
+        );
+    }
+}
+
+/// A 1 m plate 1 m above the ground under a sun of angular radius 0.05 at 30° from the
+/// zenith: the shadow edge lies at x = 0.5 − cot(60°) = −0.0774; half the disc is hidden
+/// there, none a penumbra half-width (≈ h·r / sin²(60°) = 0.067) outside, all inside.
+#[test]
+fn sun_shadow_edge_is_where_geometry_puts_it() {
+    let mut b = Builder::default();
+    let ground = b.material(0.5, 0.0);
+    b.quad(
+        ground,
+        Vec3::new(-10.0, -10.0, 0.0),
+        Vec3::new(10.0, -10.0, 0.0),
+        Vec3::new(10.0, 10.0, 0.0),
+        Vec3::new(-10.0, 10.0, 0.0),
+    );
+    b.quad(
+        ground,
+        Vec3::new(-0.5, -0.5, 1.0),
+        Vec3::new(-0.5, 0.5, 1.0),
+        Vec3::new(0.5, 0.5, 1.0),
+        Vec3::new(0.5, -0.5, 1.0),
+    );
+    let zen = 30f32.to_radians();
+    let (r, l) = (0.05f32, 1000.0f32);
+    let sun = SunLight::new(&Sun {
+        direction: [zen.sin(), 0.0, zen.cos()],
+        radiance: [l; 3],
+        angular_radius: r,
+    });
+    let scene = Scene::new(b.geo, Some(sun), None, "m").unwrap();
+    let plan = analyse(
+        &scene,
+        &RenderSettings::default(),
+        &[Vec3::new(0.0, 0.0, 0.5)],
+    );
+    assert!(plan.sun && !plan.area_lights);
+    let full = PI * r.sin().powi(2) * l * zen.cos();
+    let edge = 0.5 - 1.0 / 60f32.to_radians().tan();
+    let half_width = 1.0 * r / 60f32.to_radians().sin().powi(2);
+    let e_at = |x: f32| irradiance(&scene, &plan, Vec3::new(x, 0.0, 0.0), Vec3::Z, 4000, 5)[0];
+    let lit = e_at(edge + 1.3 * half_width);
+    let dark = e_at(edge - 1.3 * half_width);
+    let mid = e_at(edge);
+    eprintln!("sun: lit {lit} dark {dark} mid {mid} full {full}");
+    // Unshadowed: the exact disc formula π sin²r L cos θs; the cone sampling's only error is
+    // the variation of cos over the disc (±2.5 %), averaged over 4000 samples: < 0.2 %.
+    assert!((lit - full).abs() / full < 0.002, "lit {lit} vs {full}");
+    assert_eq!(dark, 0.0, "inside the umbra no sun sample gets through");
+    // At the edge the plate's border passes through the disc centre: half hidden, ± the
+    // binomial noise of 4000 samples (σ = 0.008) and the cos asymmetry (< 0.01).
+    assert!(
+        (mid / full - 0.5).abs() < 0.03,
+        "edge {mid} vs half of {full}"
+    );
+}
+
+/// The sun disc seen directly: Σ L·Ω over a probe or pinhole image is the disc's L·Ω_sun
+/// (its power per unit area facing it), put in the one pixel it falls in, noise-free; a wall
+/// in front of it leaves nothing.
+#[test]
+fn sun_seen_directly_carries_its_solid_angle() {
+    use sslf_sim::camera::PinholeCamera;
+    use sslf_sim::render::Camera;
+    let black_ground = |wall: bool| {
+        let mut b = Builder::default();
+        let g = b.material(0.0, 0.0);
+        b.quad(
+            g,
+            Vec3::new(-5.0, -5.0, 0.0),
+            Vec3::new(5.0, -5.0, 0.0),
+            Vec3::new(5.0, 5.0, 0.0),
+            Vec3::new(-5.0, 5.0, 0.0),
+        );
+        if wall {
+            // A vertical wall at x = 2 facing −x, between the camera and the sun.
+            b.quad(
+                g,
+                Vec3::new(2.0, -5.0, 0.0),
+                Vec3::new(2.0, -5.0, 5.0),
+                Vec3::new(2.0, 5.0, 5.0),
+                Vec3::new(2.0, 5.0, 0.0),
+            );
+        }
+        let sun = SunLight::new(&Sun {
+            direction: [0.8, 0.1, 0.6],
+            radiance: [2e4; 3],
+            angular_radius: 0.004653,
+        });
+        Scene::new(b.geo, Some(sun), None, "m").unwrap()
+    };
+    let scene = black_ground(false);
+    let sun = scene.sun.unwrap();
+    let power = sun.radiance.x * sun.solid_angle();
+    let p = Vec3::new(0.0, 0.0, 1.0);
+    let plan = analyse(&scene, &RenderSettings::default(), &[p]);
+    let integral = |cam: &dyn Camera, scene: &Scene| -> f64 {
+        let r = render(scene, &plan, cam, 4, 1, 3);
+        let mut s = 0.0f64;
+        for j in 0..cam.height() {
+            for i in 0..cam.width() {
+                s += (r.total.get(i, j)[0] * cam.pixel_solid_angle(i, j)) as f64;
+            }
+        }
+        assert!(
+            r.noise_rms == 0.0,
+            "a black scene and a deterministic sun: no noise"
+        );
+        s
+    };
+    let lat = probe(p, 64, 32);
+    let ang = ProbeCamera {
+        projection: Projection::AngularMap,
+        ..probe(p, 48, 48)
+    };
+    let pin = PinholeCamera::look_at(p, p + sun.dir, Vec3::Z, 0.5, 16, 12).unwrap();
+    for (name, cam) in [
+        ("lat-long", &lat as &dyn Camera),
+        ("angular map", &ang),
+        ("pinhole", &pin),
+    ] {
+        let s = integral(cam, &scene);
+        // All of the disc is visible: equal to f32 rounding.
+        assert!(
+            ((s as f32) - power).abs() / power < 1e-4,
+            "{name}: {s} vs {power}"
+        );
+    }
+    let walled = black_ground(true);
+    assert_eq!(integral(&lat, &walled), 0.0);
+}
