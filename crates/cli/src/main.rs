@@ -36,6 +36,9 @@ enum Command {
         /// The .sslf file.
         file: PathBuf,
     },
+    /// Render a scene file's capture plan: ground-truth probes, held-out probes, brackets,
+    /// light slabs, ILF planes and object views, each set with a sidecar.json.
+    Simulate(cmd::simulate::SimulateArgs),
     /// Run the main job on the bundled sample and write a report.
     ///
     /// At this stage of the project the job writes a synthetic light field container, reads it
@@ -56,6 +59,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Info { file, json } => cmd::info::run(&file, json),
         Command::Validate { file } => cmd::validate::run(&file),
+        Command::Simulate(args) => cmd::simulate::run(&args),
         Command::Pipeline { out, half } => cmd::pipeline::run(&out, half),
     };
     match result {
