@@ -39,6 +39,12 @@ enum Command {
     /// Render a scene file's capture plan: ground-truth probes, held-out probes, brackets,
     /// light slabs, ILF planes and object views, each set with a sidecar.json.
     Simulate(cmd::simulate::SimulateArgs),
+    /// Render from a container alone: a panorama at any point, or a virtual object of a scene
+    /// file's object view (direct, indirect, both, composite), as EXR and tone-mapped PNG.
+    Render(cmd::render::RenderArgs),
+    /// Render a container at a reference probe set's positions and compare: relative RMSE of
+    /// luminance, per-channel bias, error inside and outside light sources, the noise floor.
+    Check(cmd::check::CheckArgs),
     /// Run the main job on the bundled sample and write a report.
     ///
     /// At this stage of the project the job writes a synthetic light field container, reads it
@@ -60,6 +66,8 @@ fn main() -> ExitCode {
         Command::Info { file, json } => cmd::info::run(&file, json),
         Command::Validate { file } => cmd::validate::run(&file),
         Command::Simulate(args) => cmd::simulate::run(&args),
+        Command::Render(args) => cmd::render::run(&args),
+        Command::Check(args) => cmd::check::run(&args).map(|_| ()),
         Command::Pipeline { out, half } => cmd::pipeline::run(&out, half),
     };
     match result {

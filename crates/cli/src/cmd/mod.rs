@@ -1,7 +1,9 @@
 //! One module per subcommand.
 
+pub mod check;
 pub mod info;
 pub mod pipeline;
+pub mod render;
 pub mod simulate;
 pub mod validate;
 

@@ -1,0 +1,195 @@
+//! `sslf render`: a panorama at a point, or a virtual object from a scene file's object view,
+//! rendered from a `.sslf` light field alone (EXR + tone-mapped PNG).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, bail};
+use glam::Vec3;
+use sslf_model::Pose;
+use sslf_model::projection::Projection;
+use sslf_reader::output::{create_dir, write_image_pair, write_png_grey};
+use sslf_reader::{
+    LightFieldScene, ObjectRequest, PanoramaRequest, PinholeView, Progress, ResolveSettings,
+    render_object, render_panorama,
+};
+
+/// Arguments of `sslf render`.
+#[derive(Clone, Debug, clap::Args)]
+pub struct RenderArgs {
+    /// The `.sslf` file.
+    pub file: PathBuf,
+    /// Output folder (created if missing).
+    #[arg(short, long)]
+    pub out: PathBuf,
+    /// Panorama centre `X,Y,Z` in scene units.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        num_args = 3,
+        allow_negative_numbers = true,
+        required_unless_present = "scene",
+        value_name = "X,Y,Z"
+    )]
+    pub at: Vec<f32>,
+    /// Panorama projection (`lat-long`, `angular-map`, `angular-map-debevec`, `mirror-ball`).
+    #[arg(long, default_value = "lat-long")]
+    pub projection: String,
+    /// Panorama width in pixels.
+    #[arg(long, default_value_t = 128)]
+    pub width: u32,
+    /// Panorama height in pixels.
+    #[arg(long, default_value_t = 64)]
+    pub height: u32,
+    /// Render a virtual object instead: a scene file whose `capture.object_views` holds it.
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
+    /// The object view's name (default: the first).
+    #[arg(long, requires = "scene")]
+    pub view: Option<String>,
+    /// Samples per pixel.
+    #[arg(long, default_value_t = 4)]
+    pub spp: u32,
+    /// Seed of the random streams (same seed, same bytes).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Probes blended per ray (Eq. 6).
+    #[arg(long, default_value_t = 3)]
+    pub k: usize,
+    /// Maximum probe distance d of Eq. 6, scene units.
+    #[arg(long, default_value_t = 1.5)]
+    pub max_distance: f32,
+}
+
+fn progress(p: Progress<'_>) {
+    if let Progress::Message(m) = p {
+        eprint!("{m}");
+    }
+}
+
+/// Runs `sslf render`.
+pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
+    let lf = LightFieldScene::open(&args.file)
+        .with_context(|| format!("cannot read {}", args.file.display()))?;
+    create_dir(&args.out)?;
+    let resolve = ResolveSettings::new(args.k, args.max_distance);
+    let mut written: Vec<PathBuf> = Vec::new();
+    match &args.scene {
+        None => {
+            let projection = Projection::from_name(&args.projection)
+                .with_context(|| format!("unknown projection {:?}", args.projection))?;
+            let req = PanoramaRequest {
+                pose: Pose::at(Vec3::new(args.at[0], args.at[1], args.at[2])),
+                projection,
+                width: args.width,
+                height: args.height,
+                missing_cone: 0.0,
+                spp: args.spp,
+                seed: args.seed,
+                resolve,
+            };
+            let r = render_panorama(&lf, &req, &progress)?;
+            super::emit(&r.plan.report())?;
+            written.extend(write_image_pair(&args.out, "panorama", &r.image, None)?);
+            super::emit(
+                &(format!(
+                    "panorama at ({}, {}, {}): {}×{} {}, {} spp; {} pixels without an estimate",
+                    args.at[0],
+                    args.at[1],
+                    args.at[2],
+                    args.width,
+                    args.height,
+                    projection.name(),
+                    args.spp,
+                    r.uncovered
+                ) + "\n"),
+            )?;
+        }
+        Some(scene_path) => {
+            written.extend(render_view(&lf, scene_path, args, resolve)?);
+        }
+    }
+    super::emit(
+        &(format!(
+            "probe images decoded: {} of {}",
+            lf.decoded_probes(),
+            lf.probes.len()
+        ) + "\n"),
+    )?;
+    for p in written {
+        super::emit(&(format!("wrote {}", p.display()) + "\n"))?;
+    }
+    Ok(())
+}
+
+fn render_view(
+    lf: &LightFieldScene,
+    scene_path: &Path,
+    args: &RenderArgs,
+    resolve: ResolveSettings,
+) -> anyhow::Result<Vec<PathBuf>> {
+    let file = sslf_io::scene::load_scene_file(scene_path)?;
+    let views = file
+        .capture
+        .as_ref()
+        .map(|c| c.object_views.as_slice())
+        .unwrap_or(&[]);
+    let view = match &args.view {
+        Some(name) => views.iter().find(|v| &v.name == name),
+        None => views.first(),
+    };
+    let Some(view) = view else {
+        bail!(
+            "{}: no object view {:?}",
+            scene_path.display(),
+            args.view.as_deref().unwrap_or("(any)")
+        );
+    };
+    let mesh_path = sslf_io::scene::SceneFile::resolve(scene_path, &view.object.path);
+    let obj = sslf_io::scene::load_mesh_ref(&mesh_path, &view.object)?;
+    let c = &view.camera;
+    let req = ObjectRequest {
+        mesh: obj.to_model_mesh(),
+        albedo: view.albedo,
+        view: PinholeView {
+            position: Vec3::from_array(c.position),
+            look_at: Vec3::from_array(c.look_at),
+            up: Vec3::from_array(c.up),
+            vfov_deg: c.vfov_deg,
+            width: c.width,
+            height: c.height,
+        },
+        spp: args.spp,
+        seed: args.seed,
+        light_samples: 1,
+        object_bounces: 2,
+        resolve,
+    };
+    let r = render_object(lf, &req, &progress)?;
+    super::emit(&r.plan.report())?;
+    let mut out = Vec::new();
+    let tm = sslf_reader::tonemap::ToneMap::auto(&r.composite);
+    for (name, img) in [
+        ("direct", &r.direct),
+        ("indirect", &r.indirect),
+        ("both", &r.both),
+        ("composite", &r.composite),
+    ] {
+        out.extend(write_image_pair(&args.out, name, img, Some(tm))?);
+    }
+    let mask: Vec<u8> = r.mask.iter().map(|&m| if m { 255 } else { 0 }).collect();
+    let p = args.out.join("mask.png");
+    write_png_grey(&p, c.width, c.height, &mask)?;
+    out.push(p);
+    super::emit(
+        &(format!(
+            "object view {}: {} triangles, {}×{} at {} spp, {} object pixels",
+            view.name,
+            obj.triangles.len(),
+            c.width,
+            c.height,
+            args.spp,
+            r.mask.iter().filter(|m| **m).count()
+        ) + "\n"),
+    )?;
+    Ok(out)
+}

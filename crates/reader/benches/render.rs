@@ -1,0 +1,197 @@
+//! Reader bench (prints tables; quick by default, `-- --full` for larger sizes):
+//!
+//! 1. rays per second of the BVH ray caster against the brute-force reference on the same
+//!    rays (the sample room, and the room with the bunny), with their agreement;
+//! 2. render time against held-out error for samples per pixel, k, d (Eq. 6) and the probe
+//!    lookup (nearest pixel or bilinear), on a small
+//!    capture of the daylight sample room made by the simulator in the same run.
+//!
+//! `cargo bench -p sslf-reader --bench render [-- --full]`
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+
+use std::time::Instant;
+
+use glam::Vec3;
+use rand::{RngExt, SeedableRng};
+use sslf_model::RayCaster;
+use sslf_reader::check::score;
+use sslf_reader::{
+    LightFieldScene, Lookup, PanoramaRequest, ResolveSettings, no_progress, render_panorama,
+};
+
+fn rays(n: usize, seed: u64) -> Vec<(Vec3, Vec3)> {
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed);
+    (0..n)
+        .map(|_| {
+            let o = Vec3::new(
+                0.2 + 3.6 * rng.random::<f32>(),
+                0.2 + 2.6 * rng.random::<f32>(),
+                0.1 + 2.3 * rng.random::<f32>(),
+            );
+            let z = 2.0 * rng.random::<f32>() - 1.0;
+            let phi = std::f32::consts::TAU * rng.random::<f32>();
+            let r = (1.0 - z * z).max(0.0).sqrt();
+            (o, Vec3::new(r * phi.cos(), r * phi.sin(), z))
+        })
+        .collect()
+}
+
+fn ray_table(full: bool) {
+    let room = common::room(false, 1);
+    let sp = common::scene_path();
+    let file = sslf_io::scene::load_scene_file(&sp).unwrap();
+    let view = &file.capture.as_ref().unwrap().object_views[0];
+    let obj = sslf_io::scene::load_mesh_ref(
+        &sslf_io::scene::SceneFile::resolve(&sp, &view.object.path),
+        &view.object,
+    )
+    .unwrap();
+    let mut pos = room.mesh.positions.clone();
+    let base = pos.len() as u32;
+    pos.extend(&obj.positions);
+    let mut tris = room.mesh.triangles.clone();
+    tris.extend(obj.triangles.iter().map(|t| t.map(|v| v + base)));
+    let cases = [
+        (
+            "room",
+            RayCaster::new(&room.mesh.positions, &room.mesh.triangles),
+        ),
+        ("room + bunny", RayCaster::new(&pos, &tris)),
+    ];
+    let n = if full { 200_000 } else { 20_000 };
+    println!("ray casting, closest hit, {n} random rays from inside the room (one thread)");
+    println!(
+        "{:<14} {:>9} {:>14} {:>16} {:>9} {:>10}",
+        "mesh", "triangles", "BVH rays/s", "brute rays/s", "speed-up", "agree"
+    );
+    for (name, rc) in &cases {
+        let rs = rays(n, 11);
+        let t = Instant::now();
+        let a: Vec<_> = rs
+            .iter()
+            .map(|(o, d)| rc.closest_hit(*o, *d, f32::INFINITY))
+            .collect();
+        let tb = t.elapsed().as_secs_f64();
+        let m = (n / 10).max(1);
+        let t = Instant::now();
+        let b: Vec<_> = rs[..m]
+            .iter()
+            .map(|(o, d)| rc.closest_hit_brute_force(*o, *d, f32::INFINITY))
+            .collect();
+        let tf = t.elapsed().as_secs_f64();
+        let agree = a[..m]
+            .iter()
+            .zip(&b)
+            .filter(|(x, y)| match (x, y) {
+                (Some(x), Some(y)) => (x.t - y.t).abs() <= 1e-5 * x.t.max(1.0),
+                (None, None) => true,
+                _ => false,
+            })
+            .count();
+        println!(
+            "{:<14} {:>9} {:>14.0} {:>16.0} {:>8.1}× {:>6}/{}",
+            name,
+            rc.triangle_count(),
+            n as f64 / tb,
+            m as f64 / tf,
+            (m as f64 / tf).recip() / (n as f64 / tb).recip(),
+            agree,
+            m
+        );
+    }
+    println!();
+}
+
+fn render_table(full: bool) {
+    let (w, h) = if full { (64, 32) } else { (48, 24) };
+    let scene = common::room(true, 1);
+    let s = common::settings(32, 2);
+    let probes_at = common::grid(
+        Vec3::new(0.2, 0.2, 0.2),
+        Vec3::new(3.8, 2.8, 2.3),
+        if full { [6, 4, 3] } else { [4, 3, 3] },
+    );
+    let held = common::grid(
+        Vec3::new(0.6, 0.5, 0.4),
+        Vec3::new(3.4, 2.5, 1.8),
+        [2, 2, 1],
+    );
+    let mut all = probes_at.clone();
+    all.extend(&held);
+    let plan = common::plan(&scene, &s, &all);
+    let t = Instant::now();
+    let probes: Vec<_> = probes_at
+        .iter()
+        .map(|p| (*p, common::probe(&scene, &plan, &s, *p, w, h).total))
+        .collect();
+    let refs: Vec<_> = held
+        .iter()
+        .map(|p| common::probe(&scene, &plan, &s, *p, w, h))
+        .collect();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bench.sslf");
+    common::write_container(&path, &scene, &probes);
+    println!(
+        "capture: {} probes + {} held-out, {w}×{h} lat-long, {} spp, simulated in {:.2} s",
+        probes.len(),
+        held.len(),
+        s.spp,
+        t.elapsed().as_secs_f64()
+    );
+    let lf = LightFieldScene::open(&path).unwrap();
+    println!(
+        "{:<22} {:>10} {:>12} {:>20} {:>14}",
+        "setting", "time (ms)", "Mrays/s", "rel RMSE off lights", "rel RMSE all"
+    );
+    let run = |label: String, spp: u32, k: usize, d: f32, lookup: Lookup| {
+        let t = Instant::now();
+        let (mut other, mut all_e) = (0.0f32, 0.0f32);
+        for (p, r) in held.iter().zip(&refs) {
+            let mut req = PanoramaRequest::lat_long(*p, w, h);
+            req.spp = spp;
+            req.resolve = ResolveSettings::new(k, d);
+            req.resolve.lookup = lookup;
+            let out = render_panorama(&lf, &req, &no_progress).unwrap();
+            let (sc, _) = score(&out, &r.total, r.noise_rms).unwrap();
+            other += sc.rel_rmse_other;
+            all_e += sc.rel_rmse;
+        }
+        let secs = t.elapsed().as_secs_f64();
+        let n = held.len() as f32;
+        let nrays = (held.len() as u32 * w * h * spp) as f64;
+        println!(
+            "{:<22} {:>10.1} {:>12.3} {:>20.4} {:>14.4}",
+            label,
+            1e3 * secs,
+            nrays / secs / 1e6,
+            other / n,
+            all_e / n
+        );
+    };
+    for spp in [1, 4, 16] {
+        run(
+            format!("spp {spp} (k 3, d 1.5)"),
+            spp,
+            3,
+            1.5,
+            Lookup::Nearest,
+        );
+    }
+    for k in [1, 3, 8] {
+        run(format!("k {k} (spp 4, d 1.5)"), 4, k, 1.5, Lookup::Nearest);
+    }
+    for d in [0.75, 1.5, 3.0] {
+        run(format!("d {d} (spp 4, k 3)"), 4, 3, d, Lookup::Nearest);
+    }
+    run("bilinear lookups".into(), 4, 3, 1.5, Lookup::Bilinear);
+    let noise = refs.iter().map(|r| r.noise_rms).sum::<f32>() / refs.len() as f32;
+    println!("held-out reference noise_rms (radiance): {noise:.4}");
+}
+
+fn main() {
+    let full = std::env::args().any(|a| a == "--full");
+    ray_table(full);
+    render_table(full);
+}

@@ -1,0 +1,436 @@
+//! `check`: renders a light field at the positions of a capture sidecar (held-out probes,
+//! or the input probes) and compares with the reference images.
+//!
+//! Per image, over valid pixels (conventions.md §4; the reference's own mask):
+//! - **relative RMSE of luminance**: `√mean((Y − Y_ref)²) / mean(Y_ref)` (Rec. 709 Y);
+//! - **bias** per channel: `mean(c − c_ref) / mean(c_ref)`;
+//! - the same relative RMSE **inside light-source regions** (the render's centre ray hits a
+//!   light-source triangle or leaves the mesh through an opening — sky and sun) and
+//!   **outside** them (the room's surfaces, resolved from the probes), each normalized by its
+//!   own region's mean Y_ref. The regions are dilated by one pixel: a light's border pixels
+//!   mix it with its surround (box filter, bilinear probe lookups), and the simulator gives
+//!   the sun's whole power to the pixel holding its centre whatever that pixel's centre ray
+//!   hits;
+//! - the **noise floor**: the sidecar's `noise_rms` (RMS standard error of the reference's
+//!   pixels) over mean(Y_ref), the error a perfect reconstruction would still show.
+
+use std::path::{Path, PathBuf};
+
+use glam::{Mat3, Vec3};
+use sslf_io::sidecar::{OutputKind, Sidecar};
+use sslf_model::image::luminance;
+use sslf_model::projection::Projection;
+use sslf_model::{HdrImage, Pose};
+
+use crate::Progress;
+use crate::error::{ReaderError, Result};
+use crate::output::{create_dir, write_image_pair, write_png_grey};
+use crate::panorama::{PanoramaRequest, RenderedPanorama, render_panorama};
+use crate::radiance::ResolveSettings;
+use crate::scene::{LightFieldScene, ReaderPlan};
+use crate::tonemap::{ToneMap, srgb8};
+
+/// How to check.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CheckSettings {
+    /// Indirect resampling settings.
+    pub resolve: ResolveSettings,
+    /// Rays per pixel of the renders (4 or more box-filters like the simulator).
+    pub spp: u32,
+    /// Seed of the jitter.
+    pub seed: u64,
+    /// Folder for renders, references and error maps (EXR + PNG); none written without it.
+    pub out_dir: Option<PathBuf>,
+}
+
+impl Default for CheckSettings {
+    fn default() -> Self {
+        CheckSettings {
+            resolve: ResolveSettings::default(),
+            spp: 4,
+            seed: 0,
+            out_dir: None,
+        }
+    }
+}
+
+/// The scores of one image.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImageScore {
+    /// The reference file (relative to the sidecar).
+    pub file: String,
+    /// Where it was taken.
+    pub position: [f32; 3],
+    /// Relative RMSE of luminance over valid pixels.
+    pub rel_rmse: f32,
+    /// Relative bias per channel.
+    pub bias: [f32; 3],
+    /// Relative RMSE of luminance inside light-source regions (NaN when there are none).
+    pub rel_rmse_light: f32,
+    /// Relative RMSE of luminance outside light-source regions.
+    pub rel_rmse_other: f32,
+    /// Valid pixels inside light-source regions (dilated by one pixel).
+    pub light_pixels: usize,
+    /// Valid pixels.
+    pub valid_pixels: usize,
+    /// The reference's noise floor relative to its mean luminance.
+    pub noise_floor: f32,
+    /// Valid pixels with a sample no probe could answer.
+    pub uncovered: usize,
+}
+
+/// The result of a check.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CheckReport {
+    /// The sidecar's kind (`held-out-probes`, `probes`, `ilf-plane`).
+    pub kind: String,
+    /// Scores per image, in sidecar order.
+    pub images: Vec<ImageScore>,
+    /// The effects used.
+    pub plan: ReaderPlan,
+    /// Probe images decoded to render (of the file's total).
+    pub probes_decoded: usize,
+    /// Probes in the file.
+    pub probes_total: usize,
+    /// Files written (with `out_dir`).
+    pub written: Vec<PathBuf>,
+}
+
+impl CheckReport {
+    /// Mean of the images' relative RMSE.
+    pub fn mean_rel_rmse(&self) -> f32 {
+        mean(self.images.iter().map(|s| s.rel_rmse))
+    }
+
+    /// Mean of the images' relative RMSE outside light-source regions.
+    pub fn mean_rel_rmse_other(&self) -> f32 {
+        mean(self.images.iter().map(|s| s.rel_rmse_other))
+    }
+
+    /// The scores as a text table with a mean row.
+    pub fn table(&self) -> String {
+        let mut s = format!(
+            "{:<16} {:>22} {:>9} {:>9} {:>9} {:>8} {:>24} {:>6}\n",
+            "image", "position", "rel RMSE", "lights", "other", "noise", "bias r/g/b", "uncov"
+        );
+        let f = |v: f32| {
+            if v.is_nan() {
+                "-".to_string()
+            } else {
+                format!("{:.4}", v)
+            }
+        };
+        for i in &self.images {
+            s.push_str(&format!(
+                "{:<16} {:>22} {:>9} {:>9} {:>9} {:>8} {:>24} {:>6}\n",
+                i.file,
+                format!(
+                    "({:.2}, {:.2}, {:.2})",
+                    i.position[0], i.position[1], i.position[2]
+                ),
+                f(i.rel_rmse),
+                f(i.rel_rmse_light),
+                f(i.rel_rmse_other),
+                f(i.noise_floor),
+                format!("{:+.3}/{:+.3}/{:+.3}", i.bias[0], i.bias[1], i.bias[2]),
+                i.uncovered
+            ));
+        }
+        s.push_str(&format!(
+            "{:<16} {:>22} {:>9} {:>9} {:>9} {:>8}\n",
+            "mean",
+            "",
+            f(self.mean_rel_rmse()),
+            f(mean(
+                self.images
+                    .iter()
+                    .map(|s| s.rel_rmse_light)
+                    .filter(|v| !v.is_nan())
+            )),
+            f(self.mean_rel_rmse_other()),
+            f(mean(self.images.iter().map(|s| s.noise_floor))),
+        ));
+        s.push_str(&format!(
+            "probe images decoded: {} of {}\n",
+            self.probes_decoded, self.probes_total
+        ));
+        s
+    }
+}
+
+fn mean(v: impl Iterator<Item = f32>) -> f32 {
+    let (s, n) = v.fold((0.0f64, 0usize), |(s, n), x| (s + x as f64, n + 1));
+    if n == 0 {
+        f32::NAN
+    } else {
+        (s / n as f64) as f32
+    }
+}
+
+/// Scores `render` against `reference` (same size) with the reference's `noise_rms`; the
+/// per-pixel absolute luminance error relative to mean(Y_ref) is returned as the error map.
+pub fn score(
+    render: &RenderedPanorama,
+    reference: &HdrImage,
+    noise_rms: f32,
+) -> Result<(ImageScore, Vec<f32>)> {
+    let img = &render.image;
+    if img.width != reference.width
+        || img.height != reference.height
+        || reference.pixels.len() != img.pixels.len()
+    {
+        return Err(ReaderError::Invalid(format!(
+            "render {}×{} vs reference {}×{}",
+            img.width, img.height, reference.width, reference.height
+        )));
+    }
+    let (w, h) = (img.width as usize, img.height as usize);
+    let mut near_light = vec![false; img.pixels.len()];
+    for j in 0..h {
+        for i in 0..w {
+            if !render.is_light(j * w + i) {
+                continue;
+            }
+            for dj in -1i64..=1 {
+                for di in -1i64..=1 {
+                    let jj = j as i64 + dj;
+                    // Columns wrap (lat-long seam; harmless for disk projections, whose
+                    // border columns are outside the disk).
+                    let ii = (i as i64 + di).rem_euclid(w as i64);
+                    if (0..h as i64).contains(&jj) {
+                        near_light[jj as usize * w + ii as usize] = true;
+                    }
+                }
+            }
+        }
+    }
+    let (mut n, mut nl) = (0usize, 0usize);
+    let (mut y_ref, mut y_ref_l, mut y_ref_o) = (0.0f64, 0.0f64, 0.0f64);
+    let (mut se, mut se_l, mut se_o) = (0.0f64, 0.0f64, 0.0f64);
+    let mut diff = [0.0f64; 3];
+    let mut cref = [0.0f64; 3];
+    for (k, (&a, &b)) in img.pixels.iter().zip(&reference.pixels).enumerate() {
+        if !render.valid[k] {
+            continue;
+        }
+        let (ya, yb) = (luminance(a) as f64, luminance(b) as f64);
+        let e2 = (ya - yb) * (ya - yb);
+        n += 1;
+        y_ref += yb;
+        se += e2;
+        for c in 0..3 {
+            diff[c] += a[c] as f64 - b[c] as f64;
+            cref[c] += b[c] as f64;
+        }
+        if near_light[k] {
+            nl += 1;
+            y_ref_l += yb;
+            se_l += e2;
+        } else {
+            y_ref_o += yb;
+            se_o += e2;
+        }
+    }
+    let rel = |se: f64, yr: f64, n: usize| {
+        if n == 0 || yr <= 0.0 {
+            f32::NAN
+        } else {
+            ((se / n as f64).sqrt() / (yr / n as f64)) as f32
+        }
+    };
+    let mean_ref = if n > 0 { y_ref / n as f64 } else { 0.0 };
+    let map = img
+        .pixels
+        .iter()
+        .zip(&reference.pixels)
+        .zip(&render.valid)
+        .map(|((a, b), v)| {
+            if *v && mean_ref > 0.0 {
+                ((luminance(*a) - luminance(*b)).abs() as f64 / mean_ref) as f32
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    Ok((
+        ImageScore {
+            file: String::new(),
+            position: [0.0; 3],
+            rel_rmse: rel(se, y_ref, n),
+            bias: std::array::from_fn(|c| {
+                if cref[c] > 0.0 {
+                    (diff[c] / cref[c]) as f32
+                } else {
+                    f32::NAN
+                }
+            }),
+            rel_rmse_light: rel(se_l, y_ref_l, nl),
+            rel_rmse_other: rel(se_o, y_ref_o, n - nl),
+            light_pixels: nl,
+            valid_pixels: n,
+            noise_floor: if mean_ref > 0.0 {
+                (noise_rms as f64 / mean_ref) as f32
+            } else {
+                f32::NAN
+            },
+            uncovered: render.uncovered,
+        },
+        map,
+    ))
+}
+
+fn from_row_major(r: &[f32; 9]) -> Mat3 {
+    Mat3::from_cols_array(r).transpose()
+}
+
+/// Checks the light field at `container` against the sidecar at `sidecar` (a probe set:
+/// `held-out-probes`, `probes` or `ilf-plane`).
+pub fn check(
+    container: &Path,
+    sidecar: &Path,
+    settings: &CheckSettings,
+    progress: &(dyn Fn(Progress<'_>) + Sync),
+) -> Result<CheckReport> {
+    let scene = LightFieldScene::open(container)?;
+    check_scene(&scene, sidecar, settings, progress)
+}
+
+/// [`check`] with the light field already loaded.
+pub fn check_scene(
+    scene: &LightFieldScene,
+    sidecar: &Path,
+    settings: &CheckSettings,
+    progress: &(dyn Fn(Progress<'_>) + Sync),
+) -> Result<CheckReport> {
+    let sc = Sidecar::read(sidecar)?;
+    let kind = match sc.kind {
+        OutputKind::HeldOutProbes => "held-out-probes",
+        OutputKind::Probes => "probes",
+        OutputKind::IlfPlane => "ilf-plane",
+        other => {
+            return Err(ReaderError::Invalid(format!(
+                "{}: a {other:?} sidecar; check compares probe sets (held-out-probes, probes, ilf-plane)",
+                sidecar.display()
+            )));
+        }
+    };
+    let projection = Projection::from_name(&sc.projection)
+        .ok_or_else(|| ReaderError::Invalid(format!("unknown projection {:?}", sc.projection)))?;
+    let folder = sidecar.parent().unwrap_or(Path::new("."));
+    let plan = scene.plan(None);
+    progress(Progress::Message(&plan.report()));
+    if let Some(d) = &settings.out_dir {
+        create_dir(d)?;
+    }
+    let mut images = Vec::new();
+    let mut written = Vec::new();
+    for (k, rec) in sc.images.iter().enumerate() {
+        let reference = sslf_io::hdr::read_hdr_image(&folder.join(&rec.file))?;
+        let req = PanoramaRequest {
+            pose: Pose {
+                position: Vec3::from_array(rec.position),
+                rotation: from_row_major(&rec.rotation),
+            },
+            projection,
+            width: reference.width,
+            height: reference.height,
+            missing_cone: sc.missing_cone,
+            spp: settings.spp,
+            seed: settings.seed,
+            resolve: settings.resolve,
+        };
+        let render = render_panorama(scene, &req, &crate::no_progress)?;
+        let (mut s, map) = score(&render, &reference, rec.noise_rms)?;
+        s.file = rec.file.clone();
+        s.position = rec.position;
+        if let Some(d) = &settings.out_dir {
+            let stem = Path::new(&rec.file).file_stem().map_or_else(
+                || format!("image_{k:03}"),
+                |s| s.to_string_lossy().into_owned(),
+            );
+            let tm = ToneMap::auto(&reference);
+            written.extend(write_image_pair(
+                d,
+                &format!("{stem}_render"),
+                &render.image,
+                Some(tm),
+            )?);
+            written.extend(write_image_pair(
+                d,
+                &format!("{stem}_reference"),
+                &reference,
+                Some(tm),
+            )?);
+            // Error map: |ΔY| / mean(Y_ref), white at 100 %, sRGB-encoded.
+            let grey: Vec<u8> = map.iter().map(|v| srgb8(*v)).collect();
+            let p = d.join(format!("{stem}_error.png"));
+            write_png_grey(&p, reference.width, reference.height, &grey)?;
+            written.push(p);
+        }
+        images.push(s);
+        progress(Progress::Step {
+            what: "images",
+            done: k + 1,
+            total: sc.images.len(),
+        });
+    }
+    Ok(CheckReport {
+        kind: kind.into(),
+        images,
+        plan,
+        probes_decoded: scene.decoded_probes(),
+        probes_total: scene.probes.len(),
+        written,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::radiance::RaySource;
+
+    fn pano(w: u32, h: u32, v: f32) -> RenderedPanorama {
+        let mut image = HdrImage::new(w, h);
+        image.pixels = vec![[v; 3]; (w * h) as usize];
+        RenderedPanorama {
+            image,
+            valid: vec![true; (w * h) as usize],
+            sources: vec![Some(RaySource::Probes); (w * h) as usize],
+            uncovered: 0,
+            plan: ReaderPlan {
+                light_sources: false,
+                shadow_rays: false,
+                probes: true,
+                probe_visibility: false,
+                distant_lights: false,
+                reasons: vec![],
+            },
+        }
+    }
+
+    #[test]
+    fn scores_by_hand() {
+        // Reference 1 everywhere (Y = 1); render 1.1 everywhere: RMSE 0.1 → relative 0.1,
+        // bias +0.1 per channel.
+        let reference = pano(8, 4, 1.0).image;
+        let r = pano(8, 4, 1.1);
+        let (s, map) = score(&r, &reference, 0.05).unwrap();
+        assert!((s.rel_rmse - 0.1).abs() < 1e-5, "{}", s.rel_rmse);
+        assert!(s.bias.iter().all(|b| (b - 0.1).abs() < 1e-5));
+        assert!((s.noise_floor - 0.05).abs() < 1e-6);
+        assert!(s.rel_rmse_light.is_nan() && s.light_pixels == 0);
+        assert!(map.iter().all(|m| (m - 0.1).abs() < 1e-5));
+        // One light pixel at column 0, row 1: its 3 × 3 neighbourhood (wrapping to column 7)
+        // is the light region, 9 pixels; invalid pixels are left out.
+        let mut r = pano(8, 4, 1.0);
+        r.sources[8] = Some(RaySource::LightSource);
+        r.image.pixels[8] = [3.0; 3];
+        r.valid[31] = false;
+        let (s, _) = score(&r, &reference, 0.0).unwrap();
+        assert_eq!((s.light_pixels, s.valid_pixels), (9, 31));
+        assert_eq!(s.rel_rmse_other, 0.0);
+        // Light region: one error of 2 among 9 pixels of Y 1: √(4/9) = 0.6667.
+        assert!((s.rel_rmse_light - 2.0 / 3.0).abs() < 1e-5);
+        assert!(score(&pano(4, 4, 1.0), &reference, 0.0).is_err());
+    }
+}

@@ -1,0 +1,70 @@
+//! The reference reader of `.sslf` scene surface light fields (Yu, Zhou, Hu, Zhao, Opt. Eng.
+//! 52(12), 2013, Sec. 3–4): render from the container alone and check against ground truth.
+//!
+//! - [`scene`]: the light field loaded for rendering (mesh, ray caster, light-source tables,
+//!   probes decoded on demand through the memory map, the stored kd-tree) and the
+//!   [`ReaderPlan`] of the effects it calls for;
+//! - [`radiance`]: radiance along a ray — light-source triangles from their vertex tables
+//!   (Sec. 3.1.3), everything else by the paper's indirect resampling (Sec. 3.2, Fig. 11,
+//!   Eq. 6) from the probes nearest the viewer that see the hit point;
+//! - [`panorama`]: lat-long or angular-map panoramas at any point;
+//! - [`object`]: a virtual Lambertian mesh lit by the light field (Fig. 13–14): direct,
+//!   indirect, both, and composited over the room;
+//! - [`mod@check`]: renders at a sidecar's positions and compares with its reference images;
+//! - [`tonemap`] and [`output`]: EXR and tone-mapped PNG files, written atomically.
+//!
+//! Every render is deterministic per seed and independent of the thread count: each pixel
+//! and sample has its own random stream.
+
+pub mod check;
+mod error;
+pub mod object;
+pub mod output;
+pub mod panorama;
+pub mod radiance;
+pub mod scene;
+pub mod tonemap;
+
+pub use check::{CheckReport, CheckSettings, ImageScore, check};
+pub use error::{ReaderError, Result};
+pub use object::{ObjectRender, ObjectRequest, PinholeView, render_object};
+pub use panorama::{PanoramaRequest, RenderedPanorama, render_panorama};
+pub use radiance::{Lookup, RaySource, ResolveSettings, Resolver};
+pub use scene::{LightFieldScene, ReaderPlan};
+
+/// What a long-running call reports while it runs (as `sslf-sim` does).
+#[derive(Clone, Copy, Debug)]
+pub enum Progress<'a> {
+    /// A line to show (the effect plan, a step starting).
+    Message(&'a str),
+    /// One more unit of a step is done.
+    Step {
+        /// The step's name.
+        what: &'a str,
+        /// Units done.
+        done: usize,
+        /// Units in the step.
+        total: usize,
+    },
+}
+
+/// A progress callback that ignores everything.
+pub fn no_progress(_: Progress<'_>) {}
+
+/// SplitMix64 finalizer: the bijective mix the per-pixel random streams are seeded with.
+pub(crate) fn splitmix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The random stream of one pixel sample of one image.
+pub(crate) fn sample_rng(seed: u64, image_key: u64, pixel: u64, sample: u64) -> rand_pcg::Pcg64Mcg {
+    use rand::SeedableRng;
+    let mut h = splitmix(seed ^ 0x5EAD_E45E_ED00_0001);
+    h = splitmix(h ^ image_key);
+    h = splitmix(h ^ pixel);
+    h = splitmix(h ^ sample.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    rand_pcg::Pcg64Mcg::seed_from_u64(h)
+}

@@ -1,0 +1,609 @@
+//! A virtual Lambertian object placed in the room and lit by the light field (the paper's
+//! Fig. 13–14).
+//!
+//! - **Direct**: next-event estimation on the light-source triangles — a triangle picked by
+//!   area × table brightness, a point on it, the radiance its three vertex tables send
+//!   towards the shaded point blended barycentrically (Sec. 3.1.3), and a shadow ray (when the
+//!   plan says something can occlude).
+//! - **Distant light** (sky and sun through openings), also direct: directions in which some
+//!   probe sees out of the mesh are gathered on a lat-long grid of cells; the direct pass
+//!   samples them by solid angle × brightness, casts the ray (it must leave the mesh), and
+//!   resolves it from the probes nearest the shaded point that see out that way. Indirect
+//!   rays that leave through such a cell then count nothing. This matches the simulator's
+//!   split (sun and environment reflected once are direct).
+//! - **Indirect**: Monte Carlo over the cosine-weighted hemisphere, each ray resolved by
+//!   [`Resolver`] with the shaded point as the viewer (Sec. 3.2, Fig. 11); rays that hit a
+//!   light source give nothing (the direct pass counted it); rays that hit the object again
+//!   are shaded there recursively (up to `object_bounces` reflections on the object).
+//! - Outputs: `direct`, `indirect`, `both` (black off the object) and `composite`, the
+//!   object over a render of the room from the light field (the object's shadow on the room
+//!   is not rendered: the probes hold the room without it).
+//!
+//! Every camera sample has its own random stream seeded from (seed, pixel, sample); rows run
+//! in parallel; the result is identical on any thread count.
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use glam::{Mat3, Vec3};
+use rand::RngExt;
+use rand_pcg::Pcg64Mcg;
+use rayon::prelude::*;
+use sslf_model::image::luminance;
+use sslf_model::{HdrImage, Mesh, RayCaster};
+
+use crate::error::{ReaderError, Result};
+use crate::radiance::{ResolveSettings, Resolver, Scratch};
+use crate::scene::{LightFieldScene, ReaderPlan, is_convex};
+use crate::{Progress, sample_rng};
+
+/// A pinhole camera with square pixels; the same model as the simulator's object views
+/// (world-from-camera columns right, up, backward; rows top first).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PinholeView {
+    /// Centre of projection.
+    pub position: Vec3,
+    /// A point on the view axis.
+    pub look_at: Vec3,
+    /// Up hint.
+    pub up: Vec3,
+    /// Vertical field of view, degrees, in (0, 179).
+    pub vfov_deg: f32,
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+}
+
+impl PinholeView {
+    /// World-from-camera rotation (columns right, up, backward); `None` when the view
+    /// direction is zero or parallel to `up`.
+    pub fn rotation(&self) -> Option<Mat3> {
+        let fwd = (self.look_at - self.position).try_normalize()?;
+        let right = fwd.cross(self.up).try_normalize()?;
+        let up = right.cross(fwd);
+        Some(Mat3::from_cols(right, up, -fwd))
+    }
+
+    /// Unit world direction through continuous pixel coordinates `(px, py)`.
+    pub fn ray(&self, rot: &Mat3, px: f32, py: f32) -> Vec3 {
+        let th = (0.5 * self.vfov_deg.to_radians()).tan();
+        let aspect = self.width as f32 / self.height as f32;
+        let x = (2.0 * px / self.width as f32 - 1.0) * th * aspect;
+        let y = (1.0 - 2.0 * py / self.height as f32) * th;
+        (*rot * Vec3::new(x, y, -1.0)).normalize()
+    }
+}
+
+/// A virtual object to render.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ObjectRequest {
+    /// The object's triangles in world coordinates (normals unused: shading uses the
+    /// geometric normal, both sides reflect).
+    pub mesh: Mesh,
+    /// Lambertian albedo, each channel in [0, 1).
+    pub albedo: [f32; 3],
+    /// The camera.
+    pub view: PinholeView,
+    /// Camera samples per pixel (stratified on a √spp grid when a perfect square).
+    pub spp: u32,
+    /// Seed of all random streams.
+    pub seed: u64,
+    /// Light-source samples per shading point.
+    pub light_samples: u32,
+    /// Reflections on the object itself followed by indirect rays (1 = none: an indirect ray
+    /// that hits the object again contributes nothing).
+    pub object_bounces: u32,
+    /// Indirect resampling settings.
+    pub resolve: ResolveSettings,
+}
+
+/// The rendered object.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ObjectRender {
+    /// Light reflected once from the light sources (black off the object).
+    pub direct: HdrImage,
+    /// Light reflected two or more times: from the probes and the object itself.
+    pub indirect: HdrImage,
+    /// `direct + indirect`.
+    pub both: HdrImage,
+    /// The object over the room rendered from the light field.
+    pub composite: HdrImage,
+    /// Pixels whose centre ray first hits the object.
+    pub mask: Vec<bool>,
+    /// The effects used.
+    pub plan: ReaderPlan,
+}
+
+/// Light-source triangles with a pick distribution.
+struct LightSampler {
+    tris: Vec<u32>,
+    cdf: Vec<f32>,
+    pick: Vec<f32>,
+}
+
+impl LightSampler {
+    fn new(scene: &LightFieldScene) -> Self {
+        let mut tris = Vec::new();
+        let mut power = Vec::new();
+        for (t, &l) in scene.light_triangle.iter().enumerate() {
+            if !l {
+                continue;
+            }
+            let area = scene.mesh.triangle_area(t as u32);
+            if area <= 0.0 {
+                continue;
+            }
+            // Mean stored luminance of the three tables: a brightness estimate for picking.
+            let tri = scene.mesh.triangles[t];
+            let mut y = 0.0f64;
+            for v in tri {
+                if let Some(tb) = scene.tables.get(&v) {
+                    let d = tb.data();
+                    let n = d.radiance.len().max(1) as f64;
+                    y += d.radiance.iter().map(|r| luminance(*r) as f64).sum::<f64>() / n;
+                }
+            }
+            tris.push(t as u32);
+            power.push(area as f64 * (y / 3.0 + 1e-9));
+        }
+        let total: f64 = power.iter().sum();
+        let mut acc = 0.0;
+        let mut cdf = Vec::with_capacity(power.len());
+        let mut pick = Vec::with_capacity(power.len());
+        for p in &power {
+            acc += p / total;
+            cdf.push(acc as f32);
+            pick.push((p / total) as f32);
+        }
+        if let Some(last) = cdf.last_mut() {
+            *last = 1.0;
+        }
+        LightSampler { tris, cdf, pick }
+    }
+}
+
+/// Light through openings, as a lat-long grid of world directions (+Z up, column 0 at
+/// azimuth π going towards −Y, conventions.md §4): the cells into which some probe pixel
+/// looks out of the mesh, picked by solid angle × the brightest value seen there (dilated by
+/// one cell, since probe lookups are bilinear), and sampled uniformly in solid angle.
+struct DistantLights {
+    w: u32,
+    h: u32,
+    /// Per cell: whether it is a distant-light cell.
+    member: Vec<bool>,
+    cells: Vec<u32>,
+    cdf: Vec<f32>,
+    pick: Vec<f32>,
+}
+
+impl DistantLights {
+    fn cell_of(&self, d: Vec3) -> Option<usize> {
+        let (theta, phi) = sslf_model::projection::spherical_angles(d);
+        // Lat-long: φ = wrap(π − 2π u), θ = π v.
+        let u =
+            (std::f32::consts::PI - phi).rem_euclid(std::f32::consts::TAU) / std::f32::consts::TAU;
+        let v = theta / std::f32::consts::PI;
+        let i = ((u * self.w as f32) as u32).min(self.w - 1);
+        let j = ((v * self.h as f32) as u32).min(self.h - 1);
+        Some((j * self.w + i) as usize)
+    }
+
+    /// `(cos θ0, cos θ1, φ at column start, Δφ)` of cell `c` (φ decreases with the column).
+    fn bounds(&self, c: u32) -> (f32, f32, f32, f32) {
+        let (i, j) = (c % self.w, c / self.w);
+        let pi = std::f32::consts::PI;
+        let t0 = pi * j as f32 / self.h as f32;
+        let t1 = pi * (j + 1) as f32 / self.h as f32;
+        let dphi = std::f32::consts::TAU / self.w as f32;
+        (t0.cos(), t1.cos(), pi - dphi * i as f32, dphi)
+    }
+
+    fn solid_angle(&self, c: u32) -> f32 {
+        let (z0, z1, _, dphi) = self.bounds(c);
+        (z0 - z1).max(0.0) * dphi
+    }
+
+    /// Cells seen out of the mesh by some probe; `None` when no probe sees out.
+    fn build(scene: &LightFieldScene) -> Result<Option<Self>> {
+        let Some(width) = scene.probes.iter().map(|p| p.width).min() else {
+            return Ok(None);
+        };
+        let w = width.clamp(4, 4096);
+        let h = (w / 2).max(2);
+        let mut grid = DistantLights {
+            w,
+            h,
+            member: vec![false; (w * h) as usize],
+            cells: Vec::new(),
+            cdf: Vec::new(),
+            pick: Vec::new(),
+        };
+        let mut bright = vec![0.0f32; (w * h) as usize];
+        for (k, info) in scene.probes.iter().enumerate() {
+            let img = scene.probe_image(k as u32)?;
+            for j in 0..info.height {
+                for i in 0..info.width {
+                    let Some(d) = info.projection.pixel_dir(i, j, info.width, info.height) else {
+                        continue;
+                    };
+                    if sslf_model::projection::in_missing_cone(d, info.missing_cone) {
+                        continue;
+                    }
+                    let wd = info.pose.dir_to_world(d);
+                    if scene
+                        .caster
+                        .closest_hit(info.pose.position, wd, f32::INFINITY)
+                        .is_some()
+                    {
+                        continue;
+                    }
+                    let Some(c) = grid.cell_of(wd) else {
+                        continue;
+                    };
+                    grid.member[c] = true;
+                    let y = luminance(img.get(i, j));
+                    if y.is_finite() {
+                        bright[c] = bright[c].max(y);
+                    }
+                }
+            }
+        }
+        // Dilate the brightness over the cell's neighbours (columns wrap).
+        let mut power = Vec::new();
+        for c in 0..(w * h) {
+            if !grid.member[c as usize] {
+                continue;
+            }
+            let (i, j) = ((c % w) as i64, (c / w) as i64);
+            let mut b = 0.0f32;
+            for dj in -1..=1 {
+                for di in -1..=1 {
+                    let jj = j + dj;
+                    if !(0..h as i64).contains(&jj) {
+                        continue;
+                    }
+                    let ii = (i + di).rem_euclid(w as i64);
+                    b = b.max(bright[(jj * w as i64 + ii) as usize]);
+                }
+            }
+            grid.cells.push(c);
+            power.push(grid.solid_angle(c) as f64 * (b as f64 + 1e-6));
+        }
+        if grid.cells.is_empty() {
+            return Ok(None);
+        }
+        let total: f64 = power.iter().sum();
+        let mut acc = 0.0;
+        for p in &power {
+            acc += p / total;
+            grid.cdf.push(acc as f32);
+            grid.pick.push((p / total) as f32);
+        }
+        if let Some(last) = grid.cdf.last_mut() {
+            *last = 1.0;
+        }
+        Ok(Some(grid))
+    }
+
+    /// A direction uniform in solid angle within a cell picked by power, and its pdf.
+    fn sample(&self, u: [f32; 3]) -> (Vec3, f32) {
+        let k = self
+            .cdf
+            .partition_point(|&c| c <= u[0])
+            .min(self.cdf.len() - 1);
+        let c = self.cells[k];
+        let (z0, z1, phi0, dphi) = self.bounds(c);
+        let z = z0 + (z1 - z0) * u[1];
+        let phi = phi0 - dphi * u[2];
+        let r = (1.0 - z * z).max(0.0).sqrt();
+        let d = Vec3::new(r * phi.cos(), r * phi.sin(), z);
+        (d, self.pick[k] / self.solid_angle(c).max(f32::MIN_POSITIVE))
+    }
+}
+
+/// Orthonormal basis `(t, b)` with unit `n` (Duff et al. 2017).
+fn basis(n: Vec3) -> (Vec3, Vec3) {
+    let s = if n.z >= 0.0 { 1.0 } else { -1.0 };
+    let c = -1.0 / (s + n.z);
+    let b = n.x * n.y * c;
+    (
+        Vec3::new(1.0 + s * n.x * n.x * c, s * b, -s * n.x),
+        Vec3::new(b, s + n.y * n.y * c, -n.y),
+    )
+}
+
+/// Cosine-weighted direction about unit `n`.
+fn cosine_dir(n: Vec3, u1: f32, u2: f32) -> Vec3 {
+    let (t, b) = basis(n);
+    let r = u1.sqrt();
+    let phi = std::f32::consts::TAU * u2;
+    let z = (1.0 - u1).max(0.0).sqrt();
+    (t * (r * phi.cos()) + b * (r * phi.sin()) + n * z).normalize()
+}
+
+struct Shader<'a> {
+    scene: &'a LightFieldScene,
+    resolver: Resolver<'a>,
+    caster: RayCaster,
+    n_scene: u32,
+    lights: LightSampler,
+    distant: Option<DistantLights>,
+    plan: &'a ReaderPlan,
+    albedo: Vec3,
+    light_samples: u32,
+    object_bounces: u32,
+}
+
+impl Shader<'_> {
+    /// (direct, indirect) radiance leaving object point `x` (unit normal `n` on the side of
+    /// the arriving ray) after `depth` earlier reflections on the object.
+    fn shade(
+        &self,
+        x: Vec3,
+        n: Vec3,
+        depth: u32,
+        rng: &mut Pcg64Mcg,
+        scratch: &mut Scratch,
+    ) -> (Vec3, Vec3) {
+        let p = self.caster.offset_ray_origin(x, n);
+        let mut e = Vec3::ZERO;
+        if self.plan.light_sources && !self.lights.tris.is_empty() {
+            for _ in 0..self.light_samples {
+                let u: [f32; 3] = std::array::from_fn(|_| rng.random::<f32>());
+                let l = &self.lights;
+                let k = l.cdf.partition_point(|&c| c <= u[0]).min(l.cdf.len() - 1);
+                let t = l.tris[k];
+                let Some([a, b, c]) = self.scene.mesh.triangle_positions(t) else {
+                    continue;
+                };
+                let su = u[1].sqrt();
+                let w = [1.0 - su, su * (1.0 - u[2]), su * u[2]];
+                let q = a * w[0] + b * w[1] + c * w[2];
+                let d = q - p;
+                let dist2 = d.length_squared();
+                if dist2.is_nan() || dist2 <= 0.0 {
+                    continue;
+                }
+                let dist = dist2.sqrt();
+                let wi = d / dist;
+                let cos_x = n.dot(wi);
+                let cos_l = -self.scene.mesh.geometric_normal(t).dot(wi);
+                if cos_x <= 0.0 || cos_l <= 0.0 {
+                    continue;
+                }
+                if self.plan.shadow_rays {
+                    let end = dist - 2.0 * self.caster.offset_distance(q);
+                    if end > 0.0 && self.caster.occluded(p, wi, end) {
+                        continue;
+                    }
+                }
+                let Some(le) = self.resolver.light_radiance(t, w, -wi) else {
+                    continue;
+                };
+                let area = self.scene.mesh.triangle_area(t);
+                e += Vec3::from_array(le) * (cos_x * cos_l * area / (dist2 * l.pick[k]));
+            }
+            e /= self.light_samples.max(1) as f32;
+        }
+        if let Some(dl) = &self.distant {
+            let mut ed = Vec3::ZERO;
+            for _ in 0..self.light_samples {
+                let u: [f32; 3] = std::array::from_fn(|_| rng.random::<f32>());
+                let (wi, pdf) = dl.sample(u);
+                let cos_x = n.dot(wi);
+                if cos_x <= 0.0 || pdf <= 0.0 {
+                    continue;
+                }
+                // Distant light only along rays that leave the mesh (object included).
+                if self.caster.closest_hit(p, wi, f32::INFINITY).is_some() {
+                    continue;
+                }
+                let r = self.resolver.resolve(p, wi, None, false, scratch);
+                if let Some(l) = r.radiance {
+                    ed += Vec3::from_array(l) * (cos_x / pdf);
+                }
+            }
+            e += ed / self.light_samples.max(1) as f32;
+        }
+        let direct = self.albedo * std::f32::consts::FRAC_1_PI * e;
+        let (u1, u2) = (rng.random::<f32>(), rng.random::<f32>());
+        let wi = cosine_dir(n, u1, u2);
+        let hit = self.caster.closest_hit(p, wi, f32::INFINITY);
+        let incoming = match hit {
+            Some(h) if h.triangle >= self.n_scene => {
+                if depth + 1 < self.object_bounces {
+                    let ng = h.geometric_normal;
+                    let n2 = if ng.dot(wi) < 0.0 { ng } else { -ng };
+                    let (d2, i2) = self.shade(h.point, n2, depth + 1, rng, scratch);
+                    d2 + i2
+                } else {
+                    Vec3::ZERO
+                }
+            }
+            other => {
+                let r =
+                    self.resolver
+                        .resolve(p, wi, other.as_ref(), self.plan.light_sources, scratch);
+                r.radiance.map_or(Vec3::ZERO, Vec3::from_array)
+            }
+        };
+        // Cosine sampling: albedo/π · L · cos / (cos/π) = albedo · L.
+        (direct, self.albedo * incoming)
+    }
+}
+
+fn validate(req: &ObjectRequest) -> Result<()> {
+    let v = &req.view;
+    if v.width == 0 || v.height == 0 || v.width > 16384 || v.height > 16384 {
+        return Err(ReaderError::Invalid(format!(
+            "image size {}×{} (1 … 16384 each)",
+            v.width, v.height
+        )));
+    }
+    if !(v.vfov_deg > 0.0 && v.vfov_deg < 179.0) {
+        return Err(ReaderError::Invalid(format!(
+            "vertical field of view {}° (0 … 179)",
+            v.vfov_deg
+        )));
+    }
+    if !(v.position.is_finite() && v.look_at.is_finite() && v.up.is_finite()) {
+        return Err(ReaderError::Invalid("non-finite camera".into()));
+    }
+    if req.spp == 0 || req.spp > 65536 || req.light_samples == 0 || req.light_samples > 1024 {
+        return Err(ReaderError::Invalid(format!(
+            "spp = {} (1 … 65536), light samples = {} (1 … 1024)",
+            req.spp, req.light_samples
+        )));
+    }
+    if req.object_bounces == 0 || req.object_bounces > 16 {
+        return Err(ReaderError::Invalid(format!(
+            "object bounces = {} (1 … 16)",
+            req.object_bounces
+        )));
+    }
+    if !req.albedo.iter().all(|a| (0.0..1.0).contains(a)) {
+        return Err(ReaderError::Invalid(format!(
+            "albedo {:?}: each channel in [0, 1)",
+            req.albedo
+        )));
+    }
+    if req.mesh.triangles.is_empty() {
+        return Err(ReaderError::Invalid("the object has no triangles".into()));
+    }
+    req.mesh.validate()?;
+    req.resolve.validate()
+}
+
+/// Renders the object of `req` in `scene`. Parallel over rows, identical on any thread count.
+pub fn render_object(
+    scene: &LightFieldScene,
+    req: &ObjectRequest,
+    progress: &(dyn Fn(Progress<'_>) + Sync),
+) -> Result<ObjectRender> {
+    validate(req)?;
+    let rot = req
+        .view
+        .rotation()
+        .ok_or_else(|| ReaderError::Invalid("degenerate camera (view parallel to up)".into()))?;
+    let convex = is_convex(&req.mesh.positions, &req.mesh.triangles);
+    let mut plan = scene.plan(Some(convex));
+    let distant = if plan.probes {
+        DistantLights::build(scene)?
+    } else {
+        None
+    };
+    plan.distant_lights = distant.is_some();
+    plan.reasons.push(match &distant {
+        Some(d) => format!(
+            "probes see out of the mesh in {} of {} direction cells: light through openings is sampled as distant light (direct pass)",
+            d.cells.len(),
+            d.w * d.h
+        ),
+        None => "no probe sees out of the mesh: no distant light".into(),
+    });
+    progress(Progress::Message(&plan.report()));
+    let n_scene = scene.mesh.triangles.len() as u32;
+    let base = scene.mesh.positions.len() as u32;
+    let mut positions = scene.mesh.positions.clone();
+    positions.extend_from_slice(&req.mesh.positions);
+    let mut triangles = scene.mesh.triangles.clone();
+    triangles.extend(req.mesh.triangles.iter().map(|t| t.map(|v| v + base)));
+    let shader = Shader {
+        scene,
+        resolver: Resolver::new(scene, req.resolve, &plan),
+        caster: RayCaster::new(&positions, &triangles),
+        n_scene,
+        lights: LightSampler::new(scene),
+        distant,
+        plan: &plan,
+        albedo: Vec3::from_array(req.albedo),
+        light_samples: req.light_samples,
+        object_bounces: req.object_bounces,
+    };
+    let (w, h) = (req.view.width, req.view.height);
+    let strata = {
+        let r = (req.spp as f64).sqrt().round() as u32;
+        if r * r == req.spp { r } else { 0 }
+    };
+    let key = 0x0B1E_C700_u64;
+    let done = AtomicUsize::new(0);
+    type Px = (Vec3, Vec3, Vec3, bool);
+    let rows: Vec<Vec<Px>> = (0..h)
+        .into_par_iter()
+        .map(|j| {
+            let mut scratch = Scratch::default();
+            let row = (0..w)
+                .map(|i| {
+                    let pixel = u64::from(j) * u64::from(w) + u64::from(i);
+                    let centre = req.view.ray(&rot, i as f32 + 0.5, j as f32 + 0.5);
+                    let on_object = shader
+                        .caster
+                        .closest_hit(req.view.position, centre, f32::INFINITY)
+                        .is_some_and(|h| h.triangle >= n_scene);
+                    let (mut dsum, mut isum, mut csum) = (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO);
+                    for s in 0..req.spp {
+                        let mut rng = sample_rng(req.seed, key, pixel, u64::from(s));
+                        let (jx, jy) = (rng.random::<f32>(), rng.random::<f32>());
+                        let (fx, fy) = if strata > 0 {
+                            (
+                                ((s % strata) as f32 + jx) / strata as f32,
+                                ((s / strata) as f32 + jy) / strata as f32,
+                            )
+                        } else {
+                            (jx, jy)
+                        };
+                        let d = req.view.ray(&rot, i as f32 + fx, j as f32 + fy);
+                        let hit = shader
+                            .caster
+                            .closest_hit(req.view.position, d, f32::INFINITY);
+                        match hit {
+                            Some(hh) if hh.triangle >= n_scene => {
+                                let ng = hh.geometric_normal;
+                                let n = if ng.dot(d) < 0.0 { ng } else { -ng };
+                                let (dl, il) = shader.shade(hh.point, n, 0, &mut rng, &mut scratch);
+                                dsum += dl;
+                                isum += il;
+                                csum += dl + il;
+                            }
+                            other => {
+                                let r = shader.resolver.resolve(
+                                    req.view.position,
+                                    d,
+                                    other.as_ref(),
+                                    false,
+                                    &mut scratch,
+                                );
+                                csum += r.radiance.map_or(Vec3::ZERO, Vec3::from_array);
+                            }
+                        }
+                    }
+                    let inv = 1.0 / req.spp as f32;
+                    (dsum * inv, isum * inv, csum * inv, on_object)
+                })
+                .collect();
+            let k = done.fetch_add(1, Ordering::Relaxed) + 1;
+            progress(Progress::Step {
+                what: "object rows",
+                done: k,
+                total: h as usize,
+            });
+            row
+        })
+        .collect();
+    let mut out = ObjectRender {
+        direct: HdrImage::new(w, h),
+        indirect: HdrImage::new(w, h),
+        both: HdrImage::new(w, h),
+        composite: HdrImage::new(w, h),
+        mask: Vec::with_capacity((w * h) as usize),
+        plan: plan.clone(),
+    };
+    for (k, (d, i, c, m)) in rows.into_iter().flatten().enumerate() {
+        out.direct.pixels[k] = d.to_array();
+        out.indirect.pixels[k] = i.to_array();
+        out.both.pixels[k] = (d + i).to_array();
+        out.composite.pixels[k] = c.to_array();
+        out.mask.push(m);
+    }
+    Ok(out)
+}

@@ -1,0 +1,356 @@
+//! Radiance along a ray, from the light field alone.
+//!
+//! - A ray that hits the front of a **light-source triangle** takes the radiance of the
+//!   triangle's three vertex tables in the direction back towards the viewer, blended with the
+//!   hit's barycentric weights (Sec. 3.1.3, conventions.md §5).
+//! - Any other hit point P is resolved by the paper's **indirect resampling** (Sec. 3.2,
+//!   Fig. 11): the k probes nearest the *viewer* V (within the maximum distance d) that see P
+//!   (unoccluded segment), each probe's pixel looking at P ([`Lookup`]: the pixel itself by
+//!   default, or bilinear), weighted by Eq. 6 on the distance from V to the probe
+//!   (conventions.md §7); if none within d sees P, by default the nearest beyond d that do
+//!   ([`ResolveSettings::beyond_d`]).
+//! - A ray that leaves the mesh (through an opening) is resolved the same way, P at infinity:
+//!   the nearest probes whose own ray in that direction also leaves the mesh, looked up in that
+//!   direction; when none within d does, the nearest beyond d that do (distant light does not
+//!   depend on where it is seen from; Eq. 6 with d = ∞ weighs them by 1/D²).
+
+use glam::Vec3;
+use sslf_model::idw::{IdwSample, ZERO_DISTANCE_RELATIVE, idw_weights};
+use sslf_model::kdtree::Neighbor;
+use sslf_model::projection::sample_world;
+use sslf_model::{Hit, interpolate_over_triangle};
+
+use crate::scene::{LightFieldScene, ReaderPlan};
+
+/// How a probe image is read in a direction.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Lookup {
+    /// The pixel the direction falls in (Sec. 3.1.2: "each light ray intersects with the light
+    /// probe at one pixel and the pixel value is set as the radiance"). A pixel is the mean
+    /// over its footprint, so this keeps a small bright source (the sun's one pixel) in its
+    /// footprint with its power.
+    Nearest,
+    /// Bilinear between pixel centres (`sslf_model::projection::sample_world`): smoother, but
+    /// it spreads a one-pixel source over the neighbouring pixels' footprints.
+    Bilinear,
+}
+
+/// Settings of the indirect resampling (Eq. 6).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ResolveSettings {
+    /// How many probes to blend (the paper's Fig. 11 uses 3).
+    pub k: usize,
+    /// The maximum distance `d` of Eq. 6, in scene units (may be infinite).
+    pub max_distance: f32,
+    /// How many nearest probes are tested for visibility to find `k` that see the point.
+    pub candidates: usize,
+    /// How probe images are read.
+    pub lookup: Lookup,
+    /// When no probe within d sees a hit point, resolve it from the nearest probes beyond d
+    /// that do (Eq. 6 with d = ∞: weights 1/D²) instead of leaving it without an estimate
+    /// (conventions.md §7 gives none). Leaving rays always fall back: distant light does not
+    /// depend on where it is seen from.
+    pub beyond_d: bool,
+}
+
+impl ResolveSettings {
+    /// `k` probes within `max_distance`, `max(4k, 16)` candidates, nearest-pixel lookups,
+    /// falling back beyond d.
+    pub fn new(k: usize, max_distance: f32) -> Self {
+        ResolveSettings {
+            k,
+            max_distance,
+            candidates: (4 * k).max(16),
+            lookup: Lookup::Nearest,
+            beyond_d: true,
+        }
+    }
+
+    /// Checks `k ≥ 1`, `candidates ≥ k` and a positive (possibly infinite) `max_distance`.
+    pub fn validate(&self) -> crate::Result<()> {
+        if self.k == 0 || self.candidates < self.k {
+            return Err(crate::ReaderError::Invalid(format!(
+                "k = {} and candidates = {}: need 1 ≤ k ≤ candidates",
+                self.k, self.candidates
+            )));
+        }
+        if self.max_distance.is_nan() || self.max_distance <= 0.0 {
+            return Err(crate::ReaderError::Invalid(format!(
+                "max distance d = {} must be positive",
+                self.max_distance
+            )));
+        }
+        Ok(())
+    }
+}
+
+impl Default for ResolveSettings {
+    /// k = 3 (Fig. 11), d = 1.5 scene units (metres in the sample room), nearest-pixel
+    /// lookups.
+    fn default() -> Self {
+        ResolveSettings::new(3, 1.5)
+    }
+}
+
+/// The pixel of `img` (probe `info`) that world direction `d` falls in; `None` outside the
+/// projection's valid region or in the missing cone.
+fn nearest(img: &sslf_model::HdrImage, info: &sslf_model::ProbeInfo, d: Vec3) -> Option<[f32; 3]> {
+    let dp = info.pose.dir_to_probe(d);
+    if sslf_model::projection::in_missing_cone(dp, info.missing_cone) {
+        return None;
+    }
+    let (w, h) = (img.width, img.height);
+    let c = info.projection.dir_to_image(dp, w, h)?;
+    let i = (c.x.floor().max(0.0) as u32).min(w.saturating_sub(1));
+    let j = (c.y.floor().max(0.0) as u32).min(h.saturating_sub(1));
+    info.projection.pixel_dir(i, j, w, h)?;
+    img.index(i, j).map(|k| img.pixels[k])
+}
+
+/// Where a ray's radiance came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RaySource {
+    /// A light-source triangle's vertex tables.
+    LightSource,
+    /// Probes looking at the hit point.
+    Probes,
+    /// Probes looking along a ray that leaves the mesh.
+    Leaving,
+    /// No estimate (no probe within d sees the point).
+    None,
+}
+
+/// A resolved ray.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Resolved {
+    /// Radiance towards the viewer; `None` without an estimate.
+    pub radiance: Option<[f32; 3]>,
+    /// Where it came from.
+    pub source: RaySource,
+}
+
+/// Reusable buffers of one thread.
+#[derive(Clone, Debug, Default)]
+pub struct Scratch {
+    neighbors: Vec<Neighbor>,
+    kept: Vec<Neighbor>,
+    weights: Vec<IdwSample>,
+}
+
+/// Resolves rays against a light field (see the module doc). Cheap to build; `Sync`.
+#[derive(Clone, Copy, Debug)]
+pub struct Resolver<'a> {
+    scene: &'a LightFieldScene,
+    settings: ResolveSettings,
+    lights: bool,
+    visibility: bool,
+    zero: f32,
+}
+
+impl<'a> Resolver<'a> {
+    /// A resolver following `plan` (light sources and probe visibility as it says).
+    pub fn new(scene: &'a LightFieldScene, settings: ResolveSettings, plan: &ReaderPlan) -> Self {
+        Resolver {
+            scene,
+            settings,
+            lights: plan.light_sources,
+            visibility: plan.probe_visibility,
+            zero: ZERO_DISTANCE_RELATIVE * scene.caster.scene_extent(),
+        }
+    }
+
+    /// The scene resolved against.
+    pub fn scene(&self) -> &'a LightFieldScene {
+        self.scene
+    }
+
+    /// Radiance arriving at `origin` along unit `dir` (the viewer is `origin`).
+    pub fn radiance(&self, origin: Vec3, dir: Vec3, scratch: &mut Scratch) -> Resolved {
+        let hit = self.scene.caster.closest_hit(origin, dir, f32::INFINITY);
+        self.resolve(origin, dir, hit.as_ref(), false, scratch)
+    }
+
+    /// Resolves a ray from viewer `viewer` along unit `dir` whose closest scene hit is `hit`
+    /// (`None`: it leaves the mesh). With `skip_lights`, light-source hits give zero radiance
+    /// (a caller that sampled the lights directly must not count them twice).
+    pub fn resolve(
+        &self,
+        viewer: Vec3,
+        dir: Vec3,
+        hit: Option<&Hit>,
+        skip_lights: bool,
+        scratch: &mut Scratch,
+    ) -> Resolved {
+        let Some(h) = hit else {
+            let caster = &self.scene.caster;
+            let sees_out = |p: Vec3| !caster.occluded(p, dir, f32::INFINITY);
+            let r = self
+                .resample_probes(
+                    viewer,
+                    sees_out,
+                    |_| dir,
+                    self.settings.max_distance,
+                    scratch,
+                )
+                // Distant light does not depend on where it is seen from: without a probe
+                // within d that sees out this way, take the nearest ones beyond d that do.
+                .or_else(|| {
+                    self.resample_probes(viewer, sees_out, |_| dir, f32::INFINITY, scratch)
+                });
+            return Resolved {
+                radiance: r,
+                source: if r.is_some() {
+                    RaySource::Leaving
+                } else {
+                    RaySource::None
+                },
+            };
+        };
+        let t = h.triangle as usize;
+        if self.lights
+            && self.scene.light_triangle.get(t).copied().unwrap_or(false)
+            && h.geometric_normal.dot(dir) < 0.0
+        {
+            if skip_lights {
+                return Resolved {
+                    radiance: Some([0.0; 3]),
+                    source: RaySource::LightSource,
+                };
+            }
+            if let Some(v) = self.light_radiance(h.triangle, h.barycentric, -dir) {
+                return Resolved {
+                    radiance: Some(v),
+                    source: RaySource::LightSource,
+                };
+            }
+        }
+        let p = h.point;
+        let caster = &self.scene.caster;
+        let sees = |q: Vec3| !caster.segment_occluded(q, p);
+        let toward = |q: Vec3| (p - q).try_normalize().unwrap_or(dir);
+        let mut r = self.resample_probes(viewer, sees, toward, self.settings.max_distance, scratch);
+        if r.is_none() && self.settings.beyond_d {
+            r = self.resample_probes(viewer, sees, toward, f32::INFINITY, scratch);
+        }
+        Resolved {
+            radiance: r,
+            source: if r.is_some() {
+                RaySource::Probes
+            } else {
+                RaySource::None
+            },
+        }
+    }
+
+    /// Radiance leaving light-source triangle `t` at barycentric `w` in world direction
+    /// `out` (Sec. 3.1.3); `None` if `t` is not a usable light source.
+    pub fn light_radiance(&self, t: u32, w: [f32; 3], out: Vec3) -> Option<[f32; 3]> {
+        let tri = self.scene.mesh.triangles.get(t as usize)?;
+        let tables = [
+            self.scene.tables.get(&tri[0])?,
+            self.scene.tables.get(&tri[1])?,
+            self.scene.tables.get(&tri[2])?,
+        ];
+        Some(interpolate_over_triangle(tables, w, out))
+    }
+
+    /// Eq. 6 over the k probes nearest `viewer` for which `sees` holds, probe i looked up in
+    /// world direction `dir_of(position_i)`. Probes that cannot answer (the direction is in
+    /// their missing cone) are dropped and the weights recomputed over the rest.
+    fn resample_probes(
+        &self,
+        viewer: Vec3,
+        sees: impl Fn(Vec3) -> bool,
+        dir_of: impl Fn(Vec3) -> Vec3,
+        max_distance: f32,
+        scratch: &mut Scratch,
+    ) -> Option<[f32; 3]> {
+        let s = ResolveSettings {
+            max_distance,
+            ..self.settings
+        };
+        let s = &s;
+        let scene = self.scene;
+        if scene.probes.is_empty() || !viewer.is_finite() {
+            return None;
+        }
+        let tree = scene.tree()?;
+        let want = if self.visibility { s.candidates } else { s.k };
+        tree.knn(viewer, want, s.max_distance, &mut scratch.neighbors);
+        let select = |list: &[Neighbor], kept: &mut Vec<Neighbor>| {
+            kept.clear();
+            for n in list {
+                if kept.len() >= s.k {
+                    break;
+                }
+                let Some(info) = scene.probes.get(n.probe as usize) else {
+                    continue;
+                };
+                let pos = info.pose.position;
+                // A probe whose missing cone holds the direction cannot answer: skip it here
+                // rather than after it took a place among the k.
+                let d = info.pose.dir_to_probe(dir_of(pos));
+                if sslf_model::projection::in_missing_cone(d, info.missing_cone) {
+                    continue;
+                }
+                if !self.visibility || sees(pos) {
+                    kept.push(*n);
+                }
+            }
+        };
+        select(&scratch.neighbors, &mut scratch.kept);
+        if scratch.kept.is_empty() && scratch.neighbors.len() == want {
+            // None of the nearest candidates sees the point: widen to every probe within d.
+            tree.within(viewer, s.max_distance, &mut scratch.neighbors);
+            select(&scratch.neighbors, &mut scratch.kept);
+        }
+        // At most two rounds: the second without the probes that could not answer.
+        for _ in 0..2 {
+            if !idw_weights(
+                &scratch.kept,
+                s.max_distance,
+                self.zero,
+                &mut scratch.weights,
+            ) {
+                return None;
+            }
+            let mut acc = [0.0f64; 3];
+            let mut wsum = 0.0f64;
+            let mut failed = Vec::new();
+            for w in &scratch.weights {
+                if w.weight <= 0.0 {
+                    continue;
+                }
+                let info = &scene.probes[w.probe as usize];
+                let d = dir_of(info.pose.position);
+                let value = scene
+                    .probe_image(w.probe)
+                    .ok()
+                    .and_then(|img| match s.lookup {
+                        Lookup::Bilinear => {
+                            sample_world(img, info.projection, &info.pose, info.missing_cone, d)
+                        }
+                        Lookup::Nearest => nearest(img, info, d),
+                    });
+                match value {
+                    Some(v) if v.iter().all(|c| c.is_finite()) => {
+                        for c in 0..3 {
+                            acc[c] += w.weight as f64 * v[c] as f64;
+                        }
+                        wsum += w.weight as f64;
+                    }
+                    _ => failed.push(w.probe),
+                }
+            }
+            if wsum > 0.0 {
+                // Renormalized over the probes that answered: Eq. 6 over them.
+                return Some(acc.map(|a| (a / wsum) as f32));
+            }
+            if failed.is_empty() {
+                return None;
+            }
+            scratch.kept.retain(|n| !failed.contains(&n.probe));
+        }
+        None
+    }
+}

@@ -1,0 +1,165 @@
+//! Daylight: the sun and sky enter the sample room through its window opening; the reader
+//! samples them as distant light from the probes that see out. Direct light at floor points
+//! against the simulator's irradiance, and the bunny in daylight against its ground truth.
+
+mod common;
+
+use glam::Vec3;
+use sslf_model::image::luminance;
+use sslf_model::{HdrImage, Mesh};
+use sslf_reader::{
+    LightFieldScene, ObjectRequest, PinholeView, ResolveSettings, no_progress, render_object,
+};
+use sslf_sim::camera::PinholeCamera;
+use sslf_sim::render::{irradiance, key_of, render};
+
+const PW: u32 = 128;
+
+#[test]
+fn daylight_direct_light_and_the_bunny() {
+    let scene = common::room(true, 6);
+    let s = common::settings(4, 2);
+    let mut pos = common::grid(
+        Vec3::new(0.2, 0.2, 0.2),
+        Vec3::new(3.8, 2.8, 2.3),
+        [4, 3, 3],
+    );
+    pos.extend(common::grid(
+        Vec3::new(1.6, 1.9, 0.1),
+        Vec3::new(2.6, 2.9, 0.8),
+        [2, 2, 2],
+    ));
+    let plan = common::plan(&scene, &s, &pos);
+    let probes: Vec<_> = pos
+        .iter()
+        .map(|p| (*p, common::probe(&scene, &plan, &s, *p, PW, PW / 2).total))
+        .collect();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("day.sslf");
+    common::write_container(&path, &scene, &probes);
+    let lf = LightFieldScene::open(&path).unwrap();
+
+    // (a) A 10 cm grey square on the floor, seen from above: its direct radiance against the
+    // simulator's direct irradiance there (20 000 samples, a/π · E).
+    let direct_plan = common::plan(&scene, &common::settings(4, 1), &[]);
+    let mut lines = String::new();
+    for (c, what, bound) in [
+        // In the sun patch: sun and sky through the window dominate. The sun's one probe pixel
+        // (2.8° × 2.1° at 128 × 64) is sampled uniformly, so only its penumbra differs.
+        (Vec3::new(2.8, 2.0, 0.02), "sun patch", 0.05),
+        // Under the lamp, out of the sun: the lamp's border vertex tables see its blurred edge
+        // (as in tests/object.rs). Stated bound 20 %.
+        (Vec3::new(1.0, 1.0, 0.02), "lamp-lit", 0.20),
+    ] {
+        let h = 0.05;
+        let mesh = Mesh {
+            positions: vec![
+                c + Vec3::new(-h, -h, 0.0),
+                c + Vec3::new(h, -h, 0.0),
+                c + Vec3::new(h, h, 0.0),
+                c + Vec3::new(-h, h, 0.0),
+            ],
+            normals: vec![],
+            triangles: vec![[0, 1, 2], [0, 2, 3]],
+        };
+        let req = ObjectRequest {
+            mesh,
+            albedo: [0.5; 3],
+            view: PinholeView {
+                position: c + Vec3::new(0.0, 0.0, 0.3),
+                look_at: c,
+                up: Vec3::Y,
+                vfov_deg: 10.0,
+                width: 8,
+                height: 8,
+            },
+            spp: 256,
+            seed: 1,
+            light_samples: 4,
+            object_bounces: 1,
+            resolve: ResolveSettings::default(),
+        };
+        let out = render_object(&lf, &req, &no_progress).unwrap();
+        assert!(out.plan.distant_lights && out.mask.iter().all(|m| *m));
+        let ours = out.direct.pixels.iter().map(|p| luminance(*p)).sum::<f32>() / 64.0;
+        let e = irradiance(&scene, &direct_plan, c, Vec3::Z, 20_000, 3);
+        let truth = 0.5 * std::f32::consts::FRAC_1_PI * luminance(e.to_array());
+        let rel = ours / truth - 1.0;
+        lines.push_str(&format!(
+            "  {what:<10} ours {ours:.4}  truth {truth:.4}  {rel:+.3}\n"
+        ));
+        assert!(rel.abs() < bound, "{what}: {rel}\n{lines}");
+    }
+    println!("direct radiance of a floor square (luminance):\n{lines}");
+
+    // (b) The bunny in daylight, 96 × 72 at 64 spp, against the simulator (3 reflections).
+    let sp = common::scene_path();
+    let file = sslf_io::scene::load_scene_file(&sp).unwrap();
+    let view = &file.capture.as_ref().unwrap().object_views[0];
+    let obj = sslf_io::scene::load_mesh_ref(
+        &sslf_io::scene::SceneFile::resolve(&sp, &view.object.path),
+        &view.object,
+    )
+    .unwrap();
+    let c = &view.camera;
+    let with = scene.with_object(&obj, view.albedo).unwrap();
+    let gs = common::settings(64, 3);
+    let cpos = Vec3::from_array(c.position);
+    let gplan = common::plan(&with, &gs, &[cpos]);
+    let cam = PinholeCamera::look_at(
+        cpos,
+        Vec3::from_array(c.look_at),
+        Vec3::from_array(c.up),
+        c.vfov_deg.to_radians(),
+        c.width,
+        c.height,
+    )
+    .unwrap();
+    let truth = render(&with, &gplan, &cam, gs.spp, gs.seed, key_of("bunny"));
+    let req = ObjectRequest {
+        mesh: obj.to_model_mesh(),
+        albedo: view.albedo,
+        view: PinholeView {
+            position: cpos,
+            look_at: Vec3::from_array(c.look_at),
+            up: Vec3::from_array(c.up),
+            vfov_deg: c.vfov_deg,
+            width: c.width,
+            height: c.height,
+        },
+        spp: 64,
+        seed: 1,
+        light_samples: 1,
+        object_bounces: 2,
+        resolve: ResolveSettings::default(),
+    };
+    let out = render_object(&lf, &req, &no_progress).unwrap();
+    let n = out.mask.iter().filter(|m| **m).count() as f64;
+    let stats = |ours: &HdrImage, theirs: &HdrImage| {
+        let (mut a, mut b, mut e2) = (0.0f64, 0.0f64, 0.0f64);
+        for k in 0..ours.pixels.len() {
+            if out.mask[k] {
+                let (x, y) = (
+                    luminance(ours.pixels[k]) as f64,
+                    luminance(theirs.pixels[k]) as f64,
+                );
+                a += x;
+                b += y;
+                e2 += (x - y) * (x - y);
+            }
+        }
+        ((a / b - 1.0) as f32, ((e2 / n).sqrt() / (b / n)) as f32)
+    };
+    let (bd, rd) = stats(&out.direct, &truth.direct);
+    let (bi, ri) = stats(&out.indirect, &truth.indirect);
+    let (bb, rb) = stats(&out.both, &truth.total);
+    println!(
+        "daylight bunny over {n} pixels (bias of mean, rel RMSE):\n  direct   {bd:+.3}  {rd:.3}\n  indirect {bi:+.3}  {ri:.3}\n  both     {bb:+.3}  {rb:.3}\n  truth noise_rms {:.4}",
+        truth.noise_rms
+    );
+    // The bunny stands at the edge of the window's sun patch: the sun's probe pixel, 5 × the
+    // disc's width, straddles the window frame there, so part of the sun's direct light moves
+    // to the shadow side and part of the probes' view of the bright floor next to it shows up
+    // as indirect light. Stated bound on the sum: 15 %.
+    assert!(bb.abs() < 0.15, "both {bb}");
+}

@@ -1,0 +1,129 @@
+//! The virtual bunny rendered from the container against the simulator's ground truth of the
+//! same bunny in the same room, direct and indirect separately.
+
+mod common;
+
+use glam::Vec3;
+use sslf_model::image::luminance;
+use sslf_reader::{
+    LightFieldScene, ObjectRequest, PinholeView, ResolveSettings, no_progress, render_object,
+};
+use sslf_sim::camera::PinholeCamera;
+use sslf_sim::render::{key_of, render};
+
+const W: u32 = 96;
+const H: u32 = 72;
+/// Probe width (lat-long, height half of it).
+const PW: u32 = 128;
+
+#[test]
+fn virtual_object_agrees_with_ground_truth_direct_and_indirect() {
+    // The lamp-lit room (no sun or sky: their light enters through the window opening, which
+    // the reader resolves from the probes as indirect, while the simulator counts it as
+    // direct), the lamp split 6 × 6 so that its tables have interior vertices.
+    let scene = common::room(false, 6);
+    // The probes carry light reflected up to 2 times; what the object reflects of it has
+    // been reflected up to 3 times, the cap of the ground truth below.
+    let s = common::settings(4, 2);
+    let mut pos = common::grid(
+        Vec3::new(0.2, 0.2, 0.2),
+        Vec3::new(3.8, 2.8, 2.3),
+        [4, 3, 3],
+    );
+    pos.extend(common::grid(
+        Vec3::new(1.6, 1.9, 0.1),
+        Vec3::new(2.6, 2.9, 0.8),
+        [2, 2, 2],
+    ));
+    let plan = common::plan(&scene, &s, &pos);
+    let probes: Vec<_> = pos
+        .iter()
+        .map(|p| (*p, common::probe(&scene, &plan, &s, *p, PW, PW / 2).total))
+        .collect();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("lamp.sslf");
+    common::write_container(&path, &scene, &probes);
+
+    let sp = common::scene_path();
+    let file = sslf_io::scene::load_scene_file(&sp).unwrap();
+    let view = &file.capture.as_ref().unwrap().object_views[0];
+    let obj = sslf_io::scene::load_mesh_ref(
+        &sslf_io::scene::SceneFile::resolve(&sp, &view.object.path),
+        &view.object,
+    )
+    .unwrap();
+    let c = &view.camera;
+    // Ground truth: the simulator with the bunny in the room, 64 spp, 3 reflections.
+    let with = scene.with_object(&obj, view.albedo).unwrap();
+    let gs = common::settings(64, 3);
+    let cpos = Vec3::from_array(c.position);
+    let gplan = common::plan(&with, &gs, &[cpos]);
+    let cam = PinholeCamera::look_at(
+        cpos,
+        Vec3::from_array(c.look_at),
+        Vec3::from_array(c.up),
+        c.vfov_deg.to_radians(),
+        W,
+        H,
+    )
+    .unwrap();
+    let truth = render(&with, &gplan, &cam, gs.spp, gs.seed, key_of("bunny"));
+
+    let lf = LightFieldScene::open(&path).unwrap();
+    let req = ObjectRequest {
+        mesh: obj.to_model_mesh(),
+        albedo: view.albedo,
+        view: PinholeView {
+            position: cpos,
+            look_at: Vec3::from_array(c.look_at),
+            up: Vec3::from_array(c.up),
+            vfov_deg: c.vfov_deg,
+            width: W,
+            height: H,
+        },
+        spp: 64,
+        seed: 1,
+        light_samples: 1,
+        object_bounces: 2,
+        resolve: ResolveSettings::default(),
+    };
+    let out = render_object(&lf, &req, &no_progress).unwrap();
+    assert!(out.plan.light_sources && out.plan.shadow_rays && out.plan.probes);
+    let n_mask = out.mask.iter().filter(|m| **m).count();
+    assert!(n_mask > 100, "{n_mask} object pixels");
+    let stats = |ours: &sslf_model::HdrImage, theirs: &sslf_model::HdrImage| {
+        let (mut a, mut b, mut e2) = (0.0f64, 0.0f64, 0.0f64);
+        for k in 0..ours.pixels.len() {
+            if !out.mask[k] {
+                continue;
+            }
+            let (x, y) = (
+                luminance(ours.pixels[k]) as f64,
+                luminance(theirs.pixels[k]) as f64,
+            );
+            a += x;
+            b += y;
+            e2 += (x - y) * (x - y);
+        }
+        let n = n_mask as f64;
+        (
+            (a / b - 1.0) as f32,
+            ((e2 / n).sqrt() / (b / n)) as f32,
+            (b / n) as f32,
+        )
+    };
+    let (bd, rd, md) = stats(&out.direct, &truth.direct);
+    let (bi, ri, mi) = stats(&out.indirect, &truth.indirect);
+    let (bb, rb, mb) = stats(&out.both, &truth.total);
+    println!(
+        "object vs ground truth over {n_mask} pixels (mean Y of truth, bias of mean, rel RMSE):\n  direct   {md:.4}  {bd:+.3}  {rd:.3}\n  indirect {mi:.4}  {bi:+.3}  {ri:.3}\n  both     {mb:.4}  {bb:+.3}  {rb:.3}\n  truth noise_rms {:.4}",
+        truth.noise_rms
+    );
+    // Direct: the light's radiance comes from vertex tables; vertices on the lamp's border see
+    // its edge blurred by the probes' bilinear lookup (a 32 × 16 probe pixel is ~11° wide),
+    // so the lamp's emitted power is under-estimated near its rim. Stated bound: 20 %.
+    assert!(bd.abs() < 0.20, "direct bias {bd}");
+    // Indirect: probes captured without the bunny (no contact shadow on the floor), 44 probes
+    // at 32 × 16 blended by Eq. 6, 4-spp probe noise. Stated bound: 25 %.
+    assert!(bi.abs() < 0.25, "indirect bias {bi}");
+}
