@@ -39,25 +39,29 @@ enum Command {
     /// Render a scene file's capture plan: ground-truth probes, held-out probes, brackets,
     /// light slabs, ILF planes and object views, each set with a sidecar.json.
     Simulate(cmd::simulate::SimulateArgs),
+    /// Convert a capture into a `.sslf` container.
+    Convert {
+        /// What kind of capture.
+        #[command(subcommand)]
+        what: ConvertWhat,
+    },
     /// Render from a container alone: a panorama at any point, or a virtual object of a scene
     /// file's object view (direct, indirect, both, composite), as EXR and tone-mapped PNG.
     Render(cmd::render::RenderArgs),
     /// Render a container at a reference probe set's positions and compare: relative RMSE of
     /// luminance, per-channel bias, error inside and outside light sources, the noise floor.
     Check(cmd::check::CheckArgs),
-    /// Run the main job on the bundled sample and write a report.
-    ///
-    /// At this stage of the project the job writes a synthetic light field container, reads it
-    /// back through the memory-mapped reader, validates it and reports what it holds; the
-    /// capture, conversion and rendered check join as they land.
-    Pipeline {
-        /// Folder for the outputs (created if missing).
-        #[arg(long, default_value = "out/sample")]
-        out: PathBuf,
-        /// Store radiance as half floats where values fit.
-        #[arg(long)]
-        half: bool,
-    },
+    /// Run the main job on the bundled sample: simulate its capture, convert it, validate the
+    /// container, check it against held-out ground truth, render the virtual object, and write
+    /// a report.
+    Pipeline(cmd::pipeline::PipelineArgs),
+}
+
+#[derive(Subcommand)]
+enum ConvertWhat {
+    /// A sequence of HDR light probes (or exposure brackets) and a scene mesh, as described by
+    /// a capture manifest (format-spec/manifest.md): the paper's whole pipeline.
+    Probes(cmd::convert::ProbesArgs),
 }
 
 fn main() -> ExitCode {
@@ -66,9 +70,12 @@ fn main() -> ExitCode {
         Command::Info { file, json } => cmd::info::run(&file, json),
         Command::Validate { file } => cmd::validate::run(&file),
         Command::Simulate(args) => cmd::simulate::run(&args),
+        Command::Convert {
+            what: ConvertWhat::Probes(args),
+        } => cmd::convert::run(&args),
         Command::Render(args) => cmd::render::run(&args),
         Command::Check(args) => cmd::check::run(&args).map(|_| ()),
-        Command::Pipeline { out, half } => cmd::pipeline::run(&out, half),
+        Command::Pipeline(args) => cmd::pipeline::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

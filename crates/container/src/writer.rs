@@ -473,6 +473,14 @@ impl FileWriter {
         let file = buf
             .into_inner()
             .map_err(|e| ContainerError::io(&target, e.into_error()))?;
+        // Temporary files are created private (0600); the finished file gets the usual mode of
+        // a new file (0644 under the common umask 022), not the temporary's.
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            file.set_permissions(std::fs::Permissions::from_mode(0o644))
+                .map_err(|e| ContainerError::io(&target, e))?;
+        }
         file.sync_all()
             .map_err(|e| ContainerError::io(&target, e))?;
         drop(file);

@@ -247,6 +247,15 @@ fn a_failed_or_abandoned_write_leaves_no_file() {
         .collect();
     assert_eq!(names, vec![std::ffi::OsString::from("out.sslf")]);
     Container::open(&path).unwrap().validate().unwrap();
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = std::fs::metadata(&path).unwrap().permissions().mode() & 0o777;
+        assert_eq!(
+            mode, 0o644,
+            "a committed file is not left with the temporary's 0600"
+        );
+    }
 }
 
 #[test]

@@ -205,7 +205,7 @@ impl ImageRecord {
         let r = self.rotation;
         sslf_model::Pose {
             position: glam::Vec3::from_array(self.position),
-            rotation: glam::Mat3::from_cols_array(&r).transpose(),
+            rotation: sslf_model::pose::mat3_from_row_major(&r),
         }
     }
 }

@@ -5,6 +5,17 @@ use glam::{Mat3, Mat4, Vec3, Vec4};
 
 use crate::error::ModelError;
 
+/// The row-major 9 numbers of a 3 × 3 matrix, the order rotations are stored in (containers,
+/// sidecars, manifests; conventions.md §2).
+pub fn mat3_to_row_major(m: Mat3) -> [f32; 9] {
+    m.transpose().to_cols_array()
+}
+
+/// The 3 × 3 matrix of 9 row-major numbers (the inverse of [`mat3_to_row_major`]).
+pub fn mat3_from_row_major(r: &[f32; 9]) -> Mat3 {
+    Mat3::from_cols_array(r).transpose()
+}
+
 /// A probe's pose in the world: where it is and how its frame is turned.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Pose {

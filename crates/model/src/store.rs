@@ -10,7 +10,7 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
 
-use glam::{Mat3, Vec3};
+use glam::Vec3;
 use sslf_container::{
     Container, ContainerWriter, FLAG_LIGHT_SOURCE, FileWriter, KdTreeData, MeshData, Metadata,
     ProbeRecord, ProbeWriter, TablesData, WriteOptions,
@@ -20,19 +20,11 @@ use crate::error::ModelError;
 use crate::image::HdrImage;
 use crate::kdtree::{KdTree, KdTreeView};
 use crate::mesh::Mesh;
-use crate::pose::Pose;
+use crate::pose::{Pose, mat3_from_row_major, mat3_to_row_major};
 use crate::projection::Projection;
 use crate::table::{RadianceTable, TableData};
 
 type Result<T> = std::result::Result<T, ModelError>;
-
-fn row_major(m: Mat3) -> [f32; 9] {
-    m.transpose().to_cols_array()
-}
-
-fn from_row_major(r: &[f32; 9]) -> Mat3 {
-    Mat3::from_cols_array(r).transpose()
-}
 
 /// Everything about a probe but its image.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -163,7 +155,7 @@ impl ProbeStream<'_> {
         }
         let record = ProbeRecord {
             position: info.pose.position.to_array(),
-            rotation: row_major(info.pose.rotation),
+            rotation: mat3_to_row_major(info.pose.rotation),
             projection: info.projection.code(),
             width: info.width,
             height: info.height,
@@ -304,7 +296,7 @@ impl LightField {
                 Ok(ProbeInfo {
                     pose: Pose {
                         position: Vec3::from_array(r.position),
-                        rotation: from_row_major(&r.rotation),
+                        rotation: mat3_from_row_major(&r.rotation),
                     },
                     projection,
                     width: r.width,
@@ -355,6 +347,7 @@ impl StoredKdTree<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use glam::Mat3;
 
     fn quad() -> Mesh {
         Mesh {

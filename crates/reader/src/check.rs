@@ -16,7 +16,7 @@
 
 use std::path::{Path, PathBuf};
 
-use glam::{Mat3, Vec3};
+use glam::Vec3;
 use sslf_io::sidecar::{OutputKind, Sidecar};
 use sslf_model::image::luminance;
 use sslf_model::projection::Projection;
@@ -279,10 +279,6 @@ pub fn score(
     ))
 }
 
-fn from_row_major(r: &[f32; 9]) -> Mat3 {
-    Mat3::from_cols_array(r).transpose()
-}
-
 /// Checks the light field at `container` against the sidecar at `sidecar` (a probe set:
 /// `held-out-probes`, `probes` or `ilf-plane`).
 pub fn check(
@@ -329,7 +325,7 @@ pub fn check_scene(
         let req = PanoramaRequest {
             pose: Pose {
                 position: Vec3::from_array(rec.position),
-                rotation: from_row_major(&rec.rotation),
+                rotation: sslf_model::pose::mat3_from_row_major(&rec.rotation),
             },
             projection,
             width: reference.width,

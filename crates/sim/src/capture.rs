@@ -23,6 +23,7 @@ use sslf_io::sidecar::{
     CameraRecord, ImageRecord, ObjectRecord, OutputKind, ResponseRecord, SIDECAR_FILE,
     SIDECAR_FORMAT, SIDECAR_VERSION, Sidecar, SlabRecord,
 };
+use sslf_model::pose::mat3_to_row_major;
 use sslf_model::projection::Projection;
 use sslf_model::{HdrImage, Pose, stage_positions};
 
@@ -59,11 +60,6 @@ pub struct CaptureSummary {
     pub sidecars: Vec<PathBuf>,
     /// Wall-clock seconds.
     pub seconds: f64,
-}
-
-/// Row-major 3 × 3 of a rotation, as sidecars store it.
-pub fn row_major(m: Mat3) -> [f32; 9] {
-    m.transpose().to_cols_array()
 }
 
 fn projection_of(p: &ProbeFormat) -> Result<Projection, SimError> {
@@ -289,7 +285,7 @@ pub fn capture(
             w.record(ImageRecord {
                 file,
                 position: p.pose.position.to_array(),
-                rotation: row_major(p.pose.rotation),
+                rotation: mat3_to_row_major(p.pose.rotation),
                 group: Some(p.group.clone()),
                 index: Some(p.index),
                 noise_rms: r.noise_rms,
@@ -342,7 +338,7 @@ pub fn capture(
                 w.record(ImageRecord {
                     file,
                     position: p.pose.position.to_array(),
-                    rotation: row_major(p.pose.rotation),
+                    rotation: mat3_to_row_major(p.pose.rotation),
                     group: Some(g.clone()),
                     index: Some(*k),
                     exposure_time: Some(t),
@@ -405,7 +401,7 @@ pub fn capture(
                 w.record(ImageRecord {
                     file,
                     position: cam.uv.to_array(),
-                    rotation: row_major(cam.rotation()),
+                    rotation: mat3_to_row_major(cam.rotation()),
                     index: Some(b * s.n_u + a),
                     grid: Some([a, b]),
                     noise_rms: r.noise_rms,
@@ -458,7 +454,7 @@ pub fn capture(
                 w.record(ImageRecord {
                     file,
                     position: pose.position.to_array(),
-                    rotation: row_major(pose.rotation),
+                    rotation: mat3_to_row_major(pose.rotation),
                     index: Some(b * p.n_u + a),
                     grid: Some([a, b]),
                     noise_rms: r.noise_rms,
@@ -561,7 +557,7 @@ pub fn capture(
             w.record(ImageRecord {
                 file,
                 position: c.position,
-                rotation: row_major(cam.rotation),
+                rotation: mat3_to_row_major(cam.rotation),
                 component: Some(name.into()),
                 noise_rms: noise,
                 mean,

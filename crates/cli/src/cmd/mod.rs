@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod check;
+pub mod convert;
 pub mod info;
 pub mod pipeline;
 pub mod render;
@@ -32,4 +33,52 @@ pub fn progress_bar() -> indicatif::ProgressBar {
             .progress_chars("=> "),
     );
     bar
+}
+
+/// Options shared by the commands that render from a container.
+#[derive(Clone, Debug, clap::Args)]
+pub struct RenderOptions {
+    /// Samples per pixel.
+    #[arg(long, default_value_t = 4)]
+    pub spp: u32,
+    /// Seed of the random streams (same seed, same bytes).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Probes blended per ray (Eq. 6).
+    #[arg(long, default_value_t = 3)]
+    pub k: usize,
+    /// Maximum probe distance d of Eq. 6, scene units.
+    #[arg(long, default_value_t = 1.5)]
+    pub max_distance: f32,
+}
+
+impl RenderOptions {
+    /// The reader's ray-resolution settings for these options.
+    pub fn resolve(&self) -> sslf_reader::ResolveSettings {
+        sslf_reader::ResolveSettings::new(self.k, self.max_distance)
+    }
+}
+
+/// A reader progress callback that drives `bar` (messages are printed above it).
+pub fn reader_progress(
+    bar: &indicatif::ProgressBar,
+) -> impl Fn(sslf_reader::Progress<'_>) + Sync + '_ {
+    move |p| match p {
+        sslf_reader::Progress::Message(m) => say(bar, m),
+        sslf_reader::Progress::Step { what, done, total } => {
+            bar.set_prefix(what.to_string());
+            bar.set_length(total as u64);
+            bar.set_position(done as u64);
+        }
+    }
+}
+
+/// Prints a progress message above `bar`, or on standard error when the bar is hidden.
+pub fn say(bar: &indicatif::ProgressBar, message: &str) {
+    let m = message.trim_end();
+    if bar.is_hidden() {
+        eprintln!("{m}");
+    } else {
+        bar.println(m);
+    }
 }

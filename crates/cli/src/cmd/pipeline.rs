@@ -1,72 +1,169 @@
-//! `sslf pipeline`: the main job on the bundled sample.
+//! `sslf pipeline`: the main job on the bundled sample — capture, convert, validate, check
+//! against held-out ground truth, render the virtual object — with a report.
 
-use std::path::Path;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 use anyhow::Context;
-use sslf_container::synthetic::{self, Spec};
-use sslf_container::{Container, FileWriter, WriteOptions};
+use sslf_container::Container;
 
-/// Writes the sample container into `out`, reads it back, validates it and writes a report.
-pub fn run(out: &Path, half: bool) -> anyhow::Result<()> {
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    let file = out.join("sample.sslf");
-    let spec = Spec {
-        probes: 40,
-        width: 128,
-        cells: 16,
-        tables: 64,
-    };
-    let t0 = std::time::Instant::now();
-    let mut w = FileWriter::create(
-        &file,
-        WriteOptions {
-            half_radiance: half,
-            ..WriteOptions::default()
-        },
+/// Arguments of `sslf pipeline`.
+#[derive(Debug, clap::Args)]
+pub struct PipelineArgs {
+    /// The scene file whose capture plan is simulated (the capture is written into the folder
+    /// `capture/` beside the manifest, where the manifest's relative paths point).
+    #[arg(long, default_value = "samples/room/scene.json")]
+    pub scene: PathBuf,
+    /// The capture manifest handed to the probe converter.
+    #[arg(long, default_value = "samples/room/manifest.json")]
+    pub manifest: PathBuf,
+    /// Folder for the container, the check's renders and error maps, the object view and
+    /// report.txt (created if missing).
+    #[arg(long, default_value = "out/sample")]
+    pub out: PathBuf,
+    /// Store radiance as half floats where values fit.
+    #[arg(long)]
+    pub half: bool,
+    /// Sampling and probe-blending options of the check and the object view.
+    #[command(flatten)]
+    pub render: super::RenderOptions,
+}
+
+/// Appends `text` to the report and prints it.
+fn step(report: &mut String, text: &str) -> anyhow::Result<()> {
+    report.push_str(text);
+    if !text.ends_with('\n') {
+        report.push('\n');
+    }
+    super::emit(text)?;
+    if !text.ends_with('\n') {
+        super::emit("\n")?;
+    }
+    Ok(())
+}
+
+/// Runs every stage and writes `report.txt`; fails on the first stage that fails.
+pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    let capture = args
+        .manifest
+        .parent()
+        .map_or_else(|| PathBuf::from("capture"), |d| d.join("capture"));
+    let container = args.out.join("sample.sslf");
+    let mut report = String::new();
+    let mut times: Vec<(&str, f64)> = Vec::new();
+
+    // 1. Capture: ground-truth probes, held-out probes, brackets, the object view.
+    let t = Instant::now();
+    super::simulate::run(&super::simulate::SimulateArgs {
+        scene: args.scene.clone(),
+        out: capture.clone(),
+    })?;
+    times.push(("capture (simulator)", t.elapsed().as_secs_f64()));
+
+    // 2. Convert the capture (never the held-out probes) into a container.
+    let t = Instant::now();
+    let summary = super::convert::convert_quietly(&super::convert::ProbesArgs {
+        manifest: args.manifest.clone(),
+        out: container.clone(),
+        half: args.half,
+        zstd_level: None,
+        max_distance: None,
+        k: None,
+        table_stride: None,
+        sample_inset: None,
+        repair_nonfinite: false,
+        threads: None,
+    })?;
+    times.push(("convert", t.elapsed().as_secs_f64()));
+    step(
+        &mut report,
+        &format!("== convert {}\n{summary}", args.manifest.display()),
     )?;
-    synthetic::write(w.sections(), &spec)?;
-    w.commit()?;
-    let write_s = t0.elapsed().as_secs_f64();
 
-    let t1 = std::time::Instant::now();
-    let c = Container::open(&file)?;
+    // 3. Read it back: validate every checksum and cross-reference, list what it holds.
+    let t = Instant::now();
+    let c = Container::open(&container)?;
     let v = c
         .validate()
-        .with_context(|| format!("{} failed validation", file.display()))?;
-    let validate_s = t1.elapsed().as_secs_f64();
+        .with_context(|| format!("{} failed validation", container.display()))?;
+    let info = super::info::render_table(&super::info::describe(&c)?);
+    times.push(("validate", t.elapsed().as_secs_f64()));
+    step(
+        &mut report,
+        &format!(
+            "== validate {}: valid ({} sections, {} chunks, {} bytes checked)\n{info}",
+            container.display(),
+            v.sections,
+            v.chunks,
+            v.bytes_checked
+        ),
+    )?;
 
-    // Round trip: every probe read back must equal what was written (bit for bit in f32; within
-    // f16 rounding, 2^-11 relative, with --half).
-    let probes = c.probes()?.context("the sample has no probes")?;
-    let mut worst = 0f32;
-    for i in 0..probes.len() {
-        let want = synthetic::probe_image(&spec, i);
-        let got = probes.image(i)?;
-        for (g, w) in got.iter().flatten().zip(want.iter().flatten()) {
-            worst = worst.max((g - w).abs() / w.abs().max(f32::MIN_POSITIVE));
-        }
+    // 4. Render the container at the held-out positions and compare with the ground truth.
+    let t = Instant::now();
+    let check = super::check::run(&super::check::CheckArgs {
+        file: container.clone(),
+        against: capture.join("held-out").join("sidecar.json"),
+        out: Some(args.out.join("check")),
+        render: args.render.clone(),
+    })?;
+    times.push(("check (held-out probes)", t.elapsed().as_secs_f64()));
+    let mut text = format!("== check against {} held-out probes\n", check.images.len());
+    text += &check.plan.report();
+    text += &check.table();
+    writeln!(
+        text,
+        "mean relative RMSE of luminance {:.3} (outside light sources {:.3}); probe images decoded {} of {}",
+        check.mean_rel_rmse(),
+        check.mean_rel_rmse_other(),
+        check.probes_decoded,
+        check.probes_total
+    )?;
+    report.push_str(&text);
+
+    // 5. The virtual object of the scene's first object view, lit by the container alone.
+    let t = Instant::now();
+    super::render::run(&super::render::RenderArgs {
+        file: container.clone(),
+        out: args.out.join("object"),
+        at: Vec::new(),
+        projection: "lat-long".into(),
+        width: 0,
+        height: 0,
+        scene: Some(args.scene.clone()),
+        view: None,
+        render: args.render.clone(),
+    })?;
+    times.push(("object view", t.elapsed().as_secs_f64()));
+    writeln!(
+        report,
+        "== object view rendered into {} (direct, indirect, both, composite; ground truth in {})",
+        args.out.join("object").display(),
+        capture.join("objects").display()
+    )?;
+
+    let mut t = String::from("== time per stage\n");
+    for (name, s) in &times {
+        writeln!(t, "{name:<26} {s:>8.2} s")?;
     }
-    let tolerance = if half { 2f32.powi(-11) * 1.0001 } else { 0.0 };
-    anyhow::ensure!(
-        worst <= tolerance,
-        "probe round trip error {worst:e} exceeds {tolerance:e}"
-    );
+    step(&mut report, &t)?;
+    let path = args.out.join("report.txt");
+    write_report(&path, &report)?;
+    super::emit(&format!("wrote {}\n", path.display()))
+}
 
-    let report = super::info::describe(&c)?;
-    let mut text = super::info::render_table(&report);
-    text += &format!(
-        "\nround trip: {} probes, worst relative pixel error {worst:e} (tolerance {tolerance:e})\n\
-         write {write_s:.3} s, open + validate {validate_s:.3} s ({} sections, {} chunks checked)\n",
-        probes.len(),
-        v.sections,
-        v.chunks
-    );
-    let report_path = out.join("report.txt");
-    std::fs::write(&report_path, &text)
-        .with_context(|| format!("cannot write {}", report_path.display()))?;
-    super::emit(&format!(
-        "{text}wrote {} and {}\n",
-        file.display(),
-        report_path.display()
-    ))
+fn write_report(path: &Path, text: &str) -> anyhow::Result<()> {
+    sslf_io::write_atomic(path, |_, f| {
+        use std::io::Write;
+        f.write_all(text.as_bytes())
+            .map_err(|source| sslf_io::IoError::File {
+                path: path.to_path_buf(),
+                source,
+            })
+    })
+    .with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
 }

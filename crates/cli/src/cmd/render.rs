@@ -46,24 +46,9 @@ pub struct RenderArgs {
     /// The object view's name (default: the first).
     #[arg(long, requires = "scene")]
     pub view: Option<String>,
-    /// Samples per pixel.
-    #[arg(long, default_value_t = 4)]
-    pub spp: u32,
-    /// Seed of the random streams (same seed, same bytes).
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Probes blended per ray (Eq. 6).
-    #[arg(long, default_value_t = 3)]
-    pub k: usize,
-    /// Maximum probe distance d of Eq. 6, scene units.
-    #[arg(long, default_value_t = 1.5)]
-    pub max_distance: f32,
-}
-
-fn progress(p: Progress<'_>) {
-    if let Progress::Message(m) = p {
-        eprint!("{m}");
-    }
+    /// Sampling and probe-blending options.
+    #[command(flatten)]
+    pub render: super::RenderOptions,
 }
 
 /// Runs `sslf render`.
@@ -71,7 +56,9 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     let lf = LightFieldScene::open(&args.file)
         .with_context(|| format!("cannot read {}", args.file.display()))?;
     create_dir(&args.out)?;
-    let resolve = ResolveSettings::new(args.k, args.max_distance);
+    let resolve = args.render.resolve();
+    let bar = super::progress_bar();
+    let progress = super::reader_progress(&bar);
     let mut written: Vec<PathBuf> = Vec::new();
     match &args.scene {
         None => {
@@ -83,12 +70,12 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
                 width: args.width,
                 height: args.height,
                 missing_cone: 0.0,
-                spp: args.spp,
-                seed: args.seed,
+                spp: args.render.spp,
+                seed: args.render.seed,
                 resolve,
             };
             let r = render_panorama(&lf, &req, &progress)?;
-            super::emit(&r.plan.report())?;
+            bar.finish_and_clear();
             written.extend(write_image_pair(&args.out, "panorama", &r.image, None)?);
             super::emit(
                 &(format!(
@@ -99,13 +86,14 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
                     args.width,
                     args.height,
                     projection.name(),
-                    args.spp,
+                    args.render.spp,
                     r.uncovered
                 ) + "\n"),
             )?;
         }
         Some(scene_path) => {
-            written.extend(render_view(&lf, scene_path, args, resolve)?);
+            written.extend(render_view(&lf, scene_path, args, resolve, &progress)?);
+            bar.finish_and_clear();
         }
     }
     super::emit(
@@ -126,6 +114,7 @@ fn render_view(
     scene_path: &Path,
     args: &RenderArgs,
     resolve: ResolveSettings,
+    progress: &(dyn Fn(Progress<'_>) + Sync),
 ) -> anyhow::Result<Vec<PathBuf>> {
     let file = sslf_io::scene::load_scene_file(scene_path)?;
     let views = file
@@ -158,14 +147,13 @@ fn render_view(
             width: c.width,
             height: c.height,
         },
-        spp: args.spp,
-        seed: args.seed,
+        spp: args.render.spp,
+        seed: args.render.seed,
         light_samples: 1,
         object_bounces: 2,
         resolve,
     };
-    let r = render_object(lf, &req, &progress)?;
-    super::emit(&r.plan.report())?;
+    let r = render_object(lf, &req, progress)?;
     let mut out = Vec::new();
     let tm = sslf_reader::tonemap::ToneMap::auto(&r.composite);
     for (name, img) in [
@@ -187,7 +175,7 @@ fn render_view(
             obj.triangles.len(),
             c.width,
             c.height,
-            args.spp,
+            args.render.spp,
             r.mask.iter().filter(|m| **m).count()
         ) + "\n"),
     )?;

@@ -19,7 +19,7 @@ pub struct SimulateArgs {
 pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     let bar = super::progress_bar();
     let progress = |p: Progress<'_>| match p {
-        Progress::Message(m) => bar.println(m),
+        Progress::Message(m) => super::say(&bar, m),
         Progress::Image { set, done, total } => {
             bar.set_prefix(set.to_string());
             bar.set_length(total as u64);

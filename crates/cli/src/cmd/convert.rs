@@ -1,0 +1,86 @@
+//! `sslf convert probes MANIFEST -o OUT.sslf`: a capture of HDR light probes and a scene mesh
+//! into a container (the library call is `sslf_convert_probes::convert`).
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use sslf_convert_probes::{ConvertOptions, Progress, convert};
+
+/// Arguments of `sslf convert probes`.
+#[derive(Debug, clap::Args)]
+pub struct ProbesArgs {
+    /// The capture manifest (format-spec/manifest.md), e.g. samples/room/manifest.json.
+    pub manifest: PathBuf,
+    /// The container to write (appears only when the conversion succeeds).
+    #[arg(short, long)]
+    pub out: PathBuf,
+    /// Store radiance as half floats (overrides parameters.half).
+    #[arg(long)]
+    pub half: bool,
+    /// zstd level 1–22 (overrides parameters.zstd_level).
+    #[arg(long, value_name = "LEVEL")]
+    pub zstd_level: Option<i32>,
+    /// Eq. 6's maximum distance d, in the manifest's units (overrides parameters.max_distance).
+    #[arg(long, value_name = "D")]
+    pub max_distance: Option<f32>,
+    /// Probes per indirect-light estimate (overrides parameters.k).
+    #[arg(long)]
+    pub k: Option<u32>,
+    /// Use every N-th probe for the radiance tables (overrides parameters.table_probe_stride).
+    #[arg(long, value_name = "N")]
+    pub table_stride: Option<u32>,
+    /// Read vertex samples this fraction of the way into the light triangle (0 = the paper's
+    /// vertex; overrides parameters.sample_inset).
+    #[arg(long, value_name = "S")]
+    pub sample_inset: Option<f32>,
+    /// Replace NaN/∞ pixels by 0 instead of failing (overrides parameters.repair_nonfinite).
+    #[arg(long)]
+    pub repair_nonfinite: bool,
+    /// Worker threads (default: one per core).
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+}
+
+/// Runs the conversion with a progress bar on a terminal (none otherwise) and prints the
+/// summary.
+pub fn run(args: &ProbesArgs) -> anyhow::Result<()> {
+    let summary = convert_quietly(args)?;
+    super::emit(&summary.to_string())
+}
+
+/// Runs the conversion with the progress bar and returns its summary without printing it.
+pub fn convert_quietly(args: &ProbesArgs) -> anyhow::Result<sslf_convert_probes::Summary> {
+    let options = ConvertOptions {
+        half: args.half.then_some(true),
+        zstd_level: args.zstd_level,
+        max_distance: args.max_distance,
+        k: args.k,
+        table_probe_stride: args.table_stride,
+        repair_nonfinite: args.repair_nonfinite.then_some(true),
+        sample_inset: args.sample_inset,
+        threads: args.threads,
+    };
+    let bar = super::progress_bar();
+    let progress = |p: Progress<'_>| match p {
+        Progress::Stage { name } => {
+            bar.set_prefix(name.to_string());
+            bar.set_position(0);
+        }
+        Progress::Item { done, total, .. } => {
+            bar.set_length(total as u64);
+            bar.set_position(done as u64);
+        }
+        Progress::Message(m) => super::say(&bar, m),
+        _ => {}
+    };
+    let result = convert(&args.manifest, &args.out, &options, &progress);
+    bar.finish_and_clear();
+    let summary = result.with_context(|| {
+        format!(
+            "cannot convert {} (nothing was written to {})",
+            args.manifest.display(),
+            args.out.display()
+        )
+    })?;
+    Ok(summary)
+}
