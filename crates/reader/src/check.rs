@@ -167,6 +167,52 @@ fn mean(v: impl Iterator<Item = f32>) -> f32 {
     }
 }
 
+/// How a rendered virtual object compares with its ground truth over the object's pixels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ObjectScore {
+    /// Pixels compared (the object mask).
+    pub pixels: usize,
+    /// Mean luminance of the ground truth over those pixels.
+    pub mean_truth: f32,
+    /// Relative bias of the mean luminance: mean(ours) / mean(truth) − 1.
+    pub bias: f32,
+    /// RMS of the per-pixel luminance error, relative to the truth's mean.
+    pub rel_rmse: f32,
+}
+
+/// Scores `ours` against `truth` (same size) over the pixels where `mask` is set.
+pub fn object_score(ours: &HdrImage, truth: &HdrImage, mask: &[bool]) -> Result<ObjectScore> {
+    if ours.pixels.len() != truth.pixels.len() || mask.len() != ours.pixels.len() {
+        return Err(ReaderError::Invalid(format!(
+            "object render of {} pixels, truth of {}, mask of {}",
+            ours.pixels.len(),
+            truth.pixels.len(),
+            mask.len()
+        )));
+    }
+    let (mut a, mut b, mut e2, mut n) = (0.0f64, 0.0f64, 0.0f64, 0usize);
+    for ((o, t), _) in ours
+        .pixels
+        .iter()
+        .zip(&truth.pixels)
+        .zip(mask)
+        .filter(|(_, m)| **m)
+    {
+        let (x, y) = (f64::from(luminance(*o)), f64::from(luminance(*t)));
+        a += x;
+        b += y;
+        e2 += (x - y) * (x - y);
+        n += 1;
+    }
+    let nf = n.max(1) as f64;
+    Ok(ObjectScore {
+        pixels: n,
+        mean_truth: (b / nf) as f32,
+        bias: (a / b - 1.0) as f32,
+        rel_rmse: ((e2 / nf).sqrt() / (b / nf)) as f32,
+    })
+}
+
 /// Scores `render` against `reference` (same size) with the reference's `noise_rms`; the
 /// per-pixel absolute luminance error relative to mean(Y_ref) is returned as the error map.
 pub fn score(

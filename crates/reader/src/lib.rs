@@ -25,7 +25,7 @@ pub mod radiance;
 pub mod scene;
 pub mod tonemap;
 
-pub use check::{CheckReport, CheckSettings, ImageScore, check};
+pub use check::{CheckReport, CheckSettings, ImageScore, ObjectScore, check, object_score};
 pub use error::{ReaderError, Result};
 pub use object::{ObjectRender, ObjectRequest, PinholeView, render_object};
 pub use panorama::{PanoramaRequest, RenderedPanorama, render_panorama};

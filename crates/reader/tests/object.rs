@@ -4,7 +4,6 @@
 mod common;
 
 use glam::Vec3;
-use sslf_model::image::luminance;
 use sslf_reader::{
     LightFieldScene, ObjectRequest, PinholeView, ResolveSettings, no_progress, render_object,
 };
@@ -92,25 +91,9 @@ fn virtual_object_agrees_with_ground_truth_direct_and_indirect() {
     let n_mask = out.mask.iter().filter(|m| **m).count();
     assert!(n_mask > 100, "{n_mask} object pixels");
     let stats = |ours: &sslf_model::HdrImage, theirs: &sslf_model::HdrImage| {
-        let (mut a, mut b, mut e2) = (0.0f64, 0.0f64, 0.0f64);
-        for k in 0..ours.pixels.len() {
-            if !out.mask[k] {
-                continue;
-            }
-            let (x, y) = (
-                luminance(ours.pixels[k]) as f64,
-                luminance(theirs.pixels[k]) as f64,
-            );
-            a += x;
-            b += y;
-            e2 += (x - y) * (x - y);
-        }
-        let n = n_mask as f64;
-        (
-            (a / b - 1.0) as f32,
-            ((e2 / n).sqrt() / (b / n)) as f32,
-            (b / n) as f32,
-        )
+        let s = sslf_reader::object_score(ours, theirs, &out.mask).unwrap();
+        assert_eq!(s.pixels, n_mask);
+        (s.bias, s.rel_rmse, s.mean_truth)
     };
     let (bd, rd, md) = stats(&out.direct, &truth.direct);
     let (bi, ri, mi) = stats(&out.indirect, &truth.indirect);

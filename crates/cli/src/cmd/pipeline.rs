@@ -124,26 +124,56 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
     )?;
     report.push_str(&text);
 
-    // 5. The virtual object of the scene's first object view, lit by the container alone.
+    // 5. The virtual object of the scene's first object view, lit by the container alone, and
+    //    its error against the simulator's ground truth of the same object in the same room.
     let t = Instant::now();
-    super::render::run(&super::render::RenderArgs {
-        file: container.clone(),
-        out: args.out.join("object"),
-        at: Vec::new(),
-        projection: "lat-long".into(),
-        width: 0,
-        height: 0,
-        scene: Some(args.scene.clone()),
-        view: None,
-        render: args.render.clone(),
-    })?;
-    times.push(("object view", t.elapsed().as_secs_f64()));
-    writeln!(
-        report,
-        "== object view rendered into {} (direct, indirect, both, composite; ground truth in {})",
-        args.out.join("object").display(),
-        capture.join("objects").display()
+    let lf = sslf_reader::LightFieldScene::open(&container)?;
+    let bar = super::progress_bar();
+    let view = super::render::render_view(
+        &lf,
+        &args.scene,
+        &super::render::RenderArgs {
+            file: container.clone(),
+            out: args.out.join("object"),
+            at: Vec::new(),
+            projection: "lat-long".into(),
+            width: 0,
+            height: 0,
+            scene: Some(args.scene.clone()),
+            view: None,
+            render: args.render.clone(),
+        },
+        args.render.resolve(),
+        &super::reader_progress(&bar),
     )?;
+    bar.finish_and_clear();
+    times.push(("object view", t.elapsed().as_secs_f64()));
+    let truth_dir = capture.join("objects").join(&view.name);
+    let mut text = format!(
+        "== object view {:?} rendered from the container into {} ({} spp), against the simulator's ground truth in {}\n\
+         component      pixels   mean Y truth   bias of mean   rel RMSE\n",
+        view.name,
+        args.out.join("object").display(),
+        args.render.spp,
+        truth_dir.display()
+    );
+    let r = &view.render;
+    for (name, ours) in [
+        ("direct", &r.direct),
+        ("indirect", &r.indirect),
+        ("both", &r.both),
+    ] {
+        let path = truth_dir.join(format!("{name}.exr"));
+        let truth = sslf_io::hdr::read_hdr_image(&path)
+            .with_context(|| format!("cannot read the ground truth {}", path.display()))?;
+        let s = sslf_reader::object_score(ours, &truth, &r.mask)?;
+        writeln!(
+            text,
+            "{name:<12} {:>8} {:>14.4} {:>+14.3} {:>10.3}",
+            s.pixels, s.mean_truth, s.bias, s.rel_rmse
+        )?;
+    }
+    step(&mut report, &text)?;
 
     let mut t = String::from("== time per stage\n");
     for (name, s) in &times {

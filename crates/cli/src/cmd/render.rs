@@ -92,7 +92,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
             )?;
         }
         Some(scene_path) => {
-            written.extend(render_view(&lf, scene_path, args, resolve, &progress)?);
+            written.extend(render_view(&lf, scene_path, args, resolve, &progress)?.written);
             bar.finish_and_clear();
         }
     }
@@ -109,13 +109,25 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn render_view(
+/// An object view rendered by [`render_view`], with the files it wrote.
+pub struct RenderedView {
+    /// The object view's name in the scene file.
+    pub name: String,
+    /// The render: direct, indirect, both, composite and the object mask.
+    pub render: sslf_reader::ObjectRender,
+    /// Files written.
+    pub written: Vec<PathBuf>,
+}
+
+/// Renders the scene file's object view `args.view` (default: the first) from the container and
+/// writes its EXR/PNG files into `args.out`.
+pub fn render_view(
     lf: &LightFieldScene,
     scene_path: &Path,
     args: &RenderArgs,
     resolve: ResolveSettings,
     progress: &(dyn Fn(Progress<'_>) + Sync),
-) -> anyhow::Result<Vec<PathBuf>> {
+) -> anyhow::Result<RenderedView> {
     let file = sslf_io::scene::load_scene_file(scene_path)?;
     let views = file
         .capture
@@ -179,5 +191,9 @@ fn render_view(
             r.mask.iter().filter(|m| **m).count()
         ) + "\n"),
     )?;
-    Ok(out)
+    Ok(RenderedView {
+        name: view.name.clone(),
+        render: r,
+        written: out,
+    })
 }
