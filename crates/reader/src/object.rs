@@ -15,9 +15,12 @@
 //!   [`Resolver`] with the shaded point as the viewer (Sec. 3.2, Fig. 11); rays that hit a
 //!   light source give nothing (the direct pass counted it); rays that hit the object again
 //!   are shaded there recursively (up to `object_bounces` reflections on the object).
-//! - Outputs: `direct`, `indirect`, `both` (black off the object) and `composite`, the
-//!   object over a render of the room from the light field (the object's shadow on the room
-//!   is not rendered: the probes hold the room without it).
+//! - Outputs: `direct`, `indirect`, `both` (black off the object), `room` (the room alone) and
+//!   `composite`, the object over the room with its shadow: the probes hold the room without
+//!   the object, so each room pixel is scaled by the ratio of the irradiance its surface point
+//!   receives with the object to what it receives without (both estimated from the light
+//!   field with the same random numbers, direct with shadow rays plus one indirect ray) —
+//!   differential rendering in the manner of Debevec 1998, assuming diffuse room surfaces.
 //!
 //! Every camera sample has its own random stream seeded from (seed, pixel, sample); rows run
 //! in parallel; the result is identical on any thread count.
@@ -106,8 +109,11 @@ pub struct ObjectRender {
     pub indirect: HdrImage,
     /// `direct + indirect`.
     pub both: HdrImage,
-    /// The object over the room rendered from the light field.
+    /// The object over the room rendered from the light field, the room darkened by the
+    /// object's shadow and occlusion (differential irradiance, with / without the object).
     pub composite: HdrImage,
+    /// The room alone, rendered from the light field as if the object were not there.
+    pub room: HdrImage,
     /// Pixels whose centre ray first hits the object.
     pub mask: Vec<bool>,
     /// The effects used.
@@ -346,6 +352,26 @@ impl Shader<'_> {
         scratch: &mut Scratch,
     ) -> (Vec3, Vec3) {
         let p = self.caster.offset_ray_origin(x, n);
+        let e = self.direct_irradiance(p, n, &self.caster, self.plan.shadow_rays, rng, scratch);
+        let direct = self.albedo * std::f32::consts::FRAC_1_PI * e;
+        let (u1, u2) = (rng.random::<f32>(), rng.random::<f32>());
+        let wi = cosine_dir(n, u1, u2);
+        let incoming = self.incoming(p, wi, &self.caster, depth, rng, scratch);
+        // Cosine sampling: albedo/π · L · cos / (cos/π) = albedo · L.
+        (direct, self.albedo * incoming)
+    }
+
+    /// Irradiance at `p` (already offset off the surface, normal `n`) from the light-source
+    /// triangles and the distant lights, with shadow rays against `caster` when `shadow`.
+    fn direct_irradiance(
+        &self,
+        p: Vec3,
+        n: Vec3,
+        caster: &RayCaster,
+        shadow: bool,
+        rng: &mut Pcg64Mcg,
+        scratch: &mut Scratch,
+    ) -> Vec3 {
         let mut e = Vec3::ZERO;
         if self.plan.light_sources && !self.lights.tris.is_empty() {
             for _ in 0..self.light_samples {
@@ -371,9 +397,9 @@ impl Shader<'_> {
                 if cos_x <= 0.0 || cos_l <= 0.0 {
                     continue;
                 }
-                if self.plan.shadow_rays {
-                    let end = dist - 2.0 * self.caster.offset_distance(q);
-                    if end > 0.0 && self.caster.occluded(p, wi, end) {
+                if shadow {
+                    let end = dist - 2.0 * caster.offset_distance(q);
+                    if end > 0.0 && caster.occluded(p, wi, end) {
                         continue;
                     }
                 }
@@ -395,7 +421,7 @@ impl Shader<'_> {
                     continue;
                 }
                 // Distant light only along rays that leave the mesh (object included).
-                if self.caster.closest_hit(p, wi, f32::INFINITY).is_some() {
+                if caster.closest_hit(p, wi, f32::INFINITY).is_some() {
                     continue;
                 }
                 let r = self.resolver.resolve(p, wi, None, false, scratch);
@@ -405,11 +431,22 @@ impl Shader<'_> {
             }
             e += ed / self.light_samples.max(1) as f32;
         }
-        let direct = self.albedo * std::f32::consts::FRAC_1_PI * e;
-        let (u1, u2) = (rng.random::<f32>(), rng.random::<f32>());
-        let wi = cosine_dir(n, u1, u2);
-        let hit = self.caster.closest_hit(p, wi, f32::INFINITY);
-        let incoming = match hit {
+        e
+    }
+
+    /// Radiance arriving at `p` along `wi`: from the object (shaded recursively, up to
+    /// `object_bounces`) when `caster` holds it and the ray hits it, else from the light field.
+    fn incoming(
+        &self,
+        p: Vec3,
+        wi: Vec3,
+        caster: &RayCaster,
+        depth: u32,
+        rng: &mut Pcg64Mcg,
+        scratch: &mut Scratch,
+    ) -> Vec3 {
+        let hit = caster.closest_hit(p, wi, f32::INFINITY);
+        match hit {
             Some(h) if h.triangle >= self.n_scene => {
                 if depth + 1 < self.object_bounces {
                     let ng = h.geometric_normal;
@@ -426,10 +463,49 @@ impl Shader<'_> {
                         .resolve(p, wi, other.as_ref(), self.plan.light_sources, scratch);
                 r.radiance.map_or(Vec3::ZERO, Vec3::from_array)
             }
-        };
-        // Cosine sampling: albedo/π · L · cos / (cos/π) = albedo · L.
-        (direct, self.albedo * incoming)
+        }
     }
+
+    /// Irradiance at room point `x` (normal `n` facing the viewer) with the object and without
+    /// it, from the same random numbers, so that the two agree exactly wherever the object
+    /// changes nothing. Their ratio is the object's shadow (and occlusion) on the room.
+    fn room_irradiance_pair(
+        &self,
+        x: Vec3,
+        n: Vec3,
+        rng: &Pcg64Mcg,
+        scratch: &mut Scratch,
+    ) -> (Vec3, Vec3) {
+        let p = self.caster.offset_ray_origin(x, n);
+        let room = &self.scene.caster;
+        let mut pair = [Vec3::ZERO; 2];
+        for (k, caster) in [&self.caster, room].into_iter().enumerate() {
+            let mut rng = rng.clone();
+            let e = self.direct_irradiance(p, n, caster, true, &mut rng, scratch);
+            let (u1, u2) = (rng.random::<f32>(), rng.random::<f32>());
+            let wi = cosine_dir(n, u1, u2);
+            // Cosine sampling: E = π · L on average.
+            pair[k] = e + std::f32::consts::PI * self.incoming(p, wi, caster, 0, &mut rng, scratch);
+        }
+        (pair[0], pair[1])
+    }
+}
+
+/// Per channel, irradiance with the object over irradiance without it, in [0, 2] (the object
+/// can also reflect light onto the room); 1 where nothing was estimated.
+fn shadow_ratio(with: Vec3, without: Vec3) -> Vec3 {
+    let r = |a: f32, b: f32| {
+        if b > 0.0 && a.is_finite() {
+            (a / b).clamp(0.0, 2.0)
+        } else {
+            1.0
+        }
+    };
+    Vec3::new(
+        r(with.x, without.x),
+        r(with.y, without.y),
+        r(with.z, without.z),
+    )
 }
 
 fn validate(req: &ObjectRequest) -> Result<()> {
@@ -527,7 +603,7 @@ pub fn render_object(
     };
     let key = 0x0B1E_C700_u64;
     let done = AtomicUsize::new(0);
-    type Px = (Vec3, Vec3, Vec3, bool);
+    type Px = (Vec3, Vec3, Vec3, Vec3, bool);
     let rows: Vec<Vec<Px>> = (0..h)
         .into_par_iter()
         .map(|j| {
@@ -540,7 +616,11 @@ pub fn render_object(
                         .caster
                         .closest_hit(req.view.position, centre, f32::INFINITY)
                         .is_some_and(|h| h.triangle >= n_scene);
-                    let (mut dsum, mut isum, mut csum) = (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO);
+                    let (mut dsum, mut isum, mut osum) = (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO);
+                    let (mut rsum, mut e_with, mut e_without) =
+                        (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO);
+                    // The room alone (as if the object were not there), every sample.
+                    let mut bg = Vec3::ZERO;
                     for s in 0..req.spp {
                         let mut rng = sample_rng(req.seed, key, pixel, u64::from(s));
                         let (jx, jy) = (rng.random::<f32>(), rng.random::<f32>());
@@ -563,7 +643,20 @@ pub fn render_object(
                                 let (dl, il) = shader.shade(hh.point, n, 0, &mut rng, &mut scratch);
                                 dsum += dl;
                                 isum += il;
-                                csum += dl + il;
+                                osum += dl + il;
+                                let behind = shader.scene.caster.closest_hit(
+                                    req.view.position,
+                                    d,
+                                    f32::INFINITY,
+                                );
+                                let r = shader.resolver.resolve(
+                                    req.view.position,
+                                    d,
+                                    behind.as_ref(),
+                                    false,
+                                    &mut scratch,
+                                );
+                                bg += r.radiance.map_or(Vec3::ZERO, Vec3::from_array);
                             }
                             other => {
                                 let r = shader.resolver.resolve(
@@ -573,12 +666,44 @@ pub fn render_object(
                                     false,
                                     &mut scratch,
                                 );
-                                csum += r.radiance.map_or(Vec3::ZERO, Vec3::from_array);
+                                let l = r.radiance.map_or(Vec3::ZERO, Vec3::from_array);
+                                rsum += l;
+                                bg += l;
+                                // The object's shadow on diffuse room surfaces (not on light
+                                // sources, which emit): differential irradiance.
+                                if let Some(hh) = other.as_ref().filter(|hh| {
+                                    !shader
+                                        .scene
+                                        .light_triangle
+                                        .get(hh.triangle as usize)
+                                        .copied()
+                                        .unwrap_or(false)
+                                }) {
+                                    let ng = hh.geometric_normal;
+                                    let n = if ng.dot(d) < 0.0 { ng } else { -ng };
+                                    let srng =
+                                        sample_rng(req.seed, key ^ 0x5AD0, pixel, u64::from(s));
+                                    let (a, b) = shader.room_irradiance_pair(
+                                        hh.point,
+                                        n,
+                                        &srng,
+                                        &mut scratch,
+                                    );
+                                    e_with += a;
+                                    e_without += b;
+                                }
                             }
                         }
                     }
                     let inv = 1.0 / req.spp as f32;
-                    (dsum * inv, isum * inv, csum * inv, on_object)
+                    let ratio = shadow_ratio(e_with, e_without);
+                    (
+                        dsum * inv,
+                        isum * inv,
+                        rsum * inv,
+                        (osum + rsum * ratio) * inv,
+                        on_object,
+                    )
                 })
                 .collect();
             let k = done.fetch_add(1, Ordering::Relaxed) + 1;
@@ -595,13 +720,15 @@ pub fn render_object(
         indirect: HdrImage::new(w, h),
         both: HdrImage::new(w, h),
         composite: HdrImage::new(w, h),
+        room: HdrImage::new(w, h),
         mask: Vec::with_capacity((w * h) as usize),
         plan: plan.clone(),
     };
-    for (k, (d, i, c, m)) in rows.into_iter().flatten().enumerate() {
+    for (k, (d, i, r, c, m)) in rows.into_iter().flatten().enumerate() {
         out.direct.pixels[k] = d.to_array();
         out.indirect.pixels[k] = i.to_array();
         out.both.pixels[k] = (d + i).to_array();
+        out.room.pixels[k] = r.to_array();
         out.composite.pixels[k] = c.to_array();
         out.mask.push(m);
     }

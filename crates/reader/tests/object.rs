@@ -4,6 +4,7 @@
 mod common;
 
 use glam::Vec3;
+use sslf_model::image::luminance;
 use sslf_reader::{
     LightFieldScene, ObjectRequest, PinholeView, ResolveSettings, no_progress, render_object,
 };
@@ -102,6 +103,66 @@ fn virtual_object_agrees_with_ground_truth_direct_and_indirect() {
         "object vs ground truth over {n_mask} pixels (mean Y of truth, bias of mean, rel RMSE):\n  direct   {md:.4}  {bd:+.3}  {rd:.3}\n  indirect {mi:.4}  {bi:+.3}  {ri:.3}\n  both     {mb:.4}  {bb:+.3}  {rb:.3}\n  truth noise_rms {:.4}",
         truth.noise_rms
     );
+    // The composite: the room with the object's shadow. Off the object the composite is the
+    // room scaled by a per-pixel irradiance ratio in [0, 2]; the bunny on the floor under a
+    // ceiling lamp must darken the room around it, and most pixels must be untouched.
+    // Pixels next to the object's mask may be partly covered by it: only those whose 3 × 3
+    // neighbourhood misses the object are compared.
+    let near_object = |k: usize| {
+        let (i, j) = ((k as u32 % W) as i64, (k as u32 / W) as i64);
+        (-1..=1).any(|dj| {
+            (-1..=1).any(|di| {
+                let (x, y) = (i + di, j + dj);
+                x >= 0
+                    && y >= 0
+                    && x < W as i64
+                    && y < H as i64
+                    && out.mask[(y * W as i64 + x) as usize]
+            })
+        })
+    };
+    let (mut room_y, mut comp_y, mut darker, mut same, mut off) =
+        (0.0f64, 0.0f64, 0usize, 0usize, 0usize);
+    for k in 0..out.room.pixels.len() {
+        if near_object(k) {
+            continue;
+        }
+        off += 1;
+        let (r, c) = (
+            luminance(out.room.pixels[k]),
+            luminance(out.composite.pixels[k]),
+        );
+        assert!(
+            c.is_finite() && c >= 0.0 && c <= 2.0 * r + 1e-6,
+            "pixel {k}: composite {c}, room {r}"
+        );
+        room_y += f64::from(r);
+        comp_y += f64::from(c);
+        if c < 0.98 * r {
+            darker += 1;
+        }
+        // Unchanged up to the rounding of two BVHs finding the same hit (1e-3).
+        if (c - r).abs() <= 1e-3 * r {
+            same += 1;
+        }
+    }
+    let darkening = 1.0 - comp_y / room_y;
+    println!(
+        "composite: {darker} of {off} room pixels darker by > 2 %, {same} within 0.1 %; room luminance lowered by {:.2} %",
+        100.0 * darkening
+    );
+    assert!(
+        darker > 20,
+        "the object casts a visible shadow ({darker} pixels)"
+    );
+    // The camera looks at floor within a metre of the bunny, which subtends a sizeable solid
+    // angle from there: one indirect ray per sample hits it now and then, so the untouched
+    // pixels are those whose rays and light paths all pass clear of it (40 % here).
+    assert!(
+        same > off / 4,
+        "much of the room is untouched ({same} of {off})"
+    );
+    assert!(darkening > 0.0 && darkening < 0.25, "{darkening}");
     // Direct: the light's radiance comes from vertex tables; vertices on the lamp's border see
     // its edge blurred by the probes' bilinear lookup (a 32 × 16 probe pixel is ~11° wide),
     // so the lamp's emitted power is under-estimated near its rim. Stated bound: 20 %.

@@ -160,8 +160,8 @@ fn object_renders_are_identical_on_any_thread_count() {
         let on = a.mask.iter().filter(|m| **m).count();
         assert!(on > 10, "{on}");
         // Off the object (pixels with no object centre in their 3 × 3 neighbourhood, so no
-        // sample of theirs hits it) the composite is the room: 0.5 from the probes, 5 on the
-        // light, between the two on the light's border pixels.
+        // sample of theirs hits it) the room is 0.5 from the probes, 5 on the light, between
+        // the two on the light's border pixels.
         let (w, h) = (24i64, 18i64);
         let near = |k: usize| {
             let (i, j) = (k as i64 % w, k as i64 / w);
@@ -172,11 +172,19 @@ fn object_renders_are_identical_on_any_thread_count() {
                 })
             })
         };
-        for (k, c) in a.composite.pixels.iter().enumerate() {
+        // Off the object the room alone is exactly that; the composite is the room darkened by
+        // the object's shadow (never brighter than twice the room, never negative).
+        for (k, (r, c)) in a.room.pixels.iter().zip(&a.composite.pixels).enumerate() {
             if !near(k) {
                 assert!(
-                    c.iter().all(|v| *v >= 0.5 - 1e-4 && *v <= 5.0 + 1e-4),
-                    "{c:?}"
+                    r.iter().all(|v| *v >= 0.5 - 1e-4 && *v <= 5.0 + 1e-4),
+                    "{r:?}"
+                );
+                assert!(
+                    c.iter()
+                        .zip(r)
+                        .all(|(c, r)| *c >= 0.0 && *c <= 2.0 * r + 1e-6),
+                    "{c:?} over {r:?}"
                 );
             }
         }

@@ -172,6 +172,7 @@ pub fn render_view(
         ("direct", &r.direct),
         ("indirect", &r.indirect),
         ("both", &r.both),
+        ("room", &r.room),
         ("composite", &r.composite),
     ] {
         out.extend(write_image_pair(&args.out, name, img, Some(tm))?);
