@@ -166,6 +166,7 @@ pub fn render_view(
         resolve,
     };
     let r = render_object(lf, &req, progress)?;
+    create_dir(&args.out)?;
     let mut out = Vec::new();
     let tm = sslf_reader::tonemap::ToneMap::auto(&r.composite);
     for (name, img) in [
