@@ -1,7 +1,7 @@
 //! The scene surface light field model (Yu, Zhou, Hu, Zhao, Opt. Eng. 52(12), 2013).
 //!
 //! The mathematics the converters and the reader share, with no file I/O:
-//! - [`image`]: linear HDR images in memory;
+//! - [`image`]: linear HDR images in memory; [`camera`]: the pinhole camera of object views;
 //! - [`projection`]: probe pixel ↔ direction (Eq. 1, Eq. 5; conventions.md §2–4), bilinear
 //!   lookup, pixel solid angles;
 //! - [`mesh`] and [`raycast`]: the scene mesh and watertight ray casting over an obvhs BVH;
@@ -14,6 +14,7 @@
 //!
 //! Geometry follows `format-spec/conventions.md` (normative).
 
+pub mod camera;
 pub mod error;
 pub mod idw;
 pub mod image;

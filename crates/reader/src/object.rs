@@ -27,10 +27,11 @@
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use glam::{Mat3, Vec3};
+use glam::Vec3;
 use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
 use rayon::prelude::*;
+use sslf_model::camera::Pinhole;
 use sslf_model::image::luminance;
 use sslf_model::{HdrImage, Mesh, RayCaster};
 
@@ -58,22 +59,17 @@ pub struct PinholeView {
 }
 
 impl PinholeView {
-    /// World-from-camera rotation (columns right, up, backward); `None` when the view
-    /// direction is zero or parallel to `up`.
-    pub fn rotation(&self) -> Option<Mat3> {
-        let fwd = (self.look_at - self.position).try_normalize()?;
-        let right = fwd.cross(self.up).try_normalize()?;
-        let up = right.cross(fwd);
-        Some(Mat3::from_cols(right, up, -fwd))
-    }
-
-    /// Unit world direction through continuous pixel coordinates `(px, py)`.
-    pub fn ray(&self, rot: &Mat3, px: f32, py: f32) -> Vec3 {
-        let th = (0.5 * self.vfov_deg.to_radians()).tan();
-        let aspect = self.width as f32 / self.height as f32;
-        let x = (2.0 * px / self.width as f32 - 1.0) * th * aspect;
-        let y = (1.0 - 2.0 * py / self.height as f32) * th;
-        (*rot * Vec3::new(x, y, -1.0)).normalize()
+    /// The camera (the model's pinhole, the simulator's too); `None` when the view direction
+    /// is zero or parallel to `up`.
+    pub fn camera(&self) -> Option<Pinhole> {
+        Pinhole::look_at(
+            self.position,
+            self.look_at,
+            self.up,
+            self.vfov_deg.to_radians(),
+            self.width,
+            self.height,
+        )
     }
 }
 
@@ -557,9 +553,9 @@ pub fn render_object(
     progress: &(dyn Fn(Progress<'_>) + Sync),
 ) -> Result<ObjectRender> {
     validate(req)?;
-    let rot = req
+    let cam = req
         .view
-        .rotation()
+        .camera()
         .ok_or_else(|| ReaderError::Invalid("degenerate camera (view parallel to up)".into()))?;
     let convex = is_convex(&req.mesh.positions, &req.mesh.triangles);
     let mut plan = scene.plan(Some(convex));
@@ -611,7 +607,7 @@ pub fn render_object(
             let row = (0..w)
                 .map(|i| {
                     let pixel = u64::from(j) * u64::from(w) + u64::from(i);
-                    let centre = req.view.ray(&rot, i as f32 + 0.5, j as f32 + 0.5);
+                    let centre = cam.ray_dir(i as f32 + 0.5, j as f32 + 0.5);
                     let on_object = shader
                         .caster
                         .closest_hit(req.view.position, centre, f32::INFINITY)
@@ -632,7 +628,7 @@ pub fn render_object(
                         } else {
                             (jx, jy)
                         };
-                        let d = req.view.ray(&rot, i as f32 + fx, j as f32 + fy);
+                        let d = cam.ray_dir(i as f32 + fx, j as f32 + fy);
                         let hit = shader
                             .caster
                             .closest_hit(req.view.position, d, f32::INFINITY);

@@ -55,44 +55,8 @@ impl Camera for ProbeCamera {
     }
 }
 
-/// A pinhole camera with square pixels.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PinholeCamera {
-    /// Centre of projection.
-    pub position: Vec3,
-    /// World-from-camera rotation: columns right, up, backward (the camera looks along −col 2).
-    pub rotation: Mat3,
-    /// Vertical field of view (radians).
-    pub vfov: f32,
-    /// Width in pixels.
-    pub width: u32,
-    /// Height in pixels.
-    pub height: u32,
-}
-
-impl PinholeCamera {
-    /// A camera at `position` looking at `look_at` with `up` as the up hint; `None` when the
-    /// view direction is zero or parallel to `up`.
-    pub fn look_at(
-        position: Vec3,
-        look_at: Vec3,
-        up: Vec3,
-        vfov: f32,
-        width: u32,
-        height: u32,
-    ) -> Option<Self> {
-        let fwd = (look_at - position).try_normalize()?;
-        let right = fwd.cross(up).try_normalize()?;
-        let up = right.cross(fwd);
-        Some(Self {
-            position,
-            rotation: Mat3::from_cols(right, up, -fwd),
-            vfov,
-            width,
-            height,
-        })
-    }
-}
+/// The perspective camera of object views: the model's pinhole, shared with the reader.
+pub use sslf_model::camera::Pinhole as PinholeCamera;
 
 impl Camera for PinholeCamera {
     fn width(&self) -> u32 {
@@ -102,12 +66,7 @@ impl Camera for PinholeCamera {
         self.height
     }
     fn ray(&self, px: f32, py: f32) -> Option<(Vec3, Vec3)> {
-        let th = (0.5 * self.vfov).tan();
-        let aspect = self.width as f32 / self.height as f32;
-        let x = (2.0 * px / self.width as f32 - 1.0) * th * aspect;
-        let y = (1.0 - 2.0 * py / self.height as f32) * th;
-        let d = self.rotation * Vec3::new(x, y, -1.0);
-        Some((self.position, d.normalize()))
+        Some((self.position, self.ray_dir(px, py)))
     }
     fn origin(&self) -> Vec3 {
         self.position
