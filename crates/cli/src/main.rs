@@ -80,8 +80,47 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("sslf: error: {e:#}");
+            eprintln!("sslf: error: {}", error_chain(&e));
             ExitCode::FAILURE
         }
+    }
+}
+
+/// The error and its causes joined by ": ", leaving out a cause whose text the message before
+/// it already ends with (library errors include their source in their own message).
+fn error_chain(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if out.ends_with(&text) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&text);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use anyhow::Context;
+
+    #[test]
+    fn an_error_that_prints_its_source_is_not_repeated() {
+        let e = sslf_container::Container::open("/nonexistent/x.sslf")
+            .context("cannot open /nonexistent/x.sslf")
+            .unwrap_err();
+        let text = super::error_chain(&e);
+        assert_eq!(
+            text.matches("No such file or directory").count(),
+            1,
+            "{text}"
+        );
+        assert!(
+            text.starts_with("cannot open /nonexistent/x.sslf: /nonexistent/x.sslf: "),
+            "{text}"
+        );
     }
 }
