@@ -20,13 +20,6 @@ pub fn shuffle(data: &[u8], size: usize) -> Vec<u8> {
     out
 }
 
-/// Inverts [`shuffle`] into a fresh buffer.
-pub fn unshuffle(data: &[u8], size: usize) -> Vec<u8> {
-    let mut out = vec![0u8; data.len()];
-    unshuffle_into(data, size, &mut out);
-    out
-}
-
 /// Inverts [`shuffle`] into `out`, which has the length of `data`.
 pub fn unshuffle_into(data: &[u8], size: usize, out: &mut [u8]) {
     if size <= 1 {
@@ -105,6 +98,12 @@ pub(crate) fn decompress_into(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn unshuffle(data: &[u8], size: usize) -> Vec<u8> {
+        let mut out = vec![0u8; data.len()];
+        unshuffle_into(data, size, &mut out);
+        out
+    }
 
     #[test]
     fn shuffle_groups_bytes_by_position_and_inverts() {

@@ -314,15 +314,36 @@ impl Container {
         Ok(())
     }
 
+    /// Decodes chunk `c` of entry `i` into `buf` (resized to its decoded length), bypassing
+    /// the cache; the chunk's checksum is verified once, by `decode_chunk_into`.
+    pub(crate) fn decode_chunk_vec(&self, i: usize, c: u32, buf: &mut Vec<u8>) -> Result<()> {
+        let e = &self.entries[i];
+        let len = match e.codec() {
+            Some(Codec::ChunkedZstd) => {
+                let ix = self.chunk_index(i)?;
+                ix.get(c as usize)
+                    .map_or(0, |ch| u64::from(ch.rows) * e.row_bytes())
+            }
+            _ => e.decoded_len,
+        };
+        // For unchunked sections the length is checked against the budget in `chunk_source`
+        // before anything is decoded; chunk sizes were checked when the index was decoded.
+        if e.codec() != Some(Codec::ChunkedZstd) {
+            self.check_alloc(e, len, self.limits.max_read_bytes, "max_read_bytes")?;
+        }
+        buf.clear();
+        buf.resize(len as usize, 0);
+        self.decode_chunk_into(i, c, buf)
+    }
+
     /// Decoded bytes of chunk `c` of entry `i`, through the cache.
     pub(crate) fn decoded_chunk(&self, i: usize, c: u32) -> Result<Arc<Vec<u8>>> {
         if let Some(v) = self.cache.lock().expect("cache lock").get((i, c)) {
             self.cache_hits.fetch_add(1, Ordering::Relaxed);
             return Ok(v);
         }
-        let len = self.chunk_source(i, c)?.1;
-        let mut v = vec![0u8; len];
-        self.decode_chunk_into(i, c, &mut v)?;
+        let mut v = Vec::new();
+        self.decode_chunk_vec(i, c, &mut v)?;
         let v = Arc::new(v);
         self.cache
             .lock()
@@ -430,22 +451,6 @@ impl Container {
         }
     }
 
-    /// Rows of a float section as `f32`, widening half floats.
-    pub fn read_f32(&self, kind: Kind, rows: Range<u64>) -> Result<Cow<'_, [f32]>> {
-        let i = self.require(kind)?;
-        match self.entries[i].dtype() {
-            Some(DType::F16) => {
-                let h: Cow<'_, [u16]> = self.read_entry_rows(i, rows)?;
-                Ok(Cow::Owned(
-                    h.iter()
-                        .map(|&b| half::f16::from_bits(b).to_f32())
-                        .collect(),
-                ))
-            }
-            _ => self.read_entry_rows(i, rows),
-        }
-    }
-
     /// Rows of a float section as `[f32; N]` rows (N = its component count), widening half floats.
     pub fn read_f32_rows<const N: usize>(
         &self,
@@ -470,12 +475,6 @@ impl Container {
     pub fn read_all<T: Pod>(&self, kind: Kind) -> Result<Cow<'_, [T]>> {
         let i = self.require(kind)?;
         self.read_entry_rows(i, 0..self.entries[i].rows)
-    }
-
-    /// All rows of a float section as `f32`.
-    pub fn read_all_f32(&self, kind: Kind) -> Result<Cow<'_, [f32]>> {
-        let rows = self.section(kind).map_or(0, |e| e.rows);
-        self.read_f32(kind, 0..rows)
     }
 
     /// The chunk index of a chunked section, decoded and checked once.

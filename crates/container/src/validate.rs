@@ -19,17 +19,20 @@ pub struct ValidationReport {
     pub unknown_sections: Vec<String>,
 }
 
-/// Tolerance on unit vectors and rotation orthonormality (spec §6): f32 data written from f64
-/// computations lands well inside it; anything outside is not a unit vector or rotation.
-pub const UNIT_TOLERANCE: f32 = 1e-4;
+/// Tolerance on rotation orthonormality (spec §6.3): f32 data written from f64 computations
+/// lands well inside it; anything outside is not a rotation.
+pub const ROTATION_TOLERANCE: f32 = 1e-4;
 
 fn bad(where_: &str, c: &Container, kind: Kind, what: String) -> ContainerError {
     ContainerError::format(where_, c.section(kind).map_or(0, |e| e.offset), what)
 }
 
+/// Tolerance on the length of stored unit vectors (normals, axes, directions), spec §6.1.
+pub const UNIT_LENGTH_TOLERANCE: f32 = 1e-3;
+
 fn is_unit(v: [f32; 3]) -> bool {
     let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    (n - 1.0).abs() <= UNIT_TOLERANCE * 10.0
+    (n - 1.0).abs() <= UNIT_LENGTH_TOLERANCE
 }
 
 impl Container {
@@ -44,19 +47,36 @@ impl Container {
                 report.unknown_sections.push(e.kind.name());
                 continue;
             }
-            match e.codec() {
-                Some(Codec::ChunkedZstd) => {
-                    let ix = self.chunk_index(i)?;
-                    for c in 0..ix.len() {
-                        self.decoded_chunk(i, c as u32)?;
-                        report.chunks += 1;
-                    }
+            // Radiance is checked here, block by block as it is decoded, so that the probe
+            // images are decoded once (not again through the probe views).
+            let radiance = e.kind == kinds::PROBE_PIXELS || e.kind == kinds::TABLE_SAMPLE_RADIANCE;
+            let blocks = match e.codec() {
+                Some(Codec::ChunkedZstd) => self.chunk_index(i)?.len(),
+                Some(Codec::Zstd) => 1,
+                _ => 0,
+            };
+            let bad_row = |bytes: &[u8], first_row: u64| -> Result<()> {
+                match first_bad_radiance(bytes, e.dtype()).filter(|_| radiance) {
+                    Some(k) => Err(ContainerError::format(
+                        e.kind.name(),
+                        e.offset,
+                        format!(
+                            "row {} holds a negative or non-finite value",
+                            first_row + k as u64 / u64::from(e.components)
+                        ),
+                    )),
+                    None => Ok(()),
                 }
-                Some(Codec::Zstd) => {
-                    self.decoded_chunk(i, 0)?;
-                    report.chunks += 1;
-                }
-                _ => {}
+            };
+            if blocks == 0 {
+                bad_row(self.stored(i), 0)?;
+            }
+            let (mut buf, mut row) = (Vec::new(), 0u64);
+            for c in 0..blocks {
+                self.decode_chunk_vec(i, c as u32, &mut buf)?;
+                bad_row(&buf, row)?;
+                row += buf.len() as u64 / e.row_bytes();
+                report.chunks += 1;
             }
         }
         self.validate_padding()?;
@@ -254,13 +274,6 @@ impl Container {
                     "sample {s} coordinates lie outside the unit disk"
                 )));
             }
-            if let Some(s) = d
-                .radiance
-                .iter()
-                .position(|c| c.iter().any(|x| !(x.is_finite() && *x >= 0.0)))
-            {
-                return Err(w(format!("sample {s} radiance is negative or not finite")));
-            }
         }
         Ok(())
     }
@@ -294,13 +307,6 @@ impl Container {
                     r.missing_cone
                 )));
             }
-            let img = p.image(i)?;
-            if let Some(px) = img
-                .iter()
-                .position(|c| c.iter().any(|x| !(x.is_finite() && *x >= 0.0)))
-            {
-                return Err(w(format!("pixel {px} is negative or not finite")));
-            }
         }
         let k = self
             .kdtree()?
@@ -328,7 +334,20 @@ impl Container {
     }
 }
 
-/// True when the row-major 3 × 3 `m` is a rotation within [`UNIT_TOLERANCE`].
+/// Index of the first scalar of decoded radiance bytes that is negative or not finite.
+fn first_bad_radiance(bytes: &[u8], dtype: Option<crate::section::DType>) -> Option<usize> {
+    let bad = |v: f32| !(v.is_finite() && v >= 0.0);
+    match dtype {
+        Some(crate::section::DType::F16) => bytes
+            .chunks_exact(2)
+            .position(|b| bad(half::f16::from_le_bytes([b[0], b[1]]).to_f32())),
+        _ => bytes
+            .chunks_exact(4)
+            .position(|b| bad(f32::from_le_bytes([b[0], b[1], b[2], b[3]]))),
+    }
+}
+
+/// True when the row-major 3 × 3 `m` is a rotation within [`ROTATION_TOLERANCE`].
 pub fn is_rotation(m: &[f32; 9]) -> bool {
     if m.iter().any(|v| !v.is_finite()) {
         return false;
@@ -339,7 +358,7 @@ pub fn is_rotation(m: &[f32; 9]) -> bool {
             let (ca, cb) = (col(a), col(b));
             let dot = ca[0] * cb[0] + ca[1] * cb[1] + ca[2] * cb[2];
             let want = if a == b { 1.0 } else { 0.0 };
-            if (dot - want).abs() > UNIT_TOLERANCE {
+            if (dot - want).abs() > ROTATION_TOLERANCE {
                 return false;
             }
         }

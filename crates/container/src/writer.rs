@@ -74,10 +74,6 @@ pub struct ContainerWriter<W: Write> {
     io_path: PathBuf,
 }
 
-fn scalar_bytes<T: Pod>(data: &[T]) -> &[u8] {
-    bytemuck::cast_slice(data)
-}
-
 /// Number of scalars in `data` for element type `dtype`, when `T` is a whole number of scalars.
 fn scalar_count<T: Pod>(kind: Kind, dtype: DType, data: &[T]) -> Result<usize> {
     let t = std::mem::size_of::<T>() as u64;
@@ -192,7 +188,7 @@ impl<W: Write> ContainerWriter<W> {
     ) -> Result<()> {
         self.check_new_kind(kind)?;
         let rows = check_shape(kind, dtype, components, scalar_count(kind, dtype, data)?)?;
-        let bytes = scalar_bytes(data);
+        let bytes: &[u8] = bytemuck::cast_slice(data);
         let (codec, filter, stored) = match storage {
             Storage::Raw => (Codec::Raw, Filter::None, None),
             Storage::Zstd => {

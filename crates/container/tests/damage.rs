@@ -279,6 +279,21 @@ fn semantic_faults_are_caught_by_validate() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("normal 2 is not a unit vector"), "{e}");
+    // Radiance is checked as its chunks are decoded (the table writer stores what it is given).
+    let mut w = ContainerWriter::new(Vec::new(), WriteOptions::default(), "m").unwrap();
+    synthetic::mesh(&Spec::TINY).write(&mut w).unwrap();
+    let mut t = synthetic::tables(&Spec::TINY);
+    t.tables[1].radiance[2][1] = -0.5;
+    t.write(&mut w, false).unwrap();
+    synthetic::metadata().write(&mut w).unwrap();
+    let e = opens_and_validates(w.finish().unwrap())
+        .unwrap_err()
+        .to_string();
+    // Table 0 has 3 samples, so table 1's third sample is row 5.
+    assert!(
+        e.contains("table.sample_radiance") && e.contains("row 5 holds a negative"),
+        "{e}"
+    );
     let e = opens_and_validates(build(&|m| m.positions[1][0] = f32::INFINITY))
         .unwrap_err()
         .to_string();

@@ -1,6 +1,6 @@
 //! The frozen sample files of format-spec/samples/v1.0: every future reader must read them with
-//! the same values. They are written once (`SSLF_WRITE_FROZEN=1 cargo test -p sslf-container
-//! --test frozen`, which refuses to overwrite) and never regenerated.
+//! the same values. They are written once (`cargo test -p sslf-container --test frozen --
+//! --ignored`, which refuses to overwrite) and never regenerated.
 
 use std::path::PathBuf;
 
@@ -41,11 +41,10 @@ fn samples() -> Vec<(&'static str, Vec<u8>)> {
     ]
 }
 
+/// Not a check: the one-time writer of the samples, run by hand with `--ignored`.
 #[test]
+#[ignore = "writes the frozen samples; run once by hand with --ignored"]
 fn write_frozen_samples_once() {
-    if std::env::var_os("SSLF_WRITE_FROZEN").is_none() {
-        return;
-    }
     for (name, bytes) in samples() {
         let p = dir().join(name);
         assert!(

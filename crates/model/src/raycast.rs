@@ -324,10 +324,10 @@ impl RayCaster {
         let wray = WatertightRay::new(origin, dir);
         let ray = Ray::new(Vec3A::from(origin), Vec3A::from(dir), t_min.max(0.0), t_max);
         // Strictly below t_max: an end point lying on a surface does not occlude itself.
-        let limit = (t_max as f64).next_down_compat();
+        let limit = (t_max as f64).next_down();
         !bvh.ray_traverse_miss(ray, |_ray, k| {
             match wray.intersect(&self.tris[k], t_min as f64, limit) {
-                Some((t, _)) => (t as f32).min(t_max.next_down_compat()),
+                Some((t, _)) => (t as f32).min(t_max.next_down()),
                 None => f32::INFINITY,
             }
         })
@@ -418,45 +418,6 @@ impl RayCaster {
         match n.try_normalize() {
             Some(n) if p.is_finite() => p + n * self.offset_distance(p),
             _ => p,
-        }
-    }
-}
-
-/// `next_down` for stable Rust versions older than the std method (1.86).
-trait NextDown {
-    fn next_down_compat(self) -> Self;
-}
-
-impl NextDown for f32 {
-    fn next_down_compat(self) -> f32 {
-        if self.is_nan() || self == f32::NEG_INFINITY {
-            return self;
-        }
-        if self == 0.0 {
-            return -f32::from_bits(1);
-        }
-        let bits = self.to_bits();
-        if self > 0.0 {
-            f32::from_bits(bits - 1)
-        } else {
-            f32::from_bits(bits + 1)
-        }
-    }
-}
-
-impl NextDown for f64 {
-    fn next_down_compat(self) -> f64 {
-        if self.is_nan() || self == f64::NEG_INFINITY {
-            return self;
-        }
-        if self == 0.0 {
-            return -f64::from_bits(1);
-        }
-        let bits = self.to_bits();
-        if self > 0.0 {
-            f64::from_bits(bits - 1)
-        } else {
-            f64::from_bits(bits + 1)
         }
     }
 }

@@ -315,8 +315,9 @@ impl LightField {
             .ok_or(sslf_container::ContainerError::MissingSection(
                 "probe.positions",
             ))?;
-        let r = p.record(i.min(p.len().saturating_sub(1)));
+        // `image` rejects an out-of-range `i` before `record` is asked for it.
         let pixels = p.image(i)?;
+        let r = p.record(i);
         Ok(HdrImage {
             width: r.width,
             height: r.height,

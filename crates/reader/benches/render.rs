@@ -40,14 +40,7 @@ fn rays(n: usize, seed: u64) -> Vec<(Vec3, Vec3)> {
 
 fn ray_table(full: bool) {
     let room = common::room(false, 1);
-    let sp = common::scene_path();
-    let file = sslf_io::scene::load_scene_file(&sp).unwrap();
-    let view = &file.capture.as_ref().unwrap().object_views[0];
-    let obj = sslf_io::scene::load_mesh_ref(
-        &sslf_io::scene::SceneFile::resolve(&sp, &view.object.path),
-        &view.object,
-    )
-    .unwrap();
+    let obj = common::bunny().object;
     let mut pos = room.mesh.positions.clone();
     let base = pos.len() as u32;
     pos.extend(&obj.positions);

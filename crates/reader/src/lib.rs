@@ -27,7 +27,7 @@ pub mod tonemap;
 
 pub use check::{CheckReport, CheckSettings, ImageScore, ObjectScore, check, object_score};
 pub use error::{ReaderError, Result};
-pub use object::{ObjectRender, ObjectRequest, PinholeView, render_object};
+pub use object::{ObjectRender, ObjectRequest, PinholeView, SceneObjectView, render_object};
 pub use panorama::{PanoramaRequest, RenderedPanorama, render_panorama};
 pub use radiance::{Lookup, RaySource, ResolveSettings, Resolver};
 pub use scene::{LightFieldScene, ReaderPlan};
@@ -58,6 +58,20 @@ pub(crate) fn splitmix(mut z: u64) -> u64 {
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     z ^ (z >> 31)
 }
+
+/// Checks that request setting `what` lies in `lo ..= hi`, with an error that says so.
+pub(crate) fn check_range(what: &str, value: u32, lo: u32, hi: u32) -> Result<()> {
+    if (lo..=hi).contains(&value) {
+        Ok(())
+    } else {
+        Err(ReaderError::Invalid(format!(
+            "{what} = {value} ({lo} … {hi})"
+        )))
+    }
+}
+
+/// Most samples per pixel a request may ask for.
+pub(crate) const MAX_SPP: u32 = 65536;
 
 /// The random stream of one pixel sample of one image.
 pub(crate) fn sample_rng(seed: u64, image_key: u64, pixel: u64, sample: u64) -> rand_pcg::Pcg64Mcg {

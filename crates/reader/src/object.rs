@@ -73,6 +73,73 @@ impl PinholeView {
     }
 }
 
+/// An object view of a scene file (format-spec/scene.md `capture.object_views`), loaded: the
+/// object's mesh placed in the world, its albedo and the camera. The simulator renders the
+/// ground truth of the same view; [`SceneObjectView::request`] asks the reader for it.
+#[derive(Clone, Debug)]
+pub struct SceneObjectView {
+    /// The view's name (the simulator's output folder `objects/<name>/`).
+    pub name: String,
+    /// The object's mesh after the file's placement, as the simulator reads it.
+    pub object: sslf_io::mesh::MeshData,
+    /// Diffuse albedo of the whole object.
+    pub albedo: [f32; 3],
+    /// The camera.
+    pub view: PinholeView,
+}
+
+impl SceneObjectView {
+    /// Loads the view called `name` (the first when `None`) of the scene file at `scene_path`.
+    pub fn load(scene_path: &std::path::Path, name: Option<&str>) -> Result<Self> {
+        let file = sslf_io::scene::load_scene_file(scene_path)?;
+        let views = file
+            .capture
+            .as_ref()
+            .map_or(&[][..], |c| c.object_views.as_slice());
+        let v = match name {
+            Some(n) => views.iter().find(|v| v.name == n),
+            None => views.first(),
+        }
+        .ok_or_else(|| {
+            ReaderError::Invalid(format!(
+                "{}: no object view {:?}",
+                scene_path.display(),
+                name.unwrap_or("(any)")
+            ))
+        })?;
+        let mesh_path = sslf_io::scene::SceneFile::resolve(scene_path, &v.object.path);
+        let c = &v.camera;
+        Ok(SceneObjectView {
+            name: v.name.clone(),
+            object: sslf_io::scene::load_mesh_ref(&mesh_path, &v.object)?,
+            albedo: v.albedo,
+            view: PinholeView {
+                position: Vec3::from_array(c.position),
+                look_at: Vec3::from_array(c.look_at),
+                up: Vec3::from_array(c.up),
+                vfov_deg: c.vfov_deg,
+                width: c.width,
+                height: c.height,
+            },
+        })
+    }
+
+    /// The reader's request for this view at `spp` samples per pixel (one light sample, two
+    /// reflections on the object).
+    pub fn request(&self, spp: u32, seed: u64, resolve: ResolveSettings) -> ObjectRequest {
+        ObjectRequest {
+            mesh: self.object.to_model_mesh(),
+            albedo: self.albedo,
+            view: self.view,
+            spp,
+            seed,
+            light_samples: 1,
+            object_bounces: 2,
+            resolve,
+        }
+    }
+}
+
 /// A virtual object to render.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ObjectRequest {
@@ -521,18 +588,9 @@ fn validate(req: &ObjectRequest) -> Result<()> {
     if !(v.position.is_finite() && v.look_at.is_finite() && v.up.is_finite()) {
         return Err(ReaderError::Invalid("non-finite camera".into()));
     }
-    if req.spp == 0 || req.spp > 65536 || req.light_samples == 0 || req.light_samples > 1024 {
-        return Err(ReaderError::Invalid(format!(
-            "spp = {} (1 … 65536), light samples = {} (1 … 1024)",
-            req.spp, req.light_samples
-        )));
-    }
-    if req.object_bounces == 0 || req.object_bounces > 16 {
-        return Err(ReaderError::Invalid(format!(
-            "object bounces = {} (1 … 16)",
-            req.object_bounces
-        )));
-    }
+    crate::check_range("spp", req.spp, 1, crate::MAX_SPP)?;
+    crate::check_range("light samples", req.light_samples, 1, 1024)?;
+    crate::check_range("object bounces", req.object_bounces, 1, 16)?;
     if !req.albedo.iter().all(|a| (0.0..1.0).contains(a)) {
         return Err(ReaderError::Invalid(format!(
             "albedo {:?}: each channel in [0, 1)",

@@ -74,12 +74,7 @@ impl PanoramaRequest {
                 self.width, self.height
             )));
         }
-        if self.spp == 0 || self.spp > 65536 {
-            return Err(ReaderError::Invalid(format!(
-                "spp = {} (1 … 65536)",
-                self.spp
-            )));
-        }
+        crate::check_range("spp", self.spp, 1, crate::MAX_SPP)?;
         if !self.pose.position.is_finite() {
             return Err(ReaderError::Invalid("non-finite panorama position".into()));
         }

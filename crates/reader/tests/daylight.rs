@@ -10,8 +10,7 @@ use sslf_model::{HdrImage, Mesh};
 use sslf_reader::{
     LightFieldScene, ObjectRequest, PinholeView, ResolveSettings, no_progress, render_object,
 };
-use sslf_sim::camera::PinholeCamera;
-use sslf_sim::render::{irradiance, key_of, render};
+use sslf_sim::render::irradiance;
 
 const PW: u32 = 128;
 
@@ -19,24 +18,9 @@ const PW: u32 = 128;
 fn daylight_direct_light_and_the_bunny() {
     let scene = common::room(true, 6);
     let s = common::settings(4, 2);
-    let mut pos = common::grid(
-        Vec3::new(0.2, 0.2, 0.2),
-        Vec3::new(3.8, 2.8, 2.3),
-        [4, 3, 3],
-    );
-    pos.extend(common::grid(
-        Vec3::new(1.6, 1.9, 0.1),
-        Vec3::new(2.6, 2.9, 0.8),
-        [2, 2, 2],
-    ));
-    let plan = common::plan(&scene, &s, &pos);
-    let probes: Vec<_> = pos
-        .iter()
-        .map(|p| (*p, common::probe(&scene, &plan, &s, *p, PW, PW / 2).total))
-        .collect();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("day.sslf");
-    common::write_container(&path, &scene, &probes);
+    common::capture_container(&scene, &s, &common::object_test_positions(), PW, &path);
     let lf = LightFieldScene::open(&path).unwrap();
 
     // (a) A 10 cm grey square on the floor, seen from above: its direct radiance against the
@@ -93,62 +77,18 @@ fn daylight_direct_light_and_the_bunny() {
     println!("direct radiance of a floor square (luminance):\n{lines}");
 
     // (b) The bunny in daylight, 96 × 72 at 64 spp, against the simulator (3 reflections).
-    let sp = common::scene_path();
-    let file = sslf_io::scene::load_scene_file(&sp).unwrap();
-    let view = &file.capture.as_ref().unwrap().object_views[0];
-    let obj = sslf_io::scene::load_mesh_ref(
-        &sslf_io::scene::SceneFile::resolve(&sp, &view.object.path),
-        &view.object,
+    let bunny = common::bunny();
+    let truth = common::object_truth(&scene, &bunny, 64, 3);
+    let out = render_object(
+        &lf,
+        &bunny.request(64, 1, ResolveSettings::default()),
+        &no_progress,
     )
     .unwrap();
-    let c = &view.camera;
-    let with = scene.with_object(&obj, view.albedo).unwrap();
-    let gs = common::settings(64, 3);
-    let cpos = Vec3::from_array(c.position);
-    let gplan = common::plan(&with, &gs, &[cpos]);
-    let cam = PinholeCamera::look_at(
-        cpos,
-        Vec3::from_array(c.look_at),
-        Vec3::from_array(c.up),
-        c.vfov_deg.to_radians(),
-        c.width,
-        c.height,
-    )
-    .unwrap();
-    let truth = render(&with, &gplan, &cam, gs.spp, gs.seed, key_of("bunny"));
-    let req = ObjectRequest {
-        mesh: obj.to_model_mesh(),
-        albedo: view.albedo,
-        view: PinholeView {
-            position: cpos,
-            look_at: Vec3::from_array(c.look_at),
-            up: Vec3::from_array(c.up),
-            vfov_deg: c.vfov_deg,
-            width: c.width,
-            height: c.height,
-        },
-        spp: 64,
-        seed: 1,
-        light_samples: 1,
-        object_bounces: 2,
-        resolve: ResolveSettings::default(),
-    };
-    let out = render_object(&lf, &req, &no_progress).unwrap();
-    let n = out.mask.iter().filter(|m| **m).count() as f64;
+    let n = out.mask.iter().filter(|m| **m).count();
     let stats = |ours: &HdrImage, theirs: &HdrImage| {
-        let (mut a, mut b, mut e2) = (0.0f64, 0.0f64, 0.0f64);
-        for k in 0..ours.pixels.len() {
-            if out.mask[k] {
-                let (x, y) = (
-                    luminance(ours.pixels[k]) as f64,
-                    luminance(theirs.pixels[k]) as f64,
-                );
-                a += x;
-                b += y;
-                e2 += (x - y) * (x - y);
-            }
-        }
-        ((a / b - 1.0) as f32, ((e2 / n).sqrt() / (b / n)) as f32)
+        let s = sslf_reader::object_score(ours, theirs, &out.mask).unwrap();
+        (s.bias, s.rel_rmse)
     };
     let (bd, rd) = stats(&out.direct, &truth.direct);
     let (bi, ri) = stats(&out.indirect, &truth.indirect);

@@ -3,13 +3,8 @@
 
 mod common;
 
-use glam::Vec3;
 use sslf_model::image::luminance;
-use sslf_reader::{
-    LightFieldScene, ObjectRequest, PinholeView, ResolveSettings, no_progress, render_object,
-};
-use sslf_sim::camera::PinholeCamera;
-use sslf_sim::render::{key_of, render};
+use sslf_reader::{LightFieldScene, ResolveSettings, no_progress, render_object};
 
 const W: u32 = 96;
 const H: u32 = 72;
@@ -25,68 +20,16 @@ fn virtual_object_agrees_with_ground_truth_direct_and_indirect() {
     // The probes carry light reflected up to 2 times; what the object reflects of it has
     // been reflected up to 3 times, the cap of the ground truth below.
     let s = common::settings(4, 2);
-    let mut pos = common::grid(
-        Vec3::new(0.2, 0.2, 0.2),
-        Vec3::new(3.8, 2.8, 2.3),
-        [4, 3, 3],
-    );
-    pos.extend(common::grid(
-        Vec3::new(1.6, 1.9, 0.1),
-        Vec3::new(2.6, 2.9, 0.8),
-        [2, 2, 2],
-    ));
-    let plan = common::plan(&scene, &s, &pos);
-    let probes: Vec<_> = pos
-        .iter()
-        .map(|p| (*p, common::probe(&scene, &plan, &s, *p, PW, PW / 2).total))
-        .collect();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("lamp.sslf");
-    common::write_container(&path, &scene, &probes);
+    common::capture_container(&scene, &s, &common::object_test_positions(), PW, &path);
 
-    let sp = common::scene_path();
-    let file = sslf_io::scene::load_scene_file(&sp).unwrap();
-    let view = &file.capture.as_ref().unwrap().object_views[0];
-    let obj = sslf_io::scene::load_mesh_ref(
-        &sslf_io::scene::SceneFile::resolve(&sp, &view.object.path),
-        &view.object,
-    )
-    .unwrap();
-    let c = &view.camera;
     // Ground truth: the simulator with the bunny in the room, 64 spp, 3 reflections.
-    let with = scene.with_object(&obj, view.albedo).unwrap();
-    let gs = common::settings(64, 3);
-    let cpos = Vec3::from_array(c.position);
-    let gplan = common::plan(&with, &gs, &[cpos]);
-    let cam = PinholeCamera::look_at(
-        cpos,
-        Vec3::from_array(c.look_at),
-        Vec3::from_array(c.up),
-        c.vfov_deg.to_radians(),
-        W,
-        H,
-    )
-    .unwrap();
-    let truth = render(&with, &gplan, &cam, gs.spp, gs.seed, key_of("bunny"));
-
+    let bunny = common::bunny();
+    let truth = common::object_truth(&scene, &bunny, 64, 3);
     let lf = LightFieldScene::open(&path).unwrap();
-    let req = ObjectRequest {
-        mesh: obj.to_model_mesh(),
-        albedo: view.albedo,
-        view: PinholeView {
-            position: cpos,
-            look_at: Vec3::from_array(c.look_at),
-            up: Vec3::from_array(c.up),
-            vfov_deg: c.vfov_deg,
-            width: W,
-            height: H,
-        },
-        spp: 64,
-        seed: 1,
-        light_samples: 1,
-        object_bounces: 2,
-        resolve: ResolveSettings::default(),
-    };
+    let req = bunny.request(64, 1, ResolveSettings::default());
+    assert_eq!((req.view.width, req.view.height), (W, H));
     let out = render_object(&lf, &req, &no_progress).unwrap();
     assert!(out.plan.light_sources && out.plan.shadow_rays && out.plan.probes);
     let n_mask = out.mask.iter().filter(|m| **m).count();

@@ -7,7 +7,7 @@ use anyhow::Context;
 use sslf_convert_probes::{ConvertOptions, Progress, convert};
 
 /// Arguments of `sslf convert probes`.
-#[derive(Debug, clap::Args)]
+#[derive(Debug, Default, clap::Args)]
 pub struct ProbesArgs {
     /// The capture manifest (format-spec/manifest.md), e.g. samples/room/manifest.json.
     pub manifest: PathBuf,

@@ -69,13 +69,7 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
         manifest: args.manifest.clone(),
         out: container.clone(),
         half: args.half,
-        zstd_level: None,
-        max_distance: None,
-        k: None,
-        table_stride: None,
-        sample_inset: None,
-        repair_nonfinite: false,
-        threads: None,
+        ..Default::default()
     })?;
     times.push(("convert", t.elapsed().as_secs_f64()));
     step(
@@ -132,18 +126,9 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
     let view = super::render::render_view(
         &lf,
         &args.scene,
-        &super::render::RenderArgs {
-            file: container.clone(),
-            out: args.out.join("object"),
-            at: Vec::new(),
-            projection: "lat-long".into(),
-            width: 0,
-            height: 0,
-            scene: Some(args.scene.clone()),
-            view: None,
-            render: args.render.clone(),
-        },
-        args.render.resolve(),
+        None,
+        &args.out.join("object"),
+        &args.render,
         &super::reader_progress(&bar),
     )?;
     bar.finish_and_clear();

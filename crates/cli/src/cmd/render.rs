@@ -3,14 +3,13 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, bail};
+use anyhow::Context;
 use glam::Vec3;
 use sslf_model::Pose;
 use sslf_model::projection::Projection;
 use sslf_reader::output::{create_dir, write_image_pair, write_png_grey};
 use sslf_reader::{
-    LightFieldScene, ObjectRequest, PanoramaRequest, PinholeView, Progress, ResolveSettings,
-    render_object, render_panorama,
+    LightFieldScene, PanoramaRequest, Progress, SceneObjectView, render_object, render_panorama,
 };
 
 /// Arguments of `sslf render`.
@@ -92,7 +91,17 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
             )?;
         }
         Some(scene_path) => {
-            written.extend(render_view(&lf, scene_path, args, resolve, &progress)?.written);
+            written.extend(
+                render_view(
+                    &lf,
+                    scene_path,
+                    args.view.as_deref(),
+                    &args.out,
+                    &args.render,
+                    &progress,
+                )?
+                .written,
+            );
             bar.finish_and_clear();
         }
     }
@@ -119,54 +128,21 @@ pub struct RenderedView {
     pub written: Vec<PathBuf>,
 }
 
-/// Renders the scene file's object view `args.view` (default: the first) from the container and
-/// writes its EXR/PNG files into `args.out`.
+/// Renders the scene file's object view `view` (default: the first) from the container and
+/// writes its EXR/PNG files into `out_dir`.
 pub fn render_view(
     lf: &LightFieldScene,
     scene_path: &Path,
-    args: &RenderArgs,
-    resolve: ResolveSettings,
+    view: Option<&str>,
+    out_dir: &Path,
+    options: &super::RenderOptions,
     progress: &(dyn Fn(Progress<'_>) + Sync),
 ) -> anyhow::Result<RenderedView> {
-    let file = sslf_io::scene::load_scene_file(scene_path)?;
-    let views = file
-        .capture
-        .as_ref()
-        .map(|c| c.object_views.as_slice())
-        .unwrap_or(&[]);
-    let view = match &args.view {
-        Some(name) => views.iter().find(|v| &v.name == name),
-        None => views.first(),
-    };
-    let Some(view) = view else {
-        bail!(
-            "{}: no object view {:?}",
-            scene_path.display(),
-            args.view.as_deref().unwrap_or("(any)")
-        );
-    };
-    let mesh_path = sslf_io::scene::SceneFile::resolve(scene_path, &view.object.path);
-    let obj = sslf_io::scene::load_mesh_ref(&mesh_path, &view.object)?;
-    let c = &view.camera;
-    let req = ObjectRequest {
-        mesh: obj.to_model_mesh(),
-        albedo: view.albedo,
-        view: PinholeView {
-            position: Vec3::from_array(c.position),
-            look_at: Vec3::from_array(c.look_at),
-            up: Vec3::from_array(c.up),
-            vfov_deg: c.vfov_deg,
-            width: c.width,
-            height: c.height,
-        },
-        spp: args.render.spp,
-        seed: args.render.seed,
-        light_samples: 1,
-        object_bounces: 2,
-        resolve,
-    };
+    let view = SceneObjectView::load(scene_path, view)?;
+    let req = view.request(options.spp, options.seed, options.resolve());
+    let c = &view.view;
     let r = render_object(lf, &req, progress)?;
-    create_dir(&args.out)?;
+    create_dir(out_dir)?;
     let mut out = Vec::new();
     let tm = sslf_reader::tonemap::ToneMap::auto(&r.composite);
     for (name, img) in [
@@ -176,25 +152,25 @@ pub fn render_view(
         ("room", &r.room),
         ("composite", &r.composite),
     ] {
-        out.extend(write_image_pair(&args.out, name, img, Some(tm))?);
+        out.extend(write_image_pair(out_dir, name, img, Some(tm))?);
     }
     let mask: Vec<u8> = r.mask.iter().map(|&m| if m { 255 } else { 0 }).collect();
-    let p = args.out.join("mask.png");
+    let p = out_dir.join("mask.png");
     write_png_grey(&p, c.width, c.height, &mask)?;
     out.push(p);
     super::emit(
         &(format!(
             "object view {}: {} triangles, {}×{} at {} spp, {} object pixels",
             view.name,
-            obj.triangles.len(),
+            view.object.triangles.len(),
             c.width,
             c.height,
-            args.render.spp,
+            options.spp,
             r.mask.iter().filter(|m| **m).count()
         ) + "\n"),
     )?;
     Ok(RenderedView {
-        name: view.name.clone(),
+        name: view.name,
         render: r,
         written: out,
     })

@@ -176,3 +176,51 @@ pub fn grid(lo: Vec3, hi: Vec3, n: [u32; 3]) -> Vec<Vec3> {
     }
     out
 }
+
+/// The probe positions of the object tests: a 4 × 3 × 3 grid over the room and a 2 × 2 × 2
+/// grid around the bunny's place on the floor.
+pub fn object_test_positions() -> Vec<Vec3> {
+    let mut pos = grid(
+        Vec3::new(0.2, 0.2, 0.2),
+        Vec3::new(3.8, 2.8, 2.3),
+        [4, 3, 3],
+    );
+    pos.extend(grid(
+        Vec3::new(1.6, 1.9, 0.1),
+        Vec3::new(2.6, 2.9, 0.8),
+        [2, 2, 2],
+    ));
+    pos
+}
+
+/// Renders `w × w/2` lat-long probes at `pos` with settings `s` and writes them, with the
+/// scene's mesh and emitter tables, into a container at `path`.
+pub fn capture_container(scene: &Scene, s: &RenderSettings, pos: &[Vec3], w: u32, path: &Path) {
+    let plan = plan(scene, s, pos);
+    let probes: Vec<_> = pos
+        .iter()
+        .map(|p| (*p, probe(scene, &plan, s, *p, w, w / 2).total))
+        .collect();
+    write_container(path, scene, &probes);
+}
+
+/// The sample scene file's first object view (the bunny).
+pub fn bunny() -> sslf_reader::SceneObjectView {
+    sslf_reader::SceneObjectView::load(&scene_path(), None).unwrap()
+}
+
+/// The simulator's ground truth of `view` in `scene` (the object added), at `spp` samples per
+/// pixel and up to `bounces` reflections.
+pub fn object_truth(
+    scene: &Scene,
+    view: &sslf_reader::SceneObjectView,
+    spp: u32,
+    bounces: u32,
+) -> Rendered {
+    let with = scene.with_object(&view.object, view.albedo).unwrap();
+    let gs = settings(spp, bounces);
+    let v = &view.view;
+    let cam = view.view.camera().unwrap();
+    let gplan = plan(&with, &gs, &[v.position]);
+    render(&with, &gplan, &cam, gs.spp, gs.seed, key_of("bunny"))
+}
