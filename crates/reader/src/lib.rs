@@ -17,6 +17,7 @@
 //! and sample has its own random stream.
 
 pub mod check;
+pub mod distant;
 mod error;
 pub mod object;
 pub mod output;
@@ -26,6 +27,7 @@ pub mod scene;
 pub mod tonemap;
 
 pub use check::{CheckReport, CheckSettings, ImageScore, ObjectScore, check, object_score};
+pub use distant::{DistantMap, DistantSettings};
 pub use error::{ReaderError, Result};
 pub use object::{ObjectRender, ObjectRequest, PinholeView, SceneObjectView, render_object};
 pub use panorama::{PanoramaRequest, RenderedPanorama, render_panorama};

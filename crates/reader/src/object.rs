@@ -5,12 +5,11 @@
 //!   area × table brightness, a point on it, the radiance its three vertex tables send
 //!   towards the shaded point blended barycentrically (Sec. 3.1.3), and a shadow ray (when the
 //!   plan says something can occlude).
-//! - **Distant light** (sky and sun through openings), also direct: directions in which some
-//!   probe sees out of the mesh are gathered on a lat-long grid of cells; the direct pass
-//!   samples them by solid angle × brightness, casts the ray (it must leave the mesh), and
-//!   resolves it from the probes nearest the shaded point that see out that way. Indirect
-//!   rays that leave through such a cell then count nothing. This matches the simulator's
-//!   split (sun and environment reflected once are direct).
+//! - **Distant light** (sky and sun through openings), also direct: a map of world
+//!   directions solved from every probe pixel that sees out of the mesh
+//!   ([`crate::distant`]), sampled by power and by solid angle, each ray cast (it must leave
+//!   the mesh). Indirect rays that leave the mesh then count nothing. This matches the
+//!   simulator's split (sun and environment reflected once are direct).
 //! - **Indirect**: Monte Carlo over the cosine-weighted hemisphere, each ray resolved by
 //!   [`Resolver`] with the shaded point as the viewer (Sec. 3.2, Fig. 11); rays that hit a
 //!   light source give nothing (the direct pass counted it); rays that hit the object again
@@ -35,6 +34,7 @@ use sslf_model::camera::Pinhole;
 use sslf_model::image::luminance;
 use sslf_model::{HdrImage, Mesh, RayCaster};
 
+use crate::distant::{DistantMap, DistantSettings};
 use crate::error::{ReaderError, Result};
 use crate::radiance::{ResolveSettings, Resolver, Scratch};
 use crate::scene::{LightFieldScene, ReaderPlan, is_convex};
@@ -179,6 +179,10 @@ pub struct ObjectRender {
     pub room: HdrImage,
     /// Pixels whose centre ray first hits the object.
     pub mask: Vec<bool>,
+    /// Pixels of `mask` whose eight neighbours are in `mask` too: covered by the object
+    /// whole, so that no room shows through at the silhouette. Compare with a ground truth
+    /// here: `direct`, `indirect` and `both` leave the room out, a true render has it.
+    pub interior: Vec<bool>,
     /// The effects used.
     pub plan: ReaderPlan,
 }
@@ -231,145 +235,6 @@ impl LightSampler {
     }
 }
 
-/// Light through openings, as a lat-long grid of world directions (+Z up, column 0 at
-/// azimuth π going towards −Y, conventions.md §4): the cells into which some probe pixel
-/// looks out of the mesh, picked by solid angle × the brightest value seen there (dilated by
-/// one cell, since probe lookups are bilinear), and sampled uniformly in solid angle.
-struct DistantLights {
-    w: u32,
-    h: u32,
-    /// Per cell: whether it is a distant-light cell.
-    member: Vec<bool>,
-    cells: Vec<u32>,
-    cdf: Vec<f32>,
-    pick: Vec<f32>,
-}
-
-impl DistantLights {
-    fn cell_of(&self, d: Vec3) -> Option<usize> {
-        let (theta, phi) = sslf_model::projection::spherical_angles(d);
-        // Lat-long: φ = wrap(π − 2π u), θ = π v.
-        let u =
-            (std::f32::consts::PI - phi).rem_euclid(std::f32::consts::TAU) / std::f32::consts::TAU;
-        let v = theta / std::f32::consts::PI;
-        let i = ((u * self.w as f32) as u32).min(self.w - 1);
-        let j = ((v * self.h as f32) as u32).min(self.h - 1);
-        Some((j * self.w + i) as usize)
-    }
-
-    /// `(cos θ0, cos θ1, φ at column start, Δφ)` of cell `c` (φ decreases with the column).
-    fn bounds(&self, c: u32) -> (f32, f32, f32, f32) {
-        let (i, j) = (c % self.w, c / self.w);
-        let pi = std::f32::consts::PI;
-        let t0 = pi * j as f32 / self.h as f32;
-        let t1 = pi * (j + 1) as f32 / self.h as f32;
-        let dphi = std::f32::consts::TAU / self.w as f32;
-        (t0.cos(), t1.cos(), pi - dphi * i as f32, dphi)
-    }
-
-    fn solid_angle(&self, c: u32) -> f32 {
-        let (z0, z1, _, dphi) = self.bounds(c);
-        (z0 - z1).max(0.0) * dphi
-    }
-
-    /// Cells seen out of the mesh by some probe; `None` when no probe sees out.
-    fn build(scene: &LightFieldScene) -> Result<Option<Self>> {
-        let Some(width) = scene.probes.iter().map(|p| p.width).min() else {
-            return Ok(None);
-        };
-        let w = width.clamp(4, 4096);
-        let h = (w / 2).max(2);
-        let mut grid = DistantLights {
-            w,
-            h,
-            member: vec![false; (w * h) as usize],
-            cells: Vec::new(),
-            cdf: Vec::new(),
-            pick: Vec::new(),
-        };
-        let mut bright = vec![0.0f32; (w * h) as usize];
-        for (k, info) in scene.probes.iter().enumerate() {
-            let img = scene.probe_image(k as u32)?;
-            for j in 0..info.height {
-                for i in 0..info.width {
-                    let Some(d) = info.projection.pixel_dir(i, j, info.width, info.height) else {
-                        continue;
-                    };
-                    if sslf_model::projection::in_missing_cone(d, info.missing_cone) {
-                        continue;
-                    }
-                    let wd = info.pose.dir_to_world(d);
-                    if scene
-                        .caster
-                        .closest_hit(info.pose.position, wd, f32::INFINITY)
-                        .is_some()
-                    {
-                        continue;
-                    }
-                    let Some(c) = grid.cell_of(wd) else {
-                        continue;
-                    };
-                    grid.member[c] = true;
-                    let y = luminance(img.get(i, j));
-                    if y.is_finite() {
-                        bright[c] = bright[c].max(y);
-                    }
-                }
-            }
-        }
-        // Dilate the brightness over the cell's neighbours (columns wrap).
-        let mut power = Vec::new();
-        for c in 0..(w * h) {
-            if !grid.member[c as usize] {
-                continue;
-            }
-            let (i, j) = ((c % w) as i64, (c / w) as i64);
-            let mut b = 0.0f32;
-            for dj in -1..=1 {
-                for di in -1..=1 {
-                    let jj = j + dj;
-                    if !(0..h as i64).contains(&jj) {
-                        continue;
-                    }
-                    let ii = (i + di).rem_euclid(w as i64);
-                    b = b.max(bright[(jj * w as i64 + ii) as usize]);
-                }
-            }
-            grid.cells.push(c);
-            power.push(grid.solid_angle(c) as f64 * (b as f64 + 1e-6));
-        }
-        if grid.cells.is_empty() {
-            return Ok(None);
-        }
-        let total: f64 = power.iter().sum();
-        let mut acc = 0.0;
-        for p in &power {
-            acc += p / total;
-            grid.cdf.push(acc as f32);
-            grid.pick.push((p / total) as f32);
-        }
-        if let Some(last) = grid.cdf.last_mut() {
-            *last = 1.0;
-        }
-        Ok(Some(grid))
-    }
-
-    /// A direction uniform in solid angle within a cell picked by power, and its pdf.
-    fn sample(&self, u: [f32; 3]) -> (Vec3, f32) {
-        let k = self
-            .cdf
-            .partition_point(|&c| c <= u[0])
-            .min(self.cdf.len() - 1);
-        let c = self.cells[k];
-        let (z0, z1, phi0, dphi) = self.bounds(c);
-        let z = z0 + (z1 - z0) * u[1];
-        let phi = phi0 - dphi * u[2];
-        let r = (1.0 - z * z).max(0.0).sqrt();
-        let d = Vec3::new(r * phi.cos(), r * phi.sin(), z);
-        (d, self.pick[k] / self.solid_angle(c).max(f32::MIN_POSITIVE))
-    }
-}
-
 /// Orthonormal basis `(t, b)` with unit `n` (Duff et al. 2017).
 fn basis(n: Vec3) -> (Vec3, Vec3) {
     let s = if n.z >= 0.0 { 1.0 } else { -1.0 };
@@ -396,7 +261,7 @@ struct Shader<'a> {
     caster: RayCaster,
     n_scene: u32,
     lights: LightSampler,
-    distant: Option<DistantLights>,
+    distant: Option<DistantMap>,
     plan: &'a ReaderPlan,
     albedo: Vec3,
     light_samples: u32,
@@ -415,7 +280,7 @@ impl Shader<'_> {
         scratch: &mut Scratch,
     ) -> (Vec3, Vec3) {
         let p = self.caster.offset_ray_origin(x, n);
-        let e = self.direct_irradiance(p, n, &self.caster, self.plan.shadow_rays, rng, scratch);
+        let e = self.direct_irradiance(p, n, &self.caster, self.plan.shadow_rays, rng);
         let direct = self.albedo * std::f32::consts::FRAC_1_PI * e;
         let (u1, u2) = (rng.random::<f32>(), rng.random::<f32>());
         let wi = cosine_dir(n, u1, u2);
@@ -433,7 +298,6 @@ impl Shader<'_> {
         caster: &RayCaster,
         shadow: bool,
         rng: &mut Pcg64Mcg,
-        scratch: &mut Scratch,
     ) -> Vec3 {
         let mut e = Vec3::ZERO;
         if self.plan.light_sources && !self.lights.tris.is_empty() {
@@ -478,19 +342,16 @@ impl Shader<'_> {
             let mut ed = Vec3::ZERO;
             for _ in 0..self.light_samples {
                 let u: [f32; 3] = std::array::from_fn(|_| rng.random::<f32>());
-                let (wi, pdf) = dl.sample(u);
+                let (wi, pdf, l) = dl.sample(u);
                 let cos_x = n.dot(wi);
                 if cos_x <= 0.0 || pdf <= 0.0 {
                     continue;
                 }
                 // Distant light only along rays that leave the mesh (object included).
-                if caster.closest_hit(p, wi, f32::INFINITY).is_some() {
+                if caster.occluded(p, wi, f32::INFINITY) {
                     continue;
                 }
-                let r = self.resolver.resolve(p, wi, None, false, scratch);
-                if let Some(l) = r.radiance {
-                    ed += Vec3::from_array(l) * (cos_x / pdf);
-                }
+                ed += Vec3::from_array(l) * (cos_x / pdf);
             }
             e += ed / self.light_samples.max(1) as f32;
         }
@@ -520,6 +381,8 @@ impl Shader<'_> {
                     Vec3::ZERO
                 }
             }
+            // Light through openings was sampled by the direct pass: not counted twice.
+            None if self.distant.is_some() => Vec3::ZERO,
             other => {
                 let r =
                     self.resolver
@@ -544,7 +407,7 @@ impl Shader<'_> {
         let mut pair = [Vec3::ZERO; 2];
         for (k, caster) in [&self.caster, room].into_iter().enumerate() {
             let mut rng = rng.clone();
-            let e = self.direct_irradiance(p, n, caster, true, &mut rng, scratch);
+            let e = self.direct_irradiance(p, n, caster, true, &mut rng);
             let (u1, u2) = (rng.random::<f32>(), rng.random::<f32>());
             let wi = cosine_dir(n, u1, u2);
             // Cosine sampling: E = π · L on average.
@@ -604,6 +467,20 @@ fn validate(req: &ObjectRequest) -> Result<()> {
     req.resolve.validate()
 }
 
+/// Pixels of a `w × h` `mask` whose eight neighbours are set too (image borders count as
+/// outside).
+fn interior(mask: &[bool], w: u32, h: u32) -> Vec<bool> {
+    let at = |i: i64, j: i64| {
+        (0..w as i64).contains(&i)
+            && (0..h as i64).contains(&j)
+            && mask[(j * w as i64 + i) as usize]
+    };
+    (0..h as i64)
+        .flat_map(|j| (0..w as i64).map(move |i| (i, j)))
+        .map(|(i, j)| (-1..=1).all(|dj| (-1..=1).all(|di| at(i + di, j + dj))))
+        .collect()
+}
+
 /// Renders the object of `req` in `scene`. Parallel over rows, identical on any thread count.
 pub fn render_object(
     scene: &LightFieldScene,
@@ -618,17 +495,20 @@ pub fn render_object(
     let convex = is_convex(&req.mesh.positions, &req.mesh.triangles);
     let mut plan = scene.plan(Some(convex));
     let distant = if plan.probes {
-        DistantLights::build(scene)?
+        DistantMap::build(scene, DistantSettings::default())?
     } else {
         None
     };
     plan.distant_lights = distant.is_some();
     plan.reasons.push(match &distant {
-        Some(d) => format!(
-            "probes see out of the mesh in {} of {} direction cells: light through openings is sampled as distant light (direct pass)",
-            d.cells.len(),
-            d.w * d.h
-        ),
+        Some(d) => {
+            let (w, h) = d.size();
+            format!(
+                "{} probe pixels see out of the mesh: light through openings is a {w} × {h} distant-light map ({} cells seen, solved from them), sampled in the direct pass",
+                d.pixels,
+                d.seen_cells()
+            )
+        }
         None => "no probe sees out of the mesh: no distant light".into(),
     });
     progress(Progress::Message(&plan.report()));
@@ -776,6 +656,7 @@ pub fn render_object(
         composite: HdrImage::new(w, h),
         room: HdrImage::new(w, h),
         mask: Vec::with_capacity((w * h) as usize),
+        interior: Vec::new(),
         plan: plan.clone(),
     };
     for (k, (d, i, r, c, m)) in rows.into_iter().flatten().enumerate() {
@@ -786,5 +667,6 @@ pub fn render_object(
         out.composite.pixels[k] = c.to_array();
         out.mask.push(m);
     }
+    out.interior = interior(&out.mask, w, h);
     Ok(out)
 }

@@ -87,7 +87,7 @@ fn daylight_direct_light_and_the_bunny() {
     .unwrap();
     let n = out.mask.iter().filter(|m| **m).count();
     let stats = |ours: &HdrImage, theirs: &HdrImage| {
-        let s = sslf_reader::object_score(ours, theirs, &out.mask).unwrap();
+        let s = sslf_reader::object_score(ours, theirs, &out.interior).unwrap();
         (s.bias, s.rel_rmse)
     };
     let (bd, rd) = stats(&out.direct, &truth.direct);
@@ -97,9 +97,8 @@ fn daylight_direct_light_and_the_bunny() {
         "daylight bunny over {n} pixels (bias of mean, rel RMSE):\n  direct   {bd:+.3}  {rd:.3}\n  indirect {bi:+.3}  {ri:.3}\n  both     {bb:+.3}  {rb:.3}\n  truth noise_rms {:.4}",
         truth.noise_rms
     );
-    // The bunny stands at the edge of the window's sun patch: the sun's probe pixel, 5 × the
-    // disc's width, straddles the window frame there, so part of the sun's direct light moves
-    // to the shadow side and part of the probes' view of the bright floor next to it shows up
-    // as indirect light. Stated bound on the sum: 15 %.
+    // The bunny stands next to the window's sun patch, out of the sun: sun and sky reach it
+    // through the distant-light map, the patch next to it as indirect light from the probes.
+    // Stated bound on the sum: 15 %.
     assert!(bb.abs() < 0.15, "both {bb}");
 }

@@ -13,9 +13,10 @@ const PW: u32 = 128;
 
 #[test]
 fn virtual_object_agrees_with_ground_truth_direct_and_indirect() {
-    // The lamp-lit room (no sun or sky: their light enters through the window opening, which
-    // the reader resolves from the probes as indirect, while the simulator counts it as
-    // direct), the lamp split 6 × 6 so that its tables have interior vertices.
+    // The lamp-lit room (no sun or sky: tests/daylight.rs has them), the lamp split 6 × 6 so
+    // that its tables have interior vertices. Scores are over the object's interior pixels:
+    // silhouette pixels mix in the room behind, which the truth has and our object passes
+    // leave out.
     let scene = common::room(false, 6);
     // The probes carry light reflected up to 2 times; what the object reflects of it has
     // been reflected up to 3 times, the cap of the ground truth below.
@@ -32,10 +33,10 @@ fn virtual_object_agrees_with_ground_truth_direct_and_indirect() {
     assert_eq!((req.view.width, req.view.height), (W, H));
     let out = render_object(&lf, &req, &no_progress).unwrap();
     assert!(out.plan.light_sources && out.plan.shadow_rays && out.plan.probes);
-    let n_mask = out.mask.iter().filter(|m| **m).count();
-    assert!(n_mask > 100, "{n_mask} object pixels");
+    let n_mask = out.interior.iter().filter(|m| **m).count();
+    assert!(n_mask > 100, "{n_mask} interior object pixels");
     let stats = |ours: &sslf_model::HdrImage, theirs: &sslf_model::HdrImage| {
-        let s = sslf_reader::object_score(ours, theirs, &out.mask).unwrap();
+        let s = sslf_reader::object_score(ours, theirs, &out.interior).unwrap();
         assert_eq!(s.pixels, n_mask);
         (s.bias, s.rel_rmse, s.mean_truth)
     };
@@ -43,7 +44,7 @@ fn virtual_object_agrees_with_ground_truth_direct_and_indirect() {
     let (bi, ri, mi) = stats(&out.indirect, &truth.indirect);
     let (bb, rb, mb) = stats(&out.both, &truth.total);
     println!(
-        "object vs ground truth over {n_mask} pixels (mean Y of truth, bias of mean, rel RMSE):\n  direct   {md:.4}  {bd:+.3}  {rd:.3}\n  indirect {mi:.4}  {bi:+.3}  {ri:.3}\n  both     {mb:.4}  {bb:+.3}  {rb:.3}\n  truth noise_rms {:.4}",
+        "object vs ground truth over {n_mask} interior pixels (mean Y of truth, bias of mean, rel RMSE):\n  direct   {md:.4}  {bd:+.3}  {rd:.3}\n  indirect {mi:.4}  {bi:+.3}  {ri:.3}\n  both     {mb:.4}  {bb:+.3}  {rb:.3}\n  truth noise_rms {:.4}",
         truth.noise_rms
     );
     // The composite: the room with the object's shadow. Off the object the composite is the

@@ -151,7 +151,7 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
         let path = truth_dir.join(format!("{name}.exr"));
         let truth = sslf_io::hdr::read_hdr_image(&path)
             .with_context(|| format!("cannot read the ground truth {}", path.display()))?;
-        let s = sslf_reader::object_score(ours, &truth, &r.mask)?;
+        let s = sslf_reader::object_score(ours, &truth, &r.interior)?;
         writeln!(
             text,
             "{name:<12} {:>8} {:>14.4} {:>+14.3} {:>10.3}",

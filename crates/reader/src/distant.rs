@@ -1,0 +1,359 @@
+//! Distant light (sky and sun through the room's openings) as one map of world directions,
+//! estimated jointly from every probe pixel that sees out of the mesh.
+//!
+//! Distant light is the same wherever it is seen from; only its visibility changes with the
+//! position. A probe pixel that looks out holds the mean of the distant radiance over the
+//! part of its footprint that is not blocked by the mesh. Each probe sees the sun (or any
+//! small bright source) smeared over a whole pixel, but probes near a window's frame see only
+//! part of that pixel out of the room, and which part differs from probe to probe. The map is
+//! therefore finer than the probes (cells of about an eighth of a probe pixel at the sample's
+//! resolution) and solved for by maximum-likelihood expectation maximisation (Shepp and Vardi
+//! 1982), the multiplicative non-negative update for `y = A L`: `y` the probe pixels, `A` the
+//! visible share of each map cell in each pixel's footprint (cast against the mesh), `L` the
+//! map. Where no probe tells parts of a pixel apart the map stays flat over it, as the probes
+//! show; where the frame does, the light moves to the cells that explain every probe.
+//!
+//! A pixel's blocked share holds the wall's radiance, which the model leaves out (it is
+//! small next to what comes through an opening); the map is a little bright next to frames.
+
+use glam::Vec3;
+use rayon::prelude::*;
+use sslf_model::image::luminance;
+use sslf_model::projection::{in_missing_cone, spherical_angles};
+
+use crate::error::Result;
+use crate::scene::LightFieldScene;
+
+/// Settings of the distant-light map.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DistantSettings {
+    /// Map width in cells (height is half); at least the widest probe's width.
+    pub width: u32,
+    /// Expectation-maximisation iterations.
+    pub iterations: u32,
+}
+
+impl Default for DistantSettings {
+    /// 512 × 256 cells (0.7°, about the sun's diameter), 40 iterations.
+    fn default() -> Self {
+        DistantSettings {
+            width: 512,
+            iterations: 40,
+        }
+    }
+}
+
+/// The distant-light map with a sampling distribution over its cells.
+#[derive(Clone, Debug)]
+pub struct DistantMap {
+    w: u32,
+    h: u32,
+    /// Per cell: radiance; meaningful where `seen`.
+    radiance: Vec<[f32; 3]>,
+    /// Per cell: whether some probe pixel sees out through it.
+    seen: Vec<bool>,
+    cells: Vec<u32>,
+    cdf: Vec<f32>,
+    pick: Vec<f32>,
+    /// Probe pixels that looked out (the measurements).
+    pub pixels: usize,
+    /// Rays cast to find which parts of those pixels see out.
+    pub rays: usize,
+}
+
+/// Most map cells (4096 × 2048).
+const MAX_WIDTH: u32 = 4096;
+/// Most sub-directions per probe pixel side.
+const MAX_SUB: u32 = 8;
+
+/// Which lat-long cell of a `w × h` map world direction `d` falls in (+Z up, column 0 at
+/// azimuth π going towards −Y, as the lat-long projection of conventions.md §4).
+fn cell_index(w: u32, h: u32, d: Vec3) -> usize {
+    let (theta, phi) = spherical_angles(d);
+    let pi = std::f32::consts::PI;
+    let u = (pi - phi).rem_euclid(std::f32::consts::TAU) / std::f32::consts::TAU;
+    let v = theta / pi;
+    let i = ((u * w as f32) as u32).min(w - 1);
+    let j = ((v * h as f32) as u32).min(h - 1);
+    (j * w + i) as usize
+}
+
+/// One measurement: a probe pixel's value and the visible cells of its footprint.
+struct Row {
+    y: [f32; 3],
+    /// (cell, share of the pixel's footprint), shares summing to at most 1.
+    a: Vec<(u32, f32)>,
+}
+
+impl DistantMap {
+    /// Builds the map from every probe of `scene`; `None` when no probe pixel sees out.
+    pub fn build(scene: &LightFieldScene, settings: DistantSettings) -> Result<Option<Self>> {
+        let widest = scene.probes.iter().map(|p| p.width).max().unwrap_or(0);
+        if widest == 0 {
+            return Ok(None);
+        }
+        let w = settings.width.max(widest).clamp(4, MAX_WIDTH) & !1;
+        let h = w / 2;
+        let images: Vec<_> = (0..scene.probes.len() as u32)
+            .map(|k| scene.probe_image(k))
+            .collect::<Result<_>>()?;
+        let caster = &scene.caster;
+        let per_probe: Vec<(Vec<Row>, usize)> = scene
+            .probes
+            .par_iter()
+            .zip(images.par_iter())
+            .map(|(info, img)| {
+                let (pw, ph) = (info.width, info.height);
+                let q = w.div_ceil(pw).clamp(1, MAX_SUB);
+                let pos = info.pose.position;
+                let sees_out = |dp: Vec3| {
+                    !in_missing_cone(dp, info.missing_cone)
+                        && !caster.occluded(pos, info.pose.dir_to_world(dp), f32::INFINITY)
+                };
+                let mut rays = 0usize;
+                // Per pixel: whether any of its centre and corners sees out.
+                let corners = [(0.5, 0.5), (0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)];
+                let out: Vec<bool> = (0..ph)
+                    .flat_map(|j| (0..pw).map(move |i| (i, j)))
+                    .map(|(i, j)| {
+                        corners.iter().any(|&(a, b)| {
+                            rays += 1;
+                            info.projection
+                                .image_to_dir(i as f32 + a, j as f32 + b, pw, ph)
+                                .is_some_and(sees_out)
+                        })
+                    })
+                    .collect();
+                let mut rows = Vec::new();
+                for j in 0..ph {
+                    for i in 0..pw {
+                        let y = img.get(i, j);
+                        if !out[(j * pw + i) as usize]
+                            || !y.iter().all(|c| c.is_finite() && *c >= 0.0)
+                        {
+                            continue;
+                        }
+                        let mut a: Vec<(u32, f32)> = Vec::with_capacity((q * q) as usize);
+                        let mut valid = 0u32;
+                        for b in 0..q {
+                            for c in 0..q {
+                                let x = i as f32 + (c as f32 + 0.5) / q as f32;
+                                let yy = j as f32 + (b as f32 + 0.5) / q as f32;
+                                let Some(dp) = info.projection.image_to_dir(x, yy, pw, ph) else {
+                                    continue;
+                                };
+                                valid += 1;
+                                rays += 1;
+                                if sees_out(dp) {
+                                    let cell = cell_index(w, h, info.pose.dir_to_world(dp));
+                                    a.push((cell as u32, 1.0));
+                                }
+                            }
+                        }
+                        if a.is_empty() || valid == 0 {
+                            continue;
+                        }
+                        let share = a.len() as f32 / valid as f32;
+                        // The blocked share shows the mesh: take out the mean of the
+                        // neighbouring pixels that see only the mesh.
+                        let mut inside = [0.0f32; 3];
+                        let mut count = 0u32;
+                        for dj in -1i64..=1 {
+                            for di in -1i64..=1 {
+                                let (ii, jj) = (i as i64 + di, j as i64 + dj);
+                                if !(0..pw as i64).contains(&ii) || !(0..ph as i64).contains(&jj) {
+                                    continue;
+                                }
+                                if out[(jj * pw as i64 + ii) as usize] {
+                                    continue;
+                                }
+                                let v = img.get(ii as u32, jj as u32);
+                                if v.iter().all(|c| c.is_finite() && *c >= 0.0) {
+                                    (0..3).for_each(|ch| inside[ch] += v[ch]);
+                                    count += 1;
+                                }
+                            }
+                        }
+                        let y: [f32; 3] = if count > 0 {
+                            std::array::from_fn(|ch| {
+                                (y[ch] - (1.0 - share) * inside[ch] / count as f32).max(0.0)
+                            })
+                        } else {
+                            y
+                        };
+                        a.sort_unstable_by_key(|e| e.0);
+                        let mut merged: Vec<(u32, f32)> = Vec::with_capacity(a.len());
+                        for (cell, s) in a {
+                            match merged.last_mut() {
+                                Some(last) if last.0 == cell => last.1 += s,
+                                _ => merged.push((cell, s)),
+                            }
+                        }
+                        let inv = 1.0 / valid as f32;
+                        merged.iter_mut().for_each(|e| e.1 *= inv);
+                        rows.push(Row { y, a: merged });
+                    }
+                }
+                (rows, rays)
+            })
+            .collect();
+        let rays = per_probe.iter().map(|p| p.1).sum();
+        let rows: Vec<Row> = per_probe.into_iter().flat_map(|p| p.0).collect();
+        if rows.is_empty() {
+            return Ok(None);
+        }
+        let n = (w * h) as usize;
+        // Sensitivity (Σ_m a_ms) and the starting map: per cell, the share-weighted mean of
+        // the pixels that see it.
+        let mut norm = vec![0.0f64; n];
+        let mut start = vec![[0.0f64; 3]; n];
+        for r in &rows {
+            let total: f32 = r.a.iter().map(|e| e.1).sum();
+            for &(cell, s) in &r.a {
+                norm[cell as usize] += s as f64;
+                for (acc, y) in start[cell as usize].iter_mut().zip(r.y) {
+                    *acc += s as f64 * (y / total) as f64;
+                }
+            }
+        }
+        let seen: Vec<bool> = norm.iter().map(|s| *s > 0.0).collect();
+        let channels: Vec<Vec<f64>> = (0..3)
+            .into_par_iter()
+            .map(|ch| {
+                let mut l: Vec<f64> = (0..n)
+                    .map(|c| if seen[c] { start[c][ch] / norm[c] } else { 0.0 })
+                    .collect();
+                let mut back = vec![0.0f64; n];
+                for _ in 0..settings.iterations {
+                    back.iter_mut().for_each(|b| *b = 0.0);
+                    for r in &rows {
+                        let pred: f64 = r.a.iter().map(|&(c, s)| s as f64 * l[c as usize]).sum();
+                        let y = r.y[ch] as f64;
+                        if pred <= 0.0 {
+                            continue;
+                        }
+                        let ratio = y / pred;
+                        for &(c, s) in &r.a {
+                            back[c as usize] += s as f64 * ratio;
+                        }
+                    }
+                    for c in 0..n {
+                        if seen[c] {
+                            l[c] *= back[c] / norm[c];
+                        }
+                    }
+                }
+                l
+            })
+            .collect();
+        let radiance: Vec<[f32; 3]> = (0..n)
+            .map(|c| std::array::from_fn(|ch| channels[ch][c] as f32))
+            .collect();
+        let mut map = DistantMap {
+            w,
+            h,
+            radiance,
+            seen,
+            cells: Vec::new(),
+            cdf: Vec::new(),
+            pick: Vec::new(),
+            pixels: rows.len(),
+            rays,
+        };
+        // Pick cells half by power (solid angle × luminance), half by solid angle alone, so
+        // that dim sky behind a sun that is mostly blocked is still sampled.
+        let mut power = Vec::new();
+        let mut area = Vec::new();
+        for c in 0..n as u32 {
+            if !map.seen[c as usize] {
+                continue;
+            }
+            let omega = map.solid_angle(c) as f64;
+            map.cells.push(c);
+            power.push(omega * luminance(map.radiance[c as usize]).max(0.0) as f64);
+            area.push(omega);
+        }
+        let (pt, at): (f64, f64) = (power.iter().sum(), area.iter().sum());
+        if at <= 0.0 {
+            return Ok(None);
+        }
+        let mut acc = 0.0;
+        for (p, a) in power.iter().zip(&area) {
+            let share = if pt > 0.0 {
+                0.5 * p / pt + 0.5 * a / at
+            } else {
+                a / at
+            };
+            acc += share;
+            map.cdf.push(acc as f32);
+            map.pick.push(share as f32);
+        }
+        if let Some(last) = map.cdf.last_mut() {
+            *last = 1.0;
+        }
+        Ok(Some(map))
+    }
+
+    /// Map size in cells (width, height).
+    pub fn size(&self) -> (u32, u32) {
+        (self.w, self.h)
+    }
+
+    /// Cells some probe sees out through.
+    pub fn seen_cells(&self) -> usize {
+        self.cells.len()
+    }
+
+    /// Radiance arriving from world direction `d`; `None` where no probe saw out that way.
+    pub fn radiance(&self, d: Vec3) -> Option<[f32; 3]> {
+        let c = cell_index(self.w, self.h, d);
+        self.seen[c].then(|| self.radiance[c])
+    }
+
+    /// `(cos θ0, cos θ1, φ at column start, Δφ)` of cell `c` (φ decreases with the column).
+    fn bounds(&self, c: u32) -> (f32, f32, f32, f32) {
+        let (i, j) = (c % self.w, c / self.w);
+        let pi = std::f32::consts::PI;
+        let t0 = pi * j as f32 / self.h as f32;
+        let t1 = pi * (j + 1) as f32 / self.h as f32;
+        let dphi = std::f32::consts::TAU / self.w as f32;
+        (t0.cos(), t1.cos(), pi - dphi * i as f32, dphi)
+    }
+
+    fn solid_angle(&self, c: u32) -> f32 {
+        let (z0, z1, _, dphi) = self.bounds(c);
+        (z0 - z1).max(0.0) * dphi
+    }
+
+    /// A world direction from three uniforms: a cell picked as [`DistantMap::build`] says,
+    /// uniform in solid angle within it. Returns the direction, its pdf (per steradian) and
+    /// the cell's radiance.
+    pub fn sample(&self, u: [f32; 3]) -> (Vec3, f32, [f32; 3]) {
+        let k = self
+            .cdf
+            .partition_point(|&c| c <= u[0])
+            .min(self.cdf.len() - 1);
+        let c = self.cells[k];
+        let (z0, z1, phi0, dphi) = self.bounds(c);
+        let z = z0 + (z1 - z0) * u[1];
+        let phi = phi0 - dphi * u[2];
+        let r = (1.0 - z * z).max(0.0).sqrt();
+        let d = Vec3::new(r * phi.cos(), r * phi.sin(), z);
+        let pdf = self.pick[k] / self.solid_angle(c).max(f32::MIN_POSITIVE);
+        (d, pdf, self.radiance[c as usize])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cells_follow_the_lat_long_layout() {
+        // +X (φ = 0) is the middle column; −Y (φ = −π/2) three quarters across; +Z the top row.
+        assert_eq!(cell_index(8, 4, Vec3::X), 2 * 8 + 4);
+        assert_eq!(cell_index(8, 4, Vec3::NEG_Y) % 8, 6);
+        assert_eq!(cell_index(8, 4, Vec3::Z) / 8, 0);
+        assert_eq!(cell_index(8, 4, Vec3::NEG_Z) / 8, 3);
+    }
+}
