@@ -348,6 +348,10 @@ pub struct Parameters {
     /// coarse emitter mesh lies on the light's rim, where a probe pixel mixes light and
     /// background; the default 0.5 reads inside the light.
     pub sample_inset: f32,
+    /// Take the background out of probe pixels that see a light source's edge (default
+    /// true; requires `occlusion`): see `sslf_model::light_point_samples`. False reads each
+    /// probe by a plain bilinear lookup, as the paper.
+    pub unmix_edges: bool,
     /// Store radiance as half floats (default false).
     pub half: bool,
     /// zstd level 1–22 (default 3, zstd's own default: probes stream at ~10 ms per 500 × 500).
@@ -376,6 +380,7 @@ impl Default for Parameters {
             table_probe_stride: 1,
             occlusion: true,
             sample_inset: 0.5,
+            unmix_edges: true,
             half: false,
             zstd_level: 3,
             shuffle: true,
@@ -800,6 +805,7 @@ impl Manifest {
         );
         m.insert("table.occlusion".into(), p.occlusion.to_string());
         m.insert("table.sample_inset".into(), p.sample_inset.to_string());
+        m.insert("table.unmix_edges".into(), p.unmix_edges.to_string());
         m.insert("storage.half".into(), p.half.to_string());
         m.insert("storage.zstd_level".into(), p.zstd_level.to_string());
         m.insert("storage.shuffle".into(), p.shuffle.to_string());

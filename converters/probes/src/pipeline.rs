@@ -25,7 +25,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 use sslf_container::{Color, Coordinates, Metadata, Provenance, WriteOptions};
 use sslf_model::lights::{count_threshold, extract_light_triangles, light_source_vertices};
-use sslf_model::table::{RadianceTable, mean_axis, vertex_samples};
+use sslf_model::table::{RadianceTable, light_point_samples, mean_axis, vertex_samples};
 use sslf_model::{HdrImage, LightFieldWriter, ProbeInfo, ProbeView, RayCaster};
 
 use crate::Progress;
@@ -55,6 +55,8 @@ pub struct ConvertOptions {
     pub repair_nonfinite: Option<bool>,
     /// Sample inset towards the light triangle's centroid.
     pub sample_inset: Option<f32>,
+    /// Take the background out of light-edge pixels (`Parameters::unmix_edges`).
+    pub unmix_edges: Option<bool>,
     /// Worker threads (default: rayon's global pool).
     pub threads: Option<usize>,
 }
@@ -96,6 +98,9 @@ impl ConvertOptions {
         }
         if let Some(v) = self.repair_nonfinite {
             p.repair_nonfinite = v;
+        }
+        if let Some(v) = self.unmix_edges {
+            p.unmix_edges = v;
         }
         Ok(())
     }
@@ -408,6 +413,11 @@ fn convert_in_pool(
     let vpos = sample_points(mesh, &light_triangles, &light_vertices, params.sample_inset);
     let mut samples: Vec<(Vec<Vec3>, Vec<[f32; 3]>)> = vec![(Vec::new(), Vec::new()); vpos.len()];
     let occl = params.occlusion.then_some(&caster);
+    let mut light_flag = vec![false; mesh.triangles.len()];
+    for &t in &light_triangles {
+        light_flag[t as usize] = true;
+    }
+    let is_light = |t: u32| light_flag.get(t as usize).copied().unwrap_or(false);
     for chunk in table_probes.chunks(batch) {
         let images = load_batch(probes, chunk, &masks, &curves, &params)?;
         for ((img, _), &i) in images.iter().zip(chunk) {
@@ -415,7 +425,10 @@ fn convert_in_pool(
             let v = [view(p, img)];
             let per_vertex: Vec<(Vec<Vec3>, Vec<[f32; 3]>)> = vpos
                 .par_iter()
-                .map(|&x| vertex_samples(x, &v, occl))
+                .map(|&x| match occl {
+                    Some(c) if params.unmix_edges => light_point_samples(x, &v, c, &is_light),
+                    _ => vertex_samples(x, &v, occl),
+                })
                 .collect();
             for (acc, (d, r)) in samples.iter_mut().zip(per_vertex) {
                 acc.0.extend(d);

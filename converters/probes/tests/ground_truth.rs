@@ -13,7 +13,7 @@ use sslf_convert_probes::merge::{ResponseCurve, merge_bracket, recover_response}
 use sslf_convert_probes::validate::load_mesh;
 use sslf_convert_probes::{ConvertOptions, convert};
 use sslf_io::mesh::UpAxis;
-use sslf_model::table::vertex_samples;
+use sslf_model::table::light_point_samples;
 use sslf_model::{LightField, Pose, ProbeView, Projection, RadianceTable, RayCaster};
 
 /// Triangles of emitting materials (the lamp) in the mesh file, by triangle index.
@@ -122,7 +122,8 @@ fn tables_reproduce_their_input_samples() {
         let [a, b, cc] = mesh.triangle_positions(t).unwrap();
         let p = mesh.positions[v as usize];
         let x = p + inset * ((a + b + cc) / 3.0 - p);
-        let (dirs, rad) = vertex_samples(x, &views, Some(&caster));
+        let is_light = |t: u32| light.contains(&t);
+        let (dirs, rad) = light_point_samples(x, &views, &caster, &is_light);
         let top = table
             .data()
             .radiance
@@ -191,34 +192,45 @@ fn held_out_probes_see_the_lamp_as_predicted() {
         100.0 * rms
     );
     assert!(n >= 50, "{n} lamp pixels");
-    // Stated bound: 15 % RMS. What is left is the probes' pixel footprint (3.75° at 96 × 48,
-    // 10–13 cm on the lamp) still reaching the rim from half-way to the centroid, and noise.
-    assert!(rms < 0.15, "{rms}");
+    // Stated bounds: 5 % bias, 8 % RMS. What is left is interpolation over the table's
+    // Delaunay triangles, the probes' 4-spp noise and the blocked-share model (a uniform
+    // lamp, background from the neighbouring pixels).
+    assert!(bias.abs() < 0.05 && rms < 0.08, "{bias} {rms}");
 
-    // The paper's vertex samples (inset 0): the vertices lie on the lamp's rim, where a probe
-    // pixel is about one quarter lamp, so the tables predict a much dimmer lamp.
+    // At the paper's vertices (inset 0) on the lamp's rim, with plain lookups (the paper as
+    // printed) and with the background taken out of the rim pixels.
     let f = fixture();
     let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("inset0.sslf");
-    convert(
-        &f.path().join("manifest.json"),
-        &out,
-        &ConvertOptions {
-            sample_inset: Some(0.0),
-            ..ConvertOptions::default()
-        },
-        &|_| {},
-    )
-    .unwrap();
-    let lf = LightField::open(&out).unwrap();
-    let (bias0, rms0, _) = held_out_lamp_error(&lf.tables().unwrap(), &lf.mesh().unwrap());
-    println!(
-        "held-out view of the lamp (sample_inset 0, the paper's vertices): mean-luminance bias \
-         {:+.1} %, per-pixel RMS relative error {:.1} %",
-        100.0 * bias0,
-        100.0 * rms0
-    );
-    assert!(bias0 < -0.4 && rms0 > rms, "{bias0} {rms0}");
+    let mut rows = Vec::new();
+    for unmix in [false, true] {
+        let out = dir.path().join(format!("inset0-{unmix}.sslf"));
+        convert(
+            &f.path().join("manifest.json"),
+            &out,
+            &ConvertOptions {
+                sample_inset: Some(0.0),
+                unmix_edges: Some(unmix),
+                ..ConvertOptions::default()
+            },
+            &|_| {},
+        )
+        .unwrap();
+        let lf = LightField::open(&out).unwrap();
+        let (b, r, _) = held_out_lamp_error(&lf.tables().unwrap(), &lf.mesh().unwrap());
+        println!(
+            "held-out view of the lamp (sample_inset 0, the paper's vertices, unmix_edges \
+             {unmix}): mean-luminance bias {:+.1} %, per-pixel RMS relative error {:.1} %",
+            100.0 * b,
+            100.0 * r
+        );
+        rows.push((b, r));
+    }
+    let [(bias0, rms0), (bias_u, rms_u)] = [rows[0], rows[1]];
+    // Plain lookups on the rim see about a quarter lamp at a corner: a much dimmer lamp.
+    // Unmixed, the rim vertices read the lamp itself: stated bounds 10 % bias, 15 % RMS
+    // (at a corner only a quarter of a pixel is lamp, so its noise is amplified 4 ×).
+    assert!(bias_u.abs() < 0.10 && rms_u < 0.15, "{bias_u} {rms_u}");
+    assert!(bias0 < -0.4 && rms0 > rms_u, "{bias0} {rms0}");
 }
 
 #[test]

@@ -37,4 +37,6 @@ pub use pose::{Pose, stage_positions};
 pub use projection::{Projection, from_spherical, sample_bilinear, sample_world, spherical_angles};
 pub use raycast::{Hit, RayCaster};
 pub use store::{LightField, LightFieldWriter, ProbeInfo, ProbeStream};
-pub use table::{RadianceTable, TableData, interpolate_over_triangle, vertex_samples};
+pub use table::{
+    RadianceTable, TableData, interpolate_over_triangle, light_point_samples, vertex_samples,
+};

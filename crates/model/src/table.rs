@@ -763,6 +763,122 @@ pub fn vertex_samples(
     (dirs, rad)
 }
 
+/// Fewest light-source sub-rays (of [`UNMIX_SUB`]²) a probe pixel must hold for
+/// [`light_point_samples`] to unmix it; below this the probe is left out.
+pub const UNMIX_MIN_SHARE: f32 = 0.2;
+/// Sub-rays per pixel side with which [`light_point_samples`] measures a pixel's light share.
+pub const UNMIX_SUB: u32 = 4;
+
+/// The samples of a point on a light source, as [`vertex_samples`], with each probe pixel's
+/// background taken out: a pixel that sees the light's edge holds `f·L + (1 − f)·B`, `f` the
+/// share of its footprint on light-source triangles (`is_light`, front side; measured with
+/// [`UNMIX_SUB`]² rays against `caster`) and `B` the mean of its neighbours that see no light
+/// source, so the sample is `(y − (1 − f)·B) / f`. On a coarse emitter mesh every vertex lies
+/// on the light's rim, where plain lookups read a half (an edge) or a quarter (a corner) of
+/// its radiance. Probes whose pixel holds less than [`UNMIX_MIN_SHARE`] of light are left
+/// out; without background neighbours the pixel is kept as it is. Nearest-pixel lookups.
+pub fn light_point_samples(
+    point: Vec3,
+    probes: &[crate::lights::ProbeView<'_>],
+    caster: &crate::raycast::RayCaster,
+    is_light: &(dyn Fn(u32) -> bool + Sync),
+) -> (Vec<Vec3>, Vec<[f32; 3]>) {
+    let mut dirs = Vec::with_capacity(probes.len());
+    let mut rad = Vec::with_capacity(probes.len());
+    for probe in probes {
+        let pos = probe.pose.position;
+        let v = pos - point;
+        if !v.is_finite() || v == Vec3::ZERO || caster.segment_occluded(pos, point) {
+            continue;
+        }
+        let (w, h) = (probe.image.width, probe.image.height);
+        let proj = probe.projection;
+        let dp = probe.pose.dir_to_probe(-v.normalize());
+        if crate::projection::in_missing_cone(dp, probe.missing_cone) {
+            continue;
+        }
+        let Some(c) = proj.dir_to_image(dp, w, h) else {
+            continue;
+        };
+        let (i, j) = (c.x.floor(), c.y.floor());
+        if !(i >= 0.0 && j >= 0.0 && i < w as f32 && j < h as f32) {
+            continue;
+        }
+        let (i, j) = (i as u32, j as u32);
+        let Some(k) = probe.image.index(i, j) else {
+            continue;
+        };
+        let clean = |r: [f32; 3]| r.map(|x| if x.is_finite() { x.max(0.0) } else { 0.0 });
+        let y = clean(probe.image.pixels[k]);
+        // Whether the ray through image point (x, y) first meets a light source's front.
+        let on_light = |x: f32, yy: f32| -> Option<bool> {
+            let d = proj.image_to_dir(x, yy, w, h)?;
+            if crate::projection::in_missing_cone(d, probe.missing_cone) {
+                return None;
+            }
+            let wd = probe.pose.dir_to_world(d);
+            Some(
+                caster
+                    .closest_hit(pos, wd, f32::INFINITY)
+                    .is_some_and(|hit| {
+                        is_light(hit.triangle) && hit.geometric_normal.dot(wd) < 0.0
+                    }),
+            )
+        };
+        let (mut lit, mut valid) = (0u32, 0u32);
+        for b in 0..UNMIX_SUB {
+            for a in 0..UNMIX_SUB {
+                let x = i as f32 + (a as f32 + 0.5) / UNMIX_SUB as f32;
+                let yy = j as f32 + (b as f32 + 0.5) / UNMIX_SUB as f32;
+                if let Some(l) = on_light(x, yy) {
+                    valid += 1;
+                    lit += u32::from(l);
+                }
+            }
+        }
+        if valid == 0 {
+            continue;
+        }
+        let f = lit as f32 / valid as f32;
+        let r = if lit == valid {
+            y
+        } else if f < UNMIX_MIN_SHARE {
+            continue;
+        } else {
+            // Neighbours whose centre and corners all miss the light sources.
+            let mut bg = [0.0f32; 3];
+            let mut n = 0u32;
+            for dj in -1i64..=1 {
+                for di in -1i64..=1 {
+                    let (ii, jj) = (i as i64 + di, j as i64 + dj);
+                    if (di, dj) == (0, 0) || ii < 0 || jj < 0 || ii >= w as i64 || jj >= h as i64 {
+                        continue;
+                    }
+                    let (x0, y0) = (ii as f32, jj as f32);
+                    let spots = [(0.5, 0.5), (0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)];
+                    if spots
+                        .iter()
+                        .all(|&(a, b)| on_light(x0 + a, y0 + b) == Some(false))
+                        && let Some(kk) = probe.image.index(ii as u32, jj as u32)
+                    {
+                        let q = clean(probe.image.pixels[kk]);
+                        (0..3).for_each(|ch| bg[ch] += q[ch]);
+                        n += 1;
+                    }
+                }
+            }
+            if n == 0 {
+                y
+            } else {
+                std::array::from_fn(|ch| ((y[ch] - (1.0 - f) * bg[ch] / n as f32) / f).max(0.0))
+            }
+        };
+        dirs.push(v);
+        rad.push(r);
+    }
+    (dirs, rad)
+}
+
 /// Radiance at a point of a light-source triangle in world direction `w` (Sec. 3.1.3):
 /// `Σ wᵢ · Lᵢ(w)` over the triangle's three vertex tables with barycentric weights `weights`.
 ///

@@ -31,9 +31,9 @@ fn daylight_direct_light_and_the_bunny() {
         // In the sun patch: sun and sky through the window dominate. The sun's one probe pixel
         // (2.8° × 2.1° at 128 × 64) is sampled uniformly, so only its penumbra differs.
         (Vec3::new(2.8, 2.0, 0.02), "sun patch", 0.05),
-        // Under the lamp, out of the sun: the lamp's border vertex tables see its blurred edge
-        // (as in tests/object.rs). Stated bound 20 %.
-        (Vec3::new(1.0, 1.0, 0.02), "lamp-lit", 0.20),
+        // Under the lamp, out of the sun: the lamp's tables, border pixels unmixed (as in
+        // tests/object.rs). Stated bound 5 %.
+        (Vec3::new(1.0, 1.0, 0.02), "lamp-lit", 0.05),
     ] {
         let h = 0.05;
         let mesh = Mesh {
@@ -99,6 +99,10 @@ fn daylight_direct_light_and_the_bunny() {
     );
     // The bunny stands next to the window's sun patch, out of the sun: sun and sky reach it
     // through the distant-light map, the patch next to it as indirect light from the probes.
-    // Stated bound on the sum: 15 %.
-    assert!(bb.abs() < 0.15, "both {bb}");
+    // Stated bounds: direct 10 % (the map blurs the sun over about two of its 0.7° cells
+    // and the truth's sky is cosine-sampled, 64 spp), indirect 20 % (as tests/object.rs, plus
+    // the sun patch's edge in the probes), the sum 10 %.
+    assert!(bd.abs() < 0.10, "direct {bd}");
+    assert!(bi.abs() < 0.20, "indirect {bi}");
+    assert!(bb.abs() < 0.10, "both {bb}");
 }

@@ -107,11 +107,12 @@ fn virtual_object_agrees_with_ground_truth_direct_and_indirect() {
         "much of the room is untouched ({same} of {off})"
     );
     assert!(darkening > 0.0 && darkening < 0.25, "{darkening}");
-    // Direct: the light's radiance comes from vertex tables; vertices on the lamp's border see
-    // its edge blurred by the probes' bilinear lookup (a 32 × 16 probe pixel is ~11° wide),
-    // so the lamp's emitted power is under-estimated near its rim. Stated bound: 20 %.
-    assert!(bd.abs() < 0.20, "direct bias {bd}");
+    // Direct: the lamp's radiance comes from its vertex tables, the border vertices' probe
+    // pixels unmixed of the ceiling behind (`light_point_samples`; plain lookups read about
+    // −17 % here). Stated bound 5 %: the truth's noise over the interior pixels (its
+    // noise_rms is 6 % of the mean per pixel), ours, and the tables' angular interpolation.
+    assert!(bd.abs() < 0.05, "direct bias {bd}");
     // Indirect: probes captured without the bunny (no contact shadow on the floor), 44 probes
-    // at 32 × 16 blended by Eq. 6, 4-spp probe noise. Stated bound: 25 %.
-    assert!(bi.abs() < 0.25, "indirect bias {bi}");
+    // at 128 × 64 blended by Eq. 6, 4-spp probe noise. Stated bound: 15 %.
+    assert!(bi.abs() < 0.15, "indirect bias {bi}");
 }

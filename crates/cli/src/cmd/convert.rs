@@ -33,6 +33,10 @@ pub struct ProbesArgs {
     /// vertex; overrides parameters.sample_inset).
     #[arg(long, value_name = "S")]
     pub sample_inset: Option<f32>,
+    /// Read light-source samples by plain lookups, without taking the background out of
+    /// pixels on a light's edge (the paper's method; overrides parameters.unmix_edges).
+    #[arg(long)]
+    pub no_unmix_edges: bool,
     /// Replace NaN/∞ pixels by 0 instead of failing (overrides parameters.repair_nonfinite).
     #[arg(long)]
     pub repair_nonfinite: bool,
@@ -58,6 +62,7 @@ pub fn convert_quietly(args: &ProbesArgs) -> anyhow::Result<sslf_convert_probes:
         table_probe_stride: args.table_stride,
         repair_nonfinite: args.repair_nonfinite.then_some(true),
         sample_inset: args.sample_inset,
+        unmix_edges: args.no_unmix_edges.then_some(false),
         threads: args.threads,
     };
     let bar = super::progress_bar();
