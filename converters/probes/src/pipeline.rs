@@ -417,7 +417,7 @@ fn convert_in_pool(
     for &t in &light_triangles {
         light_flag[t as usize] = true;
     }
-    let is_light = |t: u32| light_flag.get(t as usize).copied().unwrap_or(false);
+    let is_light = |t: u32| light_flag[t as usize];
     for chunk in table_probes.chunks(batch) {
         let images = load_batch(probes, chunk, &masks, &curves, &params)?;
         for ((img, _), &i) in images.iter().zip(chunk) {
@@ -489,11 +489,9 @@ fn convert_in_pool(
         },
     )
     .map_err(write_err)?;
-    let mut flags = vec![false; mesh.triangles.len()];
-    for &t in &light_triangles {
-        flags[t as usize] = true;
-    }
-    writer.write_mesh(mesh, &flags, None).map_err(write_err)?;
+    writer
+        .write_mesh(mesh, &light_flag, None)
+        .map_err(write_err)?;
     let tables: Vec<(u32, &RadianceTable)> = light_vertices
         .iter()
         .zip(&built)

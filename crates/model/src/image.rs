@@ -40,6 +40,36 @@ impl HdrImage {
         self.index(i, j).map_or([0.0; 3], |k| self.pixels[k])
     }
 
+    /// Mean of the (up to 8) neighbours of pixel (i, j) inside the image for which `keep`
+    /// holds, skipping non-finite or negative values; `None` when none is left.
+    pub fn neighbour_mean(
+        &self,
+        i: u32,
+        j: u32,
+        keep: impl Fn(u32, u32) -> bool,
+    ) -> Option<[f32; 3]> {
+        let mut sum = [0.0f32; 3];
+        let mut n = 0u32;
+        for dj in -1i64..=1 {
+            for di in -1i64..=1 {
+                let (x, y) = (i64::from(i) + di, i64::from(j) + dj);
+                if (di, dj) == (0, 0) || x < 0 || y < 0 {
+                    continue;
+                }
+                let (x, y) = (x as u32, y as u32);
+                let Some(k) = self.index(x, y) else {
+                    continue;
+                };
+                let v = self.pixels[k];
+                if keep(x, y) && v.iter().all(|c| c.is_finite() && *c >= 0.0) {
+                    (0..3).for_each(|c| sum[c] += v[c]);
+                    n += 1;
+                }
+            }
+        }
+        (n > 0).then(|| sum.map(|s| s / n as f32))
+    }
+
     /// Sets the pixel at column `i`, row `j`; writes outside the image are ignored.
     pub fn set(&mut self, i: u32, j: u32, rgb: [f32; 3]) {
         if let Some(k) = self.index(i, j) {

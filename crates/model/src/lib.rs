@@ -24,6 +24,7 @@ pub mod mesh;
 pub mod pose;
 pub mod projection;
 pub mod raycast;
+pub mod sampling;
 pub mod store;
 pub mod table;
 

@@ -63,6 +63,11 @@ pub fn from_spherical(theta: f32, phi: f32) -> Vec3 {
     Vec3::new(st * cp, st * sp, ct)
 }
 
+/// A pixel's centre and four corners in pixel units: where a few rays tell whether a pixel
+/// sees something at all, or nothing of it.
+pub const PIXEL_SPOTS: [(f32, f32); 5] =
+    [(0.5, 0.5), (0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)];
+
 /// Whether a probe-frame direction falls in a probe's missing cone of half-angle `alpha`
 /// around −Z (conventions.md §4: θ > π − α carries no light). `alpha <= 0` means no cone.
 pub fn in_missing_cone(d: Vec3, alpha: f32) -> bool {
@@ -269,6 +274,16 @@ impl Projection {
         Some(Vec2::new(
             p.x.clamp(0.0, width as f32),
             p.y.clamp(0.0, height as f32),
+        ))
+    }
+
+    /// The pixel (column, row) that probe-frame direction `d` falls in; `None` outside the
+    /// valid region.
+    pub fn dir_to_pixel(self, d: Vec3, width: u32, height: u32) -> Option<(u32, u32)> {
+        let c = self.dir_to_image(d, width, height)?;
+        Some((
+            (c.x.floor().max(0.0) as u32).min(width - 1),
+            (c.y.floor().max(0.0) as u32).min(height - 1),
         ))
     }
 

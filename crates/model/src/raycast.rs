@@ -263,15 +263,20 @@ impl RayCaster {
             }
         });
         let (t, k, w) = best?;
+        Some(self.hit(t, k, w))
+    }
+
+    /// The hit on stored triangle `k` at distance `t` with barycentric weights `w`.
+    fn hit(&self, t: f64, k: usize, w: [f64; 3]) -> Hit {
         let [a, b, c] = self.tris[k];
         let p = a.as_dvec3() * w[0] + b.as_dvec3() * w[1] + c.as_dvec3() * w[2];
-        Some(Hit {
+        Hit {
             t: t as f32,
             triangle: self.ids[k],
             barycentric: [w[0] as f32, w[1] as f32, w[2] as f32],
             point: p.as_vec3(),
             geometric_normal: (b - a).cross(c - a).normalize_or_zero(),
-        })
+        }
     }
 
     /// Reference for [`Self::closest_hit`] without the BVH: every triangle tested with the same
@@ -293,15 +298,7 @@ impl RayCaster {
             }
         }
         let (t, k, w) = best?;
-        let [a, b, c] = self.tris[k];
-        let p = a.as_dvec3() * w[0] + b.as_dvec3() * w[1] + c.as_dvec3() * w[2];
-        Some(Hit {
-            t: t as f32,
-            triangle: self.ids[k],
-            barycentric: [w[0] as f32, w[1] as f32, w[2] as f32],
-            point: p.as_vec3(),
-            geometric_normal: (b - a).cross(c - a).normalize_or_zero(),
-        })
+        Some(self.hit(t, k, w))
     }
 
     /// Whether anything is hit along `origin + t·dir` with `0 < t < t_max` (any-hit, stops at

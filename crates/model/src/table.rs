@@ -797,19 +797,13 @@ pub fn light_point_samples(
         if crate::projection::in_missing_cone(dp, probe.missing_cone) {
             continue;
         }
-        let Some(c) = proj.dir_to_image(dp, w, h) else {
+        let Some((i, j)) = proj.dir_to_pixel(dp, w, h) else {
             continue;
         };
-        let (i, j) = (c.x.floor(), c.y.floor());
-        if !(i >= 0.0 && j >= 0.0 && i < w as f32 && j < h as f32) {
-            continue;
-        }
-        let (i, j) = (i as u32, j as u32);
         let Some(k) = probe.image.index(i, j) else {
             continue;
         };
-        let clean = |r: [f32; 3]| r.map(|x| if x.is_finite() { x.max(0.0) } else { 0.0 });
-        let y = clean(probe.image.pixels[k]);
+        let y = probe.image.pixels[k].map(|x| if x.is_finite() { x.max(0.0) } else { 0.0 });
         // Whether the ray through image point (x, y) first meets a light source's front.
         let on_light = |x: f32, yy: f32| -> Option<bool> {
             let d = proj.image_to_dir(x, yy, w, h)?;
@@ -846,31 +840,14 @@ pub fn light_point_samples(
             continue;
         } else {
             // Neighbours whose centre and corners all miss the light sources.
-            let mut bg = [0.0f32; 3];
-            let mut n = 0u32;
-            for dj in -1i64..=1 {
-                for di in -1i64..=1 {
-                    let (ii, jj) = (i as i64 + di, j as i64 + dj);
-                    if (di, dj) == (0, 0) || ii < 0 || jj < 0 || ii >= w as i64 || jj >= h as i64 {
-                        continue;
-                    }
-                    let (x0, y0) = (ii as f32, jj as f32);
-                    let spots = [(0.5, 0.5), (0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)];
-                    if spots
-                        .iter()
-                        .all(|&(a, b)| on_light(x0 + a, y0 + b) == Some(false))
-                        && let Some(kk) = probe.image.index(ii as u32, jj as u32)
-                    {
-                        let q = clean(probe.image.pixels[kk]);
-                        (0..3).for_each(|ch| bg[ch] += q[ch]);
-                        n += 1;
-                    }
-                }
-            }
-            if n == 0 {
-                y
-            } else {
-                std::array::from_fn(|ch| ((y[ch] - (1.0 - f) * bg[ch] / n as f32) / f).max(0.0))
+            let background = probe.image.neighbour_mean(i, j, |x, y| {
+                crate::projection::PIXEL_SPOTS
+                    .iter()
+                    .all(|&(a, b)| on_light(x as f32 + a, y as f32 + b) == Some(false))
+            });
+            match background {
+                None => y,
+                Some(bg) => std::array::from_fn(|c| ((y[c] - (1.0 - f) * bg[c]) / f).max(0.0)),
             }
         };
         dirs.push(v);
@@ -920,6 +897,95 @@ mod tests {
     use super::*;
     use crate::pose::stage_positions;
     use proptest::prelude::*;
+
+    /// A 0.4 m square light (radiance 10, facing down) just under a ceiling (0.5), probes
+    /// whose pixels hold the mean over the same 4 × 4 sub-rays the unmixing measures with:
+    /// the rim vertices' samples must come back as the light's own radiance.
+    #[test]
+    fn light_point_samples_take_the_background_out_of_rim_pixels() {
+        use crate::lights::ProbeView;
+        use crate::pose::Pose;
+        use crate::projection::Projection;
+        use crate::raycast::RayCaster;
+        let (l, b) = (10.0f32, 0.5f32);
+        let z = 0.99;
+        let positions = vec![
+            // Ceiling at z = 1, facing down.
+            Vec3::new(-5.0, -5.0, 1.0),
+            Vec3::new(5.0, -5.0, 1.0),
+            Vec3::new(5.0, 5.0, 1.0),
+            Vec3::new(-5.0, 5.0, 1.0),
+            // The light.
+            Vec3::new(-0.2, -0.2, z),
+            Vec3::new(0.2, -0.2, z),
+            Vec3::new(0.2, 0.2, z),
+            Vec3::new(-0.2, 0.2, z),
+        ];
+        let triangles = vec![[0, 2, 1], [0, 3, 2], [4, 6, 5], [4, 7, 6]];
+        let caster = RayCaster::new(&positions, &triangles);
+        let is_light = |t: u32| t >= 2;
+        let (w, h) = (64u32, 32u32);
+        let probe_at = |p: Vec3| {
+            let pose = Pose::at(p);
+            let mut img = crate::image::HdrImage::new(w, h);
+            for j in 0..h {
+                for i in 0..w {
+                    let mut sum = 0.0f32;
+                    for bb in 0..UNMIX_SUB {
+                        for aa in 0..UNMIX_SUB {
+                            let x = i as f32 + (aa as f32 + 0.5) / UNMIX_SUB as f32;
+                            let y = j as f32 + (bb as f32 + 0.5) / UNMIX_SUB as f32;
+                            let d = Projection::LatLong.image_to_dir(x, y, w, h).unwrap();
+                            sum += match caster.closest_hit(p, d, f32::INFINITY) {
+                                Some(hit) if is_light(hit.triangle) => l,
+                                Some(_) => b,
+                                None => 0.0,
+                            };
+                        }
+                    }
+                    img.set(i, j, [sum / (UNMIX_SUB * UNMIX_SUB) as f32; 3]);
+                }
+            }
+            (img, pose)
+        };
+        let probes: Vec<_> = [
+            Vec3::ZERO,
+            Vec3::new(0.3, 0.1, 0.0),
+            Vec3::new(-0.2, 0.3, 0.2),
+            Vec3::new(0.1, -0.3, 0.1),
+        ]
+        .into_iter()
+        .map(probe_at)
+        .collect();
+        let views: Vec<ProbeView<'_>> = probes
+            .iter()
+            .map(|(img, pose)| ProbeView {
+                image: img,
+                projection: Projection::LatLong,
+                pose: *pose,
+                missing_cone: 0.0,
+            })
+            .collect();
+        let (mut unmixed, mut plain) = (0usize, Vec::new());
+        for v in [
+            Vec3::new(0.2, 0.2, z),
+            Vec3::new(0.2, 0.0, z),
+            Vec3::new(-0.2, 0.2, z),
+        ] {
+            let (d, r) = light_point_samples(v, &views, &caster, &is_light);
+            assert_eq!(d.len(), r.len());
+            for x in &r {
+                // Exact up to f32 rounding: the pixels were made by the model unmixed.
+                assert_rgb(*x, [l; 3], 1e-4 * l);
+            }
+            unmixed += r.len();
+            plain.extend(vertex_samples(v, &views, Some(&caster)).1);
+        }
+        assert!(unmixed >= 6, "{unmixed} samples");
+        // Plain lookups on the rim read part ceiling.
+        let mean = plain.iter().map(|x| x[0]).sum::<f32>() / plain.len() as f32;
+        assert!(mean < 0.8 * l, "plain lookups {mean}");
+    }
 
     fn assert_rgb(a: [f32; 3], b: [f32; 3], tol: f32) {
         for k in 0..3 {

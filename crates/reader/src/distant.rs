@@ -19,7 +19,8 @@
 use glam::Vec3;
 use rayon::prelude::*;
 use sslf_model::image::luminance;
-use sslf_model::projection::{in_missing_cone, spherical_angles};
+use sslf_model::projection::{PIXEL_SPOTS, Projection, in_missing_cone};
+use sslf_model::sampling::Discrete;
 
 use crate::error::Result;
 use crate::scene::LightFieldScene;
@@ -52,13 +53,11 @@ pub struct DistantMap {
     radiance: Vec<[f32; 3]>,
     /// Per cell: whether some probe pixel sees out through it.
     seen: Vec<bool>,
+    /// The seen cells, and which to sample.
     cells: Vec<u32>,
-    cdf: Vec<f32>,
-    pick: Vec<f32>,
+    pick: Discrete,
     /// Probe pixels that looked out (the measurements).
     pub pixels: usize,
-    /// Rays cast to find which parts of those pixels see out.
-    pub rays: usize,
 }
 
 /// Most map cells (4096 × 2048).
@@ -66,15 +65,9 @@ const MAX_WIDTH: u32 = 4096;
 /// Most sub-directions per probe pixel side.
 const MAX_SUB: u32 = 8;
 
-/// Which lat-long cell of a `w × h` map world direction `d` falls in (+Z up, column 0 at
-/// azimuth π going towards −Y, as the lat-long projection of conventions.md §4).
+/// Which cell of a `w × h` lat-long map (conventions.md §4) world direction `d` falls in.
 fn cell_index(w: u32, h: u32, d: Vec3) -> usize {
-    let (theta, phi) = spherical_angles(d);
-    let pi = std::f32::consts::PI;
-    let u = (pi - phi).rem_euclid(std::f32::consts::TAU) / std::f32::consts::TAU;
-    let v = theta / pi;
-    let i = ((u * w as f32) as u32).min(w - 1);
-    let j = ((v * h as f32) as u32).min(h - 1);
+    let (i, j) = Projection::LatLong.dir_to_pixel(d, w, h).unwrap_or((0, 0));
     (j * w + i) as usize
 }
 
@@ -98,7 +91,7 @@ impl DistantMap {
             .map(|k| scene.probe_image(k))
             .collect::<Result<_>>()?;
         let caster = &scene.caster;
-        let per_probe: Vec<(Vec<Row>, usize)> = scene
+        let per_probe: Vec<Vec<Row>> = scene
             .probes
             .par_iter()
             .zip(images.par_iter())
@@ -110,14 +103,11 @@ impl DistantMap {
                     !in_missing_cone(dp, info.missing_cone)
                         && !caster.occluded(pos, info.pose.dir_to_world(dp), f32::INFINITY)
                 };
-                let mut rays = 0usize;
                 // Per pixel: whether any of its centre and corners sees out.
-                let corners = [(0.5, 0.5), (0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)];
                 let out: Vec<bool> = (0..ph)
                     .flat_map(|j| (0..pw).map(move |i| (i, j)))
                     .map(|(i, j)| {
-                        corners.iter().any(|&(a, b)| {
-                            rays += 1;
+                        PIXEL_SPOTS.iter().any(|&(a, b)| {
                             info.projection
                                 .image_to_dir(i as f32 + a, j as f32 + b, pw, ph)
                                 .is_some_and(sees_out)
@@ -143,43 +133,24 @@ impl DistantMap {
                                     continue;
                                 };
                                 valid += 1;
-                                rays += 1;
                                 if sees_out(dp) {
                                     let cell = cell_index(w, h, info.pose.dir_to_world(dp));
                                     a.push((cell as u32, 1.0));
                                 }
                             }
                         }
-                        if a.is_empty() || valid == 0 {
+                        if a.is_empty() {
                             continue;
                         }
                         let share = a.len() as f32 / valid as f32;
                         // The blocked share shows the mesh: take out the mean of the
                         // neighbouring pixels that see only the mesh.
-                        let mut inside = [0.0f32; 3];
-                        let mut count = 0u32;
-                        for dj in -1i64..=1 {
-                            for di in -1i64..=1 {
-                                let (ii, jj) = (i as i64 + di, j as i64 + dj);
-                                if !(0..pw as i64).contains(&ii) || !(0..ph as i64).contains(&jj) {
-                                    continue;
-                                }
-                                if out[(jj * pw as i64 + ii) as usize] {
-                                    continue;
-                                }
-                                let v = img.get(ii as u32, jj as u32);
-                                if v.iter().all(|c| c.is_finite() && *c >= 0.0) {
-                                    (0..3).for_each(|ch| inside[ch] += v[ch]);
-                                    count += 1;
-                                }
+                        let inside = img.neighbour_mean(i, j, |x, y| !out[(y * pw + x) as usize]);
+                        let y: [f32; 3] = match inside {
+                            Some(m) => {
+                                std::array::from_fn(|c| (y[c] - (1.0 - share) * m[c]).max(0.0))
                             }
-                        }
-                        let y: [f32; 3] = if count > 0 {
-                            std::array::from_fn(|ch| {
-                                (y[ch] - (1.0 - share) * inside[ch] / count as f32).max(0.0)
-                            })
-                        } else {
-                            y
+                            None => y,
                         };
                         a.sort_unstable_by_key(|e| e.0);
                         let mut merged: Vec<(u32, f32)> = Vec::with_capacity(a.len());
@@ -194,11 +165,10 @@ impl DistantMap {
                         rows.push(Row { y, a: merged });
                     }
                 }
-                (rows, rays)
+                rows
             })
             .collect();
-        let rays = per_probe.iter().map(|p| p.1).sum();
-        let rows: Vec<Row> = per_probe.into_iter().flat_map(|p| p.0).collect();
+        let rows: Vec<Row> = per_probe.into_iter().flatten().collect();
         if rows.is_empty() {
             return Ok(None);
         }
@@ -249,48 +219,34 @@ impl DistantMap {
         let radiance: Vec<[f32; 3]> = (0..n)
             .map(|c| std::array::from_fn(|ch| channels[ch][c] as f32))
             .collect();
-        let mut map = DistantMap {
+        // Pick cells half by power (solid angle × luminance), half by solid angle alone, so
+        // that dim sky behind a sun that is mostly blocked is still sampled.
+        let cells: Vec<u32> = (0..n as u32).filter(|&c| seen[c as usize]).collect();
+        let omega = |c: u32| f64::from(Projection::LatLong.pixel_solid_angle(c % w, c / w, w, h));
+        let power: Vec<f64> = cells
+            .iter()
+            .map(|&c| omega(c) * f64::from(luminance(radiance[c as usize]).max(0.0)))
+            .collect();
+        let (pt, at): (f64, f64) = (power.iter().sum(), cells.iter().map(|&c| omega(c)).sum());
+        if at <= 0.0 {
+            return Ok(None);
+        }
+        let pick = Discrete::new(cells.iter().zip(&power).map(|(&c, p)| {
+            if pt > 0.0 {
+                0.5 * p / pt + 0.5 * omega(c) / at
+            } else {
+                omega(c) / at
+            }
+        }));
+        let map = DistantMap {
             w,
             h,
             radiance,
             seen,
-            cells: Vec::new(),
-            cdf: Vec::new(),
-            pick: Vec::new(),
+            cells,
+            pick,
             pixels: rows.len(),
-            rays,
         };
-        // Pick cells half by power (solid angle × luminance), half by solid angle alone, so
-        // that dim sky behind a sun that is mostly blocked is still sampled.
-        let mut power = Vec::new();
-        let mut area = Vec::new();
-        for c in 0..n as u32 {
-            if !map.seen[c as usize] {
-                continue;
-            }
-            let omega = map.solid_angle(c) as f64;
-            map.cells.push(c);
-            power.push(omega * luminance(map.radiance[c as usize]).max(0.0) as f64);
-            area.push(omega);
-        }
-        let (pt, at): (f64, f64) = (power.iter().sum(), area.iter().sum());
-        if at <= 0.0 {
-            return Ok(None);
-        }
-        let mut acc = 0.0;
-        for (p, a) in power.iter().zip(&area) {
-            let share = if pt > 0.0 {
-                0.5 * p / pt + 0.5 * a / at
-            } else {
-                a / at
-            };
-            acc += share;
-            map.cdf.push(acc as f32);
-            map.pick.push(share as f32);
-        }
-        if let Some(last) = map.cdf.last_mut() {
-            *last = 1.0;
-        }
         Ok(Some(map))
     }
 
@@ -321,25 +277,21 @@ impl DistantMap {
     }
 
     fn solid_angle(&self, c: u32) -> f32 {
-        let (z0, z1, _, dphi) = self.bounds(c);
-        (z0 - z1).max(0.0) * dphi
+        Projection::LatLong.pixel_solid_angle(c % self.w, c / self.w, self.w, self.h)
     }
 
     /// A world direction from three uniforms: a cell picked as [`DistantMap::build`] says,
     /// uniform in solid angle within it. Returns the direction, its pdf (per steradian) and
     /// the cell's radiance.
     pub fn sample(&self, u: [f32; 3]) -> (Vec3, f32, [f32; 3]) {
-        let k = self
-            .cdf
-            .partition_point(|&c| c <= u[0])
-            .min(self.cdf.len() - 1);
+        let (k, p) = self.pick.sample(u[0]);
         let c = self.cells[k];
         let (z0, z1, phi0, dphi) = self.bounds(c);
         let z = z0 + (z1 - z0) * u[1];
         let phi = phi0 - dphi * u[2];
         let r = (1.0 - z * z).max(0.0).sqrt();
         let d = Vec3::new(r * phi.cos(), r * phi.sin(), z);
-        let pdf = self.pick[k] / self.solid_angle(c).max(f32::MIN_POSITIVE);
+        let pdf = p / self.solid_angle(c).max(f32::MIN_POSITIVE);
         (d, pdf, self.radiance[c as usize])
     }
 }

@@ -32,9 +32,10 @@ use rand_pcg::Pcg64Mcg;
 use rayon::prelude::*;
 use sslf_model::camera::Pinhole;
 use sslf_model::image::luminance;
+use sslf_model::sampling::{Discrete, square_strata, stratified_offset};
 use sslf_model::{HdrImage, Mesh, RayCaster};
 
-use crate::distant::{DistantMap, DistantSettings};
+use crate::distant::DistantMap;
 use crate::error::{ReaderError, Result};
 use crate::radiance::{ResolveSettings, Resolver, Scratch};
 use crate::scene::{LightFieldScene, ReaderPlan, is_convex};
@@ -190,8 +191,7 @@ pub struct ObjectRender {
 /// Light-source triangles with a pick distribution.
 struct LightSampler {
     tris: Vec<u32>,
-    cdf: Vec<f32>,
-    pick: Vec<f32>,
+    pick: Discrete,
 }
 
 impl LightSampler {
@@ -219,19 +219,10 @@ impl LightSampler {
             tris.push(t as u32);
             power.push(area as f64 * (y / 3.0 + 1e-9));
         }
-        let total: f64 = power.iter().sum();
-        let mut acc = 0.0;
-        let mut cdf = Vec::with_capacity(power.len());
-        let mut pick = Vec::with_capacity(power.len());
-        for p in &power {
-            acc += p / total;
-            cdf.push(acc as f32);
-            pick.push((p / total) as f32);
+        LightSampler {
+            tris,
+            pick: Discrete::new(power),
         }
-        if let Some(last) = cdf.last_mut() {
-            *last = 1.0;
-        }
-        LightSampler { tris, cdf, pick }
     }
 }
 
@@ -261,7 +252,7 @@ struct Shader<'a> {
     caster: RayCaster,
     n_scene: u32,
     lights: LightSampler,
-    distant: Option<DistantMap>,
+    distant: Option<&'a DistantMap>,
     plan: &'a ReaderPlan,
     albedo: Vec3,
     light_samples: u32,
@@ -300,12 +291,11 @@ impl Shader<'_> {
         rng: &mut Pcg64Mcg,
     ) -> Vec3 {
         let mut e = Vec3::ZERO;
-        if self.plan.light_sources && !self.lights.tris.is_empty() {
+        if self.plan.light_sources && !self.lights.pick.is_empty() {
             for _ in 0..self.light_samples {
                 let u: [f32; 3] = std::array::from_fn(|_| rng.random::<f32>());
-                let l = &self.lights;
-                let k = l.cdf.partition_point(|&c| c <= u[0]).min(l.cdf.len() - 1);
-                let t = l.tris[k];
+                let (k, pick) = self.lights.pick.sample(u[0]);
+                let t = self.lights.tris[k];
                 let Some([a, b, c]) = self.scene.mesh.triangle_positions(t) else {
                     continue;
                 };
@@ -334,11 +324,11 @@ impl Shader<'_> {
                     continue;
                 };
                 let area = self.scene.mesh.triangle_area(t);
-                e += Vec3::from_array(le) * (cos_x * cos_l * area / (dist2 * l.pick[k]));
+                e += Vec3::from_array(le) * (cos_x * cos_l * area / (dist2 * pick));
             }
             e /= self.light_samples.max(1) as f32;
         }
-        if let Some(dl) = &self.distant {
+        if let Some(dl) = self.distant {
             let mut ed = Vec3::ZERO;
             for _ in 0..self.light_samples {
                 let u: [f32; 3] = std::array::from_fn(|_| rng.random::<f32>());
@@ -495,7 +485,7 @@ pub fn render_object(
     let convex = is_convex(&req.mesh.positions, &req.mesh.triangles);
     let mut plan = scene.plan(Some(convex));
     let distant = if plan.probes {
-        DistantMap::build(scene, DistantSettings::default())?
+        scene.distant_map()?
     } else {
         None
     };
@@ -531,10 +521,7 @@ pub fn render_object(
         object_bounces: req.object_bounces,
     };
     let (w, h) = (req.view.width, req.view.height);
-    let strata = {
-        let r = (req.spp as f64).sqrt().round() as u32;
-        if r * r == req.spp { r } else { 0 }
-    };
+    let strata = square_strata(req.spp);
     let key = 0x0B1E_C700_u64;
     let done = AtomicUsize::new(0);
     type Px = (Vec3, Vec3, Vec3, Vec3, bool);
@@ -558,14 +545,7 @@ pub fn render_object(
                     for s in 0..req.spp {
                         let mut rng = sample_rng(req.seed, key, pixel, u64::from(s));
                         let (jx, jy) = (rng.random::<f32>(), rng.random::<f32>());
-                        let (fx, fy) = if strata > 0 {
-                            (
-                                ((s % strata) as f32 + jx) / strata as f32,
-                                ((s / strata) as f32 + jy) / strata as f32,
-                            )
-                        } else {
-                            (jx, jy)
-                        };
+                        let (fx, fy) = stratified_offset(s, strata, jx, jy);
                         let d = cam.ray_dir(i as f32 + fx, j as f32 + fy);
                         let hit = shader
                             .caster

@@ -1,6 +1,7 @@
 //! Panoramas (lat-long, angular map, any conventions.md §4 projection) rendered at any point
 //! from the light field alone.
 
+use sslf_model::sampling::{square_strata, stratified_offset};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use glam::Vec3;
@@ -108,10 +109,7 @@ pub fn render_panorama(
     let plan = scene.plan(None);
     let resolver = Resolver::new(scene, req.resolve, &plan);
     let (w, h) = (req.width, req.height);
-    let strata = {
-        let r = (req.spp as f64).sqrt().round() as u32;
-        if r * r == req.spp { r } else { 0 }
-    };
+    let strata = square_strata(req.spp);
     let key = 0x9A40_0000_u64 ^ (u64::from(w) << 32 | u64::from(h));
     let ray = |px: f32, py: f32| -> Option<Vec3> {
         let d = req.projection.image_to_dir(px, py, w, h)?;
@@ -141,14 +139,7 @@ pub fn render_panorama(
                         } else {
                             let mut rng = sample_rng(req.seed, key, pixel, u64::from(s));
                             let (jx, jy) = (rng.random::<f32>(), rng.random::<f32>());
-                            let (fx, fy) = if strata > 0 {
-                                (
-                                    ((s % strata) as f32 + jx) / strata as f32,
-                                    ((s / strata) as f32 + jy) / strata as f32,
-                                )
-                            } else {
-                                (jx, jy)
-                            };
+                            let (fx, fy) = stratified_offset(s, strata, jx, jy);
                             ray(i as f32 + fx, j as f32 + fy).unwrap_or(centre)
                         };
                         let r = resolver.radiance(req.pose.position, d, &mut scratch);

@@ -11,6 +11,7 @@ use sslf_model::{
     HdrImage, KdTree, KdTreeView, LightField, Mesh, ProbeInfo, RadianceTable, RayCaster,
 };
 
+use crate::distant::{DistantMap, DistantSettings};
 use crate::error::{ReaderError, Result};
 
 /// Which effects a render uses, and why (one line per decision), like the simulator's plan.
@@ -113,6 +114,7 @@ pub struct LightFieldScene {
     images: Vec<OnceLock<std::result::Result<HdrImage, String>>>,
     tree: KdTree,
     convex_inside: bool,
+    distant: OnceLock<std::result::Result<Option<DistantMap>, String>>,
 }
 
 impl std::fmt::Debug for LightFieldScene {
@@ -192,6 +194,7 @@ impl LightFieldScene {
             images,
             tree,
             convex_inside,
+            distant: OnceLock::new(),
         })
     }
 
@@ -221,6 +224,19 @@ impl LightFieldScene {
         slot.get_or_init(|| self.lf.probe_image(i as usize).map_err(|e| e.to_string()))
             .as_ref()
             .map_err(|e| ReaderError::Missing(format!("probe {i}: {e}")))
+    }
+
+    /// Light through the mesh's openings as a map of world directions, solved on first use
+    /// from every probe and kept ([`DistantMap::build`] with default settings); `None` when
+    /// no probe pixel sees out. Decodes every probe image the first time.
+    pub fn distant_map(&self) -> Result<Option<&DistantMap>> {
+        self.distant
+            .get_or_init(|| {
+                DistantMap::build(self, DistantSettings::default()).map_err(|e| e.to_string())
+            })
+            .as_ref()
+            .map(Option::as_ref)
+            .map_err(|e| ReaderError::Missing(format!("distant light: {e}")))
     }
 
     /// Number of probe images decoded so far.

@@ -105,7 +105,7 @@ fn direct_irradiance(scene: &Scene, plan: &EffectPlan, p: Vec3, n: Vec3, u: &[f3
     let mut e = Vec3::ZERO;
     if plan.area_lights && !scene.emitters.triangles.is_empty() {
         let em = &scene.emitters;
-        let k = em.cdf.partition_point(|&c| c <= u[0]).min(em.cdf.len() - 1);
+        let (k, pick) = em.pick.sample(u[0]);
         let t = em.triangles[k];
         let [a, b, c] = scene.mesh.triangle_positions(t).unwrap_or([Vec3::ZERO; 3]);
         let su = u[1].sqrt();
@@ -120,7 +120,7 @@ fn direct_irradiance(scene: &Scene, plan: &EffectPlan, p: Vec3, n: Vec3, u: &[f3
             if cos_x > 0.0 && cos_l > 0.0 && !scene.caster.segment_occluded(p, q) {
                 let area = scene.mesh.triangle_area(t);
                 let le = Vec3::from_array(scene.material(t).emission);
-                e += le * (cos_x * cos_l * area / (dist2 * em.pick[k]));
+                e += le * (cos_x * cos_l * area / (dist2 * pick));
             }
         }
     }
@@ -330,10 +330,7 @@ pub fn render(
 ) -> Rendered {
     let (w, h) = (camera.width(), camera.height());
     let spp = spp.max(1);
-    let strata = {
-        let r = (spp as f64).sqrt().round() as u32;
-        if r * r == spp { r } else { 0 }
-    };
+    let strata = sslf_model::sampling::square_strata(spp);
     type Pixel = (Split, [f32; 3], [f32; 3], bool);
     let rows: Vec<Vec<Pixel>> = (0..h)
         .into_par_iter()

@@ -7,6 +7,7 @@ use std::path::Path;
 use glam::{Mat3, Vec3};
 use sslf_io::scene::{Environment, Material, SceneFile, SceneGeometry, Sun};
 use sslf_model::projection::{Projection, sample_bilinear};
+use sslf_model::sampling::Discrete;
 use sslf_model::{HdrImage, Mesh, RayCaster};
 
 use crate::SimError;
@@ -103,10 +104,8 @@ impl EnvLight {
 pub struct Emitters {
     /// Triangle indices.
     pub triangles: Vec<u32>,
-    /// Cumulative power fractions, last = 1.
-    pub cdf: Vec<f32>,
-    /// Probability of picking each triangle.
-    pub pick: Vec<f32>,
+    /// Which of `triangles` to pick, by power.
+    pub pick: Discrete,
     /// Total power `Σ π · lum(Le) · area` (W, luminance-weighted).
     pub total_power: f32,
     /// Largest emitted radiance over emitters and channels.
@@ -280,15 +279,7 @@ impl Scene {
                 e.max_radiance = e.max_radiance.max(le.max_element());
             }
         }
-        let mut run = 0.0f64;
-        for p in &powers {
-            run += p;
-            e.cdf.push((run / acc) as f32);
-            e.pick.push((p / acc) as f32);
-        }
-        if let Some(last) = e.cdf.last_mut() {
-            *last = 1.0;
-        }
+        e.pick = Discrete::new(powers);
         e.total_power = acc as f32;
         e
     }
