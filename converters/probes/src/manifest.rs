@@ -302,14 +302,29 @@ pub enum TableAxis {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum LightSelection {
+    /// The energy test (`sslf_model::emission`): every triangle bright in some probe is a
+    /// light source when its measured radiance exceeds what it receives, `π L / E >
+    /// emitter_threshold`. Tells a lamp from a lit wall, a sunlit floor or a white ceiling.
+    #[default]
+    Emission,
     /// Otsu on each triangle's *bright fraction*: bright hits over all rays that see it
     /// first (on a pixel grid of at most `visibility_rays` per probe). Independent of
-    /// triangle size, so it works for coarse meshes whose floor is two triangles.
-    #[default]
+    /// triangle size, but keeps brightly lit surfaces.
     BrightFraction,
     /// The paper's rule as printed: Otsu on the bright hit counts. Assumes triangles of similar
     /// size (a dense reconstructed mesh).
     HitCount,
+}
+
+impl LightSelection {
+    /// The manifest's spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            LightSelection::Emission => "emission",
+            LightSelection::BrightFraction => "bright-fraction",
+            LightSelection::HitCount => "hit-count",
+        }
+    }
 }
 
 /// What to do with probes at the same position (within `duplicate_tolerance`).
@@ -330,10 +345,13 @@ pub enum DuplicatePolicy {
 pub struct Parameters {
     /// Eq. 6's maximum IDW distance d, in `units` (default: a quarter of the mesh's diagonal).
     pub max_distance: Option<f32>,
-    /// Probes per IDW estimate, k (default 4).
+    /// Probes per IDW estimate, k (default 3).
     pub k: u32,
-    /// Light-source selection rule (default `bright-fraction`).
+    /// Light-source selection rule (default `emission`).
     pub light_selection: LightSelection,
+    /// Apparent albedo `π L / E` above which the `emission` rule calls a triangle a light
+    /// source (default 1.5, see `sslf_model::emission::EmissionParams`).
+    pub emitter_threshold: f32,
     /// Rays per probe cast to measure what each triangle is seen by, for `bright-fraction`
     /// (a pixel grid with stride ⌈√(pixels / this)⌉; default 16384).
     pub visibility_rays: u32,
@@ -373,8 +391,9 @@ impl Default for Parameters {
     fn default() -> Self {
         Parameters {
             max_distance: None,
-            k: 4,
-            light_selection: LightSelection::BrightFraction,
+            k: 3,
+            light_selection: LightSelection::Emission,
+            emitter_threshold: sslf_model::emission::EmissionParams::default().tau,
             visibility_rays: 16384,
             table_axis: TableAxis::Normal,
             table_probe_stride: 1,
@@ -497,6 +516,9 @@ impl Manifest {
         }
         if p.k == 0 {
             return Err("parameters.k must be ≥ 1".into());
+        }
+        if !(p.emitter_threshold.is_finite() && p.emitter_threshold > 0.0) {
+            return Err("parameters.emitter_threshold must be a number > 0".into());
         }
         if p.visibility_rays == 0 {
             return Err("parameters.visibility_rays must be ≥ 1".into());
@@ -779,13 +801,10 @@ impl Manifest {
         let mut m = BTreeMap::new();
         m.insert("idw.max_distance".into(), format!("{max_distance}"));
         m.insert("idw.k".into(), p.k.to_string());
+        m.insert("lights.selection".into(), p.light_selection.name().into());
         m.insert(
-            "lights.selection".into(),
-            match p.light_selection {
-                LightSelection::BrightFraction => "bright-fraction",
-                LightSelection::HitCount => "hit-count",
-            }
-            .into(),
+            "lights.emitter_threshold".into(),
+            p.emitter_threshold.to_string(),
         );
         m.insert(
             "lights.visibility_rays".into(),

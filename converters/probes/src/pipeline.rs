@@ -4,7 +4,8 @@
 //! 2. **merge** — response curves for the brackets (given, or recovered by Debevec–Malik);
 //! 3. **extract** (pass 1 over the probes) — each probe decoded (brackets merged), checked,
 //!    Otsu on its log luminance, its bright pixels cast onto the mesh; hit counts per triangle
-//!    summed; Otsu on the counts gives the light-source triangles (Sec. 3.1.1);
+//!    summed; the selection rule gives the light-source triangles (Sec. 3.1.1); the default
+//!    rule reads the probes that its energy test needs once more (`sslf_model::emission`);
 //! 4. **tables** (pass 2) — for every vertex of a light-source triangle, one sample per probe
 //!    that sees it unoccluded (Eq. 5 direction, radiance read from the probe), then its angular
 //!    table (Sec. 3.1.2–3.1.3);
@@ -23,7 +24,8 @@ use std::time::Instant;
 
 use glam::Vec3;
 use rayon::prelude::*;
-use sslf_container::{Color, Coordinates, Metadata, Provenance, WriteOptions};
+use sslf_container::{Color, Coordinates, Metadata, Provenance, Reconstruction, WriteOptions};
+use sslf_model::emission::{EmissionParams, EmissionTest, EmissionVerdict, ProbeFrame};
 use sslf_model::lights::{count_threshold, extract_light_triangles, light_source_vertices};
 use sslf_model::table::{RadianceTable, light_point_samples, mean_axis, vertex_samples};
 use sslf_model::{HdrImage, LightFieldWriter, ProbeInfo, ProbeView, RayCaster};
@@ -225,7 +227,7 @@ fn select_light_triangles(hits: &[u64], seen: &[u64], mode: LightSelection) -> (
                 .collect();
             (tris, threshold as f64)
         }
-        LightSelection::BrightFraction => {
+        LightSelection::BrightFraction | LightSelection::Emission => {
             let score: Vec<f32> = hits
                 .iter()
                 .zip(seen)
@@ -260,6 +262,62 @@ fn select_light_triangles(hits: &[u64], seen: &[u64], mode: LightSelection) -> (
             (tris, t as f64)
         }
     }
+}
+
+/// Decodes the probes of a batch (indices), in order.
+type BatchLoader<'a> = dyn Fn(&[usize]) -> Result<Vec<(HdrImage, ImageRepairs)>, ConvertError> + 'a;
+
+/// Most candidate triangles the energy test examines (those with the most candidate hits):
+/// bounds its rays (a few thousand per test point) on a dense mesh.
+const MAX_EMISSION_CANDIDATES: usize = 4096;
+
+/// The `emission` rule: candidates are the triangles hit at least twice by pixels above their
+/// probe's candidate threshold; the bright sources integrated explicitly are those holding at
+/// least 0.1 % of all bright hits (and ≥ 2), as `bright-fraction` keeps them; the probes the
+/// test reads are decoded once more, a batch at a time.
+fn emission_test(
+    mesh: &sslf_model::Mesh,
+    caster: &RayCaster,
+    probes: &[ProbeEntry],
+    hits: &[u64],
+    candidate_hits: &[u64],
+    tau: f32,
+    load: &BatchLoader<'_>,
+) -> Result<Vec<EmissionVerdict>, ConvertError> {
+    let total: u64 = hits.iter().sum();
+    let min_hits = ((total as f64 * 1e-3).ceil() as u64).max(2);
+    let sources: Vec<u32> = (0..hits.len() as u32)
+        .filter(|&t| hits[t as usize] >= min_hits)
+        .collect();
+    let mut candidates: Vec<u32> = (0..candidate_hits.len() as u32)
+        .filter(|&t| candidate_hits[t as usize] >= 2 || sources.contains(&t))
+        .collect();
+    candidates.sort_by_key(|&t| std::cmp::Reverse(candidate_hits[t as usize]));
+    candidates.truncate(MAX_EMISSION_CANDIDATES);
+    candidates.sort_unstable();
+    let frames: Vec<ProbeFrame> = probes
+        .iter()
+        .map(|p| ProbeFrame {
+            pose: p.pose,
+            projection: p.format.projection,
+            width: p.format.width,
+            height: p.format.height,
+            missing_cone: p.format.missing_cone,
+        })
+        .collect();
+    let params = EmissionParams {
+        tau,
+        ..EmissionParams::default()
+    };
+    let mut test = EmissionTest::plan(mesh, caster, &frames, &candidates, &sources, params);
+    let needed = test.probes_needed();
+    let batch = rayon::current_num_threads().max(1);
+    for chunk in needed.chunks(batch) {
+        for ((img, _), &i) in load(chunk)?.iter().zip(chunk) {
+            test.feed(i, img);
+        }
+    }
+    Ok(test.finish(caster))
 }
 
 /// Where each light-source vertex's samples are read (see `Parameters::sample_inset`).
@@ -351,6 +409,7 @@ fn convert_in_pool(
     clock.begin("extract");
     let mut hit_counts = vec![0u64; mesh.triangles.len()];
     let mut seen_counts = vec![0u64; mesh.triangles.len()];
+    let mut candidate_counts = vec![0u64; mesh.triangles.len()];
     let fraction = params.light_selection == LightSelection::BrightFraction;
     let mut rays_cast = 0u64;
     let mut repairs = ImageRepairs::default();
@@ -383,6 +442,9 @@ fn convert_in_pool(
             for (t, c) in hit_counts.iter_mut().zip(&ex.hit_counts) {
                 *t += *c as u64;
             }
+            for (t, c) in candidate_counts.iter_mut().zip(&ex.candidate_counts) {
+                *t += *c as u64;
+            }
         }
         progress(Progress::Item {
             stage: "extract",
@@ -390,8 +452,29 @@ fn convert_in_pool(
             total: probes.len(),
         });
     }
-    let (light_triangles, threshold) =
-        select_light_triangles(&hit_counts, &seen_counts, params.light_selection);
+    let (light_triangles, threshold, light_tests) = match params.light_selection {
+        LightSelection::Emission => {
+            let tests = emission_test(
+                mesh,
+                &caster,
+                probes,
+                &hit_counts,
+                &candidate_counts,
+                params.emitter_threshold,
+                &|idx| load_batch(probes, idx, &masks, &curves, &params),
+            )?;
+            let tris = tests
+                .iter()
+                .filter(|v| v.emitter)
+                .map(|v| v.triangle)
+                .collect();
+            (tris, params.emitter_threshold as f64, tests)
+        }
+        mode => {
+            let (t, thr) = select_light_triangles(&hit_counts, &seen_counts, mode);
+            (t, thr, Vec::new())
+        }
+    };
     let rays_hit: u64 = hit_counts.iter().sum();
     if light_triangles.is_empty() {
         return Err(ConvertError::Empty(
@@ -525,9 +608,6 @@ fn convert_in_pool(
     // 6. Provenance and commit.
     clock.begin("write");
     let parameters = manifest.parameter_strings(max_distance);
-    let mut user = BTreeMap::new();
-    user.insert("idw.max_distance".to_string(), format!("{max_distance}"));
-    user.insert("idw.k".to_string(), params.k.to_string());
     let metadata = Metadata {
         coordinates: Coordinates {
             units: manifest.units.clone(),
@@ -547,7 +627,10 @@ fn convert_in_pool(
             ),
             sources: capture.sources.clone(),
         },
-        user,
+        reconstruction: Reconstruction {
+            idw_k: Some(params.k),
+            idw_max_distance: Some(max_distance),
+        },
         ..Metadata::default()
     };
     writer.commit(&metadata).map_err(write_err)?;
@@ -570,6 +653,7 @@ fn convert_in_pool(
         light_vertices: light_vertices.len(),
         light_selection: params.light_selection,
         selection_threshold: threshold,
+        light_tests,
         rays_cast,
         rays_escaped: rays_cast.saturating_sub(rays_hit),
         probes_without_threshold: no_threshold,

@@ -43,8 +43,12 @@ pub struct Summary {
     pub light_vertices: usize,
     /// The light-source selection rule used.
     pub light_selection: crate::manifest::LightSelection,
-    /// Its Otsu threshold: a bright fraction (`bright-fraction`) or a hit count (`hit-count`).
+    /// Its threshold: an apparent albedo (`emission`), a bright fraction (`bright-fraction`)
+    /// or a hit count (`hit-count`).
     pub selection_threshold: f64,
+    /// The energy test's verdict on every candidate triangle (`emission` only; triangles as
+    /// indices into the written mesh).
+    pub light_tests: Vec<sslf_model::emission::EmissionVerdict>,
     /// Bright pixels cast onto the mesh.
     pub rays_cast: u64,
     /// Of which hit nothing (left the mesh, e.g. through a window opening).
@@ -118,10 +122,7 @@ impl fmt::Display for Summary {
             "light sources       {} triangles, {} vertices ({} threshold {:.3}; {} bright rays, {} left the mesh)",
             self.light_triangles.len(),
             self.light_vertices,
-            match self.light_selection {
-                crate::manifest::LightSelection::BrightFraction => "bright-fraction",
-                crate::manifest::LightSelection::HitCount => "hit-count",
-            },
+            self.light_selection.name(),
             self.selection_threshold,
             self.rays_cast,
             self.rays_escaped

@@ -67,12 +67,15 @@ fn light_sources_cover_the_lamp() {
         .map(|&t| mesh.groups[t as usize].as_str())
         .collect();
     println!("found triangles' groups: {groups:?}");
+
     // Every lamp triangle is found: the lamp is the brightest thing most probes see.
     assert_eq!(recall, 1.0);
     // The window has no triangles: its bright sky leaves the mesh. A real share of the bright
     // rays must do so, or the window would be missing from what Otsu called bright.
     assert!(escaped > 0.01, "{escaped}");
-    assert!(precision_area >= 0.5, "{precision_area}");
+    // Issue 10: precision by emitting area ≥ 0.95. The sunlit table and floor are not lights
+    // (the energy test: their apparent albedo is below 1.5).
+    assert!(precision_area >= 0.95, "{precision_area}");
 }
 
 /// Tables give back every sample they were built from: the samples are recomputed here from
@@ -261,7 +264,8 @@ fn converting_twice_gives_the_same_bytes() {
     assert!(md.provenance.manifest_hash.starts_with("sha256:"));
     // Mesh + 40 probe files (one probe is a bracket of 8 exposures instead of its EXR).
     assert_eq!(md.provenance.sources.len(), 1 + 39 + 8);
-    assert_eq!(md.user["idw.max_distance"], "1.5");
+    assert_eq!(md.reconstruction.idw_max_distance, Some(1.5));
+    assert_eq!(md.reconstruction.idw_k, Some(3));
     assert_eq!(lf.probe_count().unwrap(), 40);
 }
 
@@ -315,7 +319,7 @@ fn bracket_merge_matches_the_hdr_probe() {
 
 /// The paper's count rule as printed, on this coarse mesh: the floor and ceiling (two triangles
 /// each) collect more bright hits than the lamp, so it misses the lamp — the reason
-/// `bright-fraction` is the default.
+/// the paper's rule is not the default.
 #[test]
 fn the_hit_count_rule_favours_big_triangles() {
     let f = fixture();

@@ -30,7 +30,7 @@ pub use limits::Limits;
 pub use reader::{Container, ReadStats};
 pub use schema::kdtree::{KdTreeData, KdTreeView};
 pub use schema::mesh::{FLAG_LIGHT_SOURCE, MeshData, MeshView};
-pub use schema::metadata::{Color, Coordinates, Metadata, Provenance, SourceFile};
+pub use schema::metadata::{Color, Coordinates, Metadata, Provenance, Reconstruction, SourceFile};
 pub use schema::probes::{ProbeRecord, ProbeWriter, ProbesView};
 pub use schema::tables::{TableData, TablesData, TablesView};
 pub use section::{Codec, DType, Filter, Kind, SectionEntry, kinds};

@@ -15,6 +15,7 @@
 //! Geometry follows `format-spec/conventions.md` (normative).
 
 pub mod camera;
+pub mod emission;
 pub mod error;
 pub mod idw;
 pub mod image;

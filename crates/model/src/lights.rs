@@ -75,10 +75,11 @@ pub fn otsu_threshold(values: impl IntoIterator<Item = f32>) -> Option<f32> {
 /// The bright-pixel luminance threshold of an HDR image: `exp` of Otsu's threshold on
 /// `ln(Y)` (see the module doc for why log). A pixel is bright when `Y > threshold`.
 ///
-/// Robust to bad pixels: NaN and ±∞ luminance are ignored (never bright, except +∞, which
-/// [`bright_mask`] counts as bright); zero and negative luminance (lossy codecs produce
-/// negatives) are placed at the smallest positive luminance in the image, i.e. they count as
-/// the darkest pixels. `None` for an image with fewer than two distinct usable levels.
+/// Only pixels that carry light take part: NaN, ±∞, zero and negative luminance are left out
+/// of the histogram (+∞ still counts as bright in [`bright_mask`]). A probe that looks through
+/// an opening into nothing has many exact zeros; counted as the darkest level they would make
+/// Otsu split *black* from *everything lit*, and every lit wall would be "bright". `None` for
+/// an image with fewer than two distinct positive levels.
 pub fn log_luminance_threshold(img: &HdrImage) -> Option<f32> {
     luminance_threshold(img.pixels.iter().map(|p| luminance(*p)))
 }
@@ -86,17 +87,23 @@ pub fn log_luminance_threshold(img: &HdrImage) -> Option<f32> {
 /// [`log_luminance_threshold`] over any set of luminance values (e.g. only a probe's valid
 /// pixels).
 pub fn luminance_threshold(lum: impl IntoIterator<Item = f32>) -> Option<f32> {
-    let lum: Vec<f32> = lum.into_iter().filter(|v| v.is_finite()).collect();
-    let floor = lum
-        .iter()
-        .copied()
-        .filter(|v| *v > 0.0)
-        .fold(f32::INFINITY, f32::min);
-    if !floor.is_finite() {
-        return None;
-    }
-    let t = otsu_threshold(lum.iter().map(|&v| v.max(floor).ln()))?;
-    Some((t as f64).exp() as f32)
+    luminance_thresholds(lum).map(|(bright, _)| bright)
+}
+
+/// Two levels of Otsu on log luminance: the bright threshold of [`luminance_threshold`], and
+/// Otsu's threshold again over the pixels at or below it (the *candidate* threshold, equal to
+/// the bright one when the dark class has no split). Pixels above the candidate threshold are
+/// what the energy test ([`crate::emission`]) examines: a lamp dimmer than the brightest
+/// lamp by 100 : 1 falls into Otsu's dark class but not below its second split.
+pub fn luminance_thresholds(lum: impl IntoIterator<Item = f32>) -> Option<(f32, f32)> {
+    let logs: Vec<f32> = lum
+        .into_iter()
+        .filter(|v| v.is_finite() && *v > 0.0)
+        .map(f32::ln)
+        .collect();
+    let t = otsu_threshold(logs.iter().copied())?;
+    let low = otsu_threshold(logs.iter().copied().filter(|v| *v <= t)).unwrap_or(t);
+    Some(((t as f64).exp() as f32, (low as f64).exp() as f32))
 }
 
 /// Whether a luminance is bright against `threshold` (+∞ is, NaN is not).
@@ -139,6 +146,9 @@ pub struct LightExtraction {
     pub rays_cast: u64,
     /// Hits per triangle (indexed like the mesh's triangles).
     pub hit_counts: Vec<u32>,
+    /// Hits per triangle of the pixels above the candidate threshold
+    /// ([`luminance_thresholds`]), the bright ones included.
+    pub candidate_counts: Vec<u32>,
     /// Minimum hit count a triangle needs to be a light source (Otsu on the non-zero counts).
     pub count_threshold: u32,
     /// The light-source triangles, ascending.
@@ -179,10 +189,13 @@ pub fn light_source_vertices(triangles: &[[u32; 3]], light_triangles: &[u32]) ->
 /// Light-source extraction over all probes (Sec. 3.1.1 steps 1–4): bright pixels (Otsu on log
 /// luminance per probe) are cast from the probe centre along their pixel-centre direction;
 /// hits are counted per triangle; triangles with fewer hits than Otsu's threshold on the
-/// counts are dropped; the rest are the light sources. Pixels outside the projection's valid
-/// region or in the missing cone are left out of both the threshold and the casting.
+/// counts are dropped; the rest are the light sources. Pixels above the lower, candidate
+/// threshold ([`luminance_thresholds`]) are cast too and counted in `candidate_counts`.
+/// Pixels outside the projection's valid region or in the missing cone are left out of both
+/// the thresholds and the casting.
 pub fn extract_light_triangles(probes: &[ProbeView<'_>], caster: &RayCaster) -> LightExtraction {
     let mut hit_counts = vec![0u32; caster.triangle_count()];
+    let mut candidate_counts = vec![0u32; caster.triangle_count()];
     let mut pixel_thresholds = Vec::with_capacity(probes.len());
     let mut rays_cast = 0u64;
     for probe in probes {
@@ -203,15 +216,15 @@ pub fn extract_light_triangles(probes: &[ProbeView<'_>], caster: &RayCaster) -> 
                     .filter(|d| !in_missing_cone(*d, probe.missing_cone))
             })
             .collect();
-        let thr = luminance_threshold(
+        let thr = luminance_thresholds(
             img.pixels
                 .iter()
                 .zip(&dirs)
                 .filter(|(_, d)| d.is_some())
                 .map(|(p, _)| luminance(*p)),
         );
-        pixel_thresholds.push(thr);
-        let Some(thr) = thr else {
+        pixel_thresholds.push(thr.map(|t| t.0));
+        let Some((thr, low)) = thr else {
             continue;
         };
         if !probe.pose.position.is_finite() {
@@ -221,13 +234,18 @@ pub fn extract_light_triangles(probes: &[ProbeView<'_>], caster: &RayCaster) -> 
             let Some(d) = d else {
                 continue;
             };
-            if !is_bright(luminance(*p), thr) {
+            let y = luminance(*p);
+            if !is_bright(y, low) {
                 continue;
             }
+            let bright = is_bright(y, thr);
             let w: Vec3 = probe.pose.dir_to_world(*d);
-            rays_cast += 1;
+            rays_cast += u64::from(bright);
             if let Some(h) = caster.closest_hit(probe.pose.position, w, f32::INFINITY) {
-                if let Some(c) = hit_counts.get_mut(h.triangle as usize) {
+                if let Some(c) = candidate_counts.get_mut(h.triangle as usize) {
+                    *c += 1;
+                }
+                if let Some(c) = hit_counts.get_mut(h.triangle as usize).filter(|_| bright) {
                     *c += 1;
                 }
             }
@@ -244,6 +262,7 @@ pub fn extract_light_triangles(probes: &[ProbeView<'_>], caster: &RayCaster) -> 
         pixel_thresholds,
         rays_cast,
         hit_counts,
+        candidate_counts,
         count_threshold,
         triangles,
     }
@@ -414,7 +433,7 @@ mod tests {
     /// Valid pixels: 40 % at 100, 40 % at 10, 20 % at 1 (by disk area, r = θ/π). Otsu on their
     /// log10 values {2, 1, 0}: split {0,1}|{2} scores 0.6·0.4·(2 − 0.667)² = 0.427 against
     /// {0}|{1,2}'s 0.2·0.8·1.5² = 0.36, so only the 100s are bright. Counting the ~21 % of
-    /// outside zeros (floored to 1) would flip it to 0.526 vs 0.512 and make the 10s bright too.
+    /// outside pixels (black level 1) would flip it to 0.526 vs 0.512 and make the 10s bright too.
     #[test]
     fn threshold_uses_valid_pixels_only() {
         let (w, h) = (64u32, 64u32);
@@ -432,9 +451,14 @@ mod tests {
         let mut brightest = 0u64;
         for j in 0..h {
             for i in 0..w {
-                if let Some(d) = Projection::AngularMap.pixel_dir(i, j, w, h) {
-                    img.set(i, j, [level(d); 3]);
-                    brightest += (level(d) == 100.0) as u64;
+                match Projection::AngularMap.pixel_dir(i, j, w, h) {
+                    Some(d) => {
+                        img.set(i, j, [level(d); 3]);
+                        brightest += (level(d) == 100.0) as u64;
+                    }
+                    // A camera's black level outside the disk: positive, so only the valid
+                    // mask keeps it out.
+                    None => img.set(i, j, [1.0; 3]),
                 }
             }
         }
@@ -451,6 +475,27 @@ mod tests {
         let t = ex.pixel_thresholds[0].unwrap();
         assert!(t > 10.0 && t < 100.0, "valid-pixel threshold {t}");
         assert_eq!(ex.rays_cast, brightest);
+    }
+
+    /// The issue-10 case: a probe looking through an open side into nothing (exact zeros, 40 %
+    /// of the image), lit walls spread over 0.05 … 0.5 and a lamp at 40. Zeros carry no light
+    /// and take no part, so the split falls between the walls and the lamp; the candidate
+    /// threshold splits the walls' own range.
+    #[test]
+    fn zeros_do_not_form_the_dark_class() {
+        let mut v = vec![0.0f32; 400];
+        for k in 0..560 {
+            v.push(0.05 * 10f32.powf(k as f32 / 559.0));
+        }
+        v.extend([40.0; 40]);
+        let img = image_from(&v, 10);
+        let t = log_luminance_threshold(&img).unwrap();
+        assert!(t > 0.5 && t < 40.0, "{t}");
+        assert_eq!(bright_mask(&img).iter().filter(|b| **b).count(), 40);
+        let (bright, low) = luminance_thresholds(v.iter().copied()).unwrap();
+        assert_eq!(bright, t);
+        // Otsu on a uniform log range splits it in the middle: √(0.05 · 0.5) ≈ 0.158.
+        assert!((low.ln() - 0.158f32.ln()).abs() < 0.05, "{low}");
     }
 
     proptest! {

@@ -12,7 +12,11 @@
 //!   the sun's whole power to the pixel holding its centre whatever that pixel's centre ray
 //!   hits;
 //! - the **noise floor**: the sidecar's `noise_rms` (RMS standard error of the reference's
-//!   pixels) over mean(Y_ref), the error a perfect reconstruction would still show.
+//!   pixels) over mean(Y_ref), the error a perfect reconstruction would still show, and the
+//!   **error in excess of it**, `√max(0, rel² − floor²)` (independent errors add in squares);
+//! - the same after a **4 × 4 box filter** of render and reference (blocks whose 16 pixels are
+//!   all valid): the low-frequency light that shades objects, with the noise floor ÷ 4 (the
+//!   mean of 16 independent pixels).
 
 use std::path::{Path, PathBuf};
 
@@ -75,6 +79,12 @@ pub struct ImageScore {
     pub valid_pixels: usize,
     /// The reference's noise floor relative to its mean luminance.
     pub noise_floor: f32,
+    /// Relative RMSE in excess of the noise floor, `√max(0, rel² − floor²)`.
+    pub excess: f32,
+    /// Relative RMSE of luminance after a 4 × 4 box filter of render and reference.
+    pub rel_rmse_box4: f32,
+    /// [`Self::rel_rmse_box4`] in excess of the noise floor ÷ 4.
+    pub excess_box4: f32,
     /// Valid pixels with a sample no probe could answer.
     pub uncovered: usize,
 }
@@ -107,11 +117,31 @@ impl CheckReport {
         mean(self.images.iter().map(|s| s.rel_rmse_other))
     }
 
+    /// Mean of the images' error in excess of their noise floor.
+    pub fn mean_excess(&self) -> f32 {
+        mean(self.images.iter().map(|s| s.excess))
+    }
+
+    /// Mean of the images' error in excess of the noise floor after the 4 × 4 box filter.
+    pub fn mean_excess_box4(&self) -> f32 {
+        mean(self.images.iter().map(|s| s.excess_box4))
+    }
+
     /// The scores as a text table with a mean row.
     pub fn table(&self) -> String {
         let mut s = format!(
-            "{:<16} {:>22} {:>9} {:>9} {:>9} {:>8} {:>24} {:>6}\n",
-            "image", "position", "rel RMSE", "lights", "other", "noise", "bias r/g/b", "uncov"
+            "{:<16} {:>22} {:>9} {:>9} {:>9} {:>8} {:>8} {:>8} {:>8} {:>24} {:>6}\n",
+            "image",
+            "position",
+            "rel RMSE",
+            "lights",
+            "other",
+            "noise",
+            "excess",
+            "4x4",
+            "4x4 exc",
+            "bias r/g/b",
+            "uncov"
         );
         let f = |v: f32| {
             if v.is_nan() {
@@ -122,7 +152,7 @@ impl CheckReport {
         };
         for i in &self.images {
             s.push_str(&format!(
-                "{:<16} {:>22} {:>9} {:>9} {:>9} {:>8} {:>24} {:>6}\n",
+                "{:<16} {:>22} {:>9} {:>9} {:>9} {:>8} {:>8} {:>8} {:>8} {:>24} {:>6}\n",
                 i.file,
                 format!(
                     "({:.2}, {:.2}, {:.2})",
@@ -132,12 +162,15 @@ impl CheckReport {
                 f(i.rel_rmse_light),
                 f(i.rel_rmse_other),
                 f(i.noise_floor),
+                f(i.excess),
+                f(i.rel_rmse_box4),
+                f(i.excess_box4),
                 format!("{:+.3}/{:+.3}/{:+.3}", i.bias[0], i.bias[1], i.bias[2]),
                 i.uncovered
             ));
         }
         s.push_str(&format!(
-            "{:<16} {:>22} {:>9} {:>9} {:>9} {:>8}\n",
+            "{:<16} {:>22} {:>9} {:>9} {:>9} {:>8} {:>8} {:>8} {:>8}\n",
             "mean",
             "",
             f(self.mean_rel_rmse()),
@@ -149,12 +182,51 @@ impl CheckReport {
             )),
             f(self.mean_rel_rmse_other()),
             f(mean(self.images.iter().map(|s| s.noise_floor))),
+            f(self.mean_excess()),
+            f(mean(self.images.iter().map(|s| s.rel_rmse_box4))),
+            f(self.mean_excess_box4()),
         ));
         s.push_str(&format!(
             "probe images decoded: {} of {}\n",
             self.probes_decoded, self.probes_total
         ));
         s
+    }
+}
+
+/// `√max(0, rel² − floor²)`: the error in excess of a noise floor (NaN in, NaN out).
+pub fn excess_over(rel: f32, floor: f32) -> f32 {
+    (rel * rel - floor * floor).max(0.0).sqrt()
+}
+
+/// Relative RMSE of luminance between the 4 × 4 block means of `a` and `b` over the blocks
+/// whose 16 pixels are all `valid`, normalized by the mean of `b`'s block means (NaN when no
+/// block is complete).
+pub fn box4_rel_rmse(a: &HdrImage, b: &HdrImage, valid: &[bool]) -> f32 {
+    let (w, h) = (a.width as usize, a.height as usize);
+    let (mut se, mut yr, mut n) = (0.0f64, 0.0f64, 0usize);
+    for bj in 0..h / 4 {
+        for bi in 0..w / 4 {
+            let (mut sa, mut sb, mut ok) = (0.0f64, 0.0f64, true);
+            for j in bj * 4..bj * 4 + 4 {
+                for i in bi * 4..bi * 4 + 4 {
+                    let k = j * w + i;
+                    ok &= valid.get(k).copied().unwrap_or(false);
+                    sa += luminance(a.pixels[k]) as f64;
+                    sb += luminance(b.pixels[k]) as f64;
+                }
+            }
+            if ok {
+                se += ((sa - sb) / 16.0).powi(2);
+                yr += sb / 16.0;
+                n += 1;
+            }
+        }
+    }
+    if n == 0 || yr <= 0.0 {
+        f32::NAN
+    } else {
+        ((se / n as f64).sqrt() / (yr / n as f64)) as f32
     }
 }
 
@@ -285,6 +357,13 @@ pub fn score(
         }
     };
     let mean_ref = if n > 0 { y_ref / n as f64 } else { 0.0 };
+    let noise_floor = if mean_ref > 0.0 {
+        (noise_rms as f64 / mean_ref) as f32
+    } else {
+        f32::NAN
+    };
+    let rel_rmse = rel(se, y_ref, n);
+    let rel_rmse_box4 = box4_rel_rmse(img, reference, &render.valid);
     let map = img
         .pixels
         .iter()
@@ -302,7 +381,7 @@ pub fn score(
         ImageScore {
             file: String::new(),
             position: [0.0; 3],
-            rel_rmse: rel(se, y_ref, n),
+            rel_rmse,
             bias: std::array::from_fn(|c| {
                 if cref[c] > 0.0 {
                     (diff[c] / cref[c]) as f32
@@ -314,11 +393,10 @@ pub fn score(
             rel_rmse_other: rel(se_o, y_ref_o, n - nl),
             light_pixels: nl,
             valid_pixels: n,
-            noise_floor: if mean_ref > 0.0 {
-                (noise_rms as f64 / mean_ref) as f32
-            } else {
-                f32::NAN
-            },
+            noise_floor,
+            excess: excess_over(rel_rmse, noise_floor),
+            rel_rmse_box4,
+            excess_box4: excess_over(rel_rmse_box4, noise_floor / 4.0),
             uncovered: render.uncovered,
         },
         map,
@@ -460,6 +538,15 @@ mod tests {
         assert!((s.rel_rmse - 0.1).abs() < 1e-5, "{}", s.rel_rmse);
         assert!(s.bias.iter().all(|b| (b - 0.1).abs() < 1e-5));
         assert!((s.noise_floor - 0.05).abs() < 1e-6);
+        // Excess: √(0.1² − 0.05²) = 0.0866; a uniform error survives the box filter whole,
+        // against a floor of 0.05 / 4: √(0.1² − 0.0125²) = 0.0992.
+        assert!((s.excess - 0.086_602_5).abs() < 1e-5, "{}", s.excess);
+        assert!((s.rel_rmse_box4 - 0.1).abs() < 1e-5, "{}", s.rel_rmse_box4);
+        assert!(
+            (s.excess_box4 - 0.099_215_7).abs() < 1e-5,
+            "{}",
+            s.excess_box4
+        );
         assert!(s.rel_rmse_light.is_nan() && s.light_pixels == 0);
         assert!(map.iter().all(|m| (m - 0.1).abs() < 1e-5));
         // One light pixel at column 0, row 1: its 3 × 3 neighbourhood (wrapping to column 7)
@@ -473,6 +560,28 @@ mod tests {
         assert_eq!(s.rel_rmse_other, 0.0);
         // Light region: one error of 2 among 9 pixels of Y 1: √(4/9) = 0.6667.
         assert!((s.rel_rmse_light - 2.0 / 3.0).abs() < 1e-5);
+        // The box filter: pixel 31 is invalid, so only the block of columns 0–3 counts; its
+        // mean is (15 + 3) / 16 = 1.125 against 1.
+        assert!(
+            (s.rel_rmse_box4 - 0.125).abs() < 1e-5,
+            "{}",
+            s.rel_rmse_box4
+        );
+        // Zero-mean noise of ±0.2 in a checkerboard: 0.2 per pixel, nothing after the filter.
+        let mut r = pano(8, 4, 1.0);
+        for (k, p) in r.image.pixels.iter_mut().enumerate() {
+            let v = if (k % 8 + k / 8) % 2 == 0 { 1.2 } else { 0.8 };
+            *p = [v; 3];
+        }
+        let (s, _) = score(&r, &reference, 0.2).unwrap();
+        assert!(
+            (s.rel_rmse - 0.2).abs() < 1e-5 && s.excess.abs() < 1e-3,
+            "{s:?}"
+        );
+        assert!(
+            s.rel_rmse_box4.abs() < 1e-5 && s.excess_box4.abs() < 1e-5,
+            "{s:?}"
+        );
         assert!(score(&pano(4, 4, 1.0), &reference, 0.0).is_err());
     }
 }

@@ -26,10 +26,14 @@ pub struct CheckArgs {
 /// and error maps under `out` when given. Returns the report for callers that summarize it.
 pub fn run(args: &CheckArgs) -> anyhow::Result<sslf_reader::CheckReport> {
     let (file, against, r) = (&args.file, &args.against, &args.render);
-    let (spp, k, max_distance) = (r.spp, r.k, r.max_distance);
+    let spp = r.spp;
+    let resolved = r.resolve(
+        &sslf_model::LightField::open(file)
+            .with_context(|| format!("cannot read {}", file.display()))?,
+    )?;
     let out = args.out.as_deref();
     let settings = CheckSettings {
-        resolve: r.resolve(),
+        resolve: resolved.settings,
         spp,
         seed: r.seed,
         out_dir: out.map(Path::to_path_buf),
@@ -41,9 +45,10 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<sslf_reader::CheckReport> {
     // The effect plan was already shown through the progress messages.
     let mut text = String::new();
     text += &format!(
-        "{} ({} images), k = {k}, d = {max_distance}, {spp} spp\n",
+        "{} ({} images), {}, {spp} spp\n",
         report.kind,
-        report.images.len()
+        report.images.len(),
+        resolved.note
     );
     text += &report.table();
     if let Some(dir) = out {

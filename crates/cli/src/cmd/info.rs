@@ -140,5 +140,18 @@ pub fn render_table(r: &serde_json::Value) -> String {
         m["provenance"]["converter"].as_str().unwrap_or("?"),
         m["provenance"]["converter_version"].as_str().unwrap_or("?"),
     );
+    let rec = &m["reconstruction"];
+    let or_reader = |v: &serde_json::Value| {
+        if v.is_null() {
+            "the reader's choice".to_string()
+        } else {
+            v.to_string()
+        }
+    };
+    s += &format!(
+        "reconstruction: Eq. 6 k = {}, d = {}\n",
+        or_reader(&rec["idw_k"]),
+        or_reader(&rec["idw_max_distance"])
+    );
     s
 }

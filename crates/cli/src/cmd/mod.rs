@@ -44,18 +44,73 @@ pub struct RenderOptions {
     /// Seed of the random streams (same seed, same bytes).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Probes blended per ray (Eq. 6).
-    #[arg(long, default_value_t = 3)]
-    pub k: usize,
-    /// Maximum probe distance d of Eq. 6, scene units.
-    #[arg(long, default_value_t = 1.5)]
-    pub max_distance: f32,
+    /// Probes blended per ray (Eq. 6's k) [default: the container's reconstruction.idw_k,
+    /// else 3].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    pub k: Option<u32>,
+    /// Maximum probe distance d of Eq. 6, scene units [default: the container's
+    /// reconstruction.idw_max_distance, else 1.5].
+    #[arg(long, allow_negative_numbers = true)]
+    pub max_distance: Option<f32>,
 }
 
+/// Eq. 6's k and d for one container: the command line's, else the container's, else the
+/// reader's defaults, with a line saying which.
+#[derive(Clone, Debug)]
+pub struct Resolved {
+    /// The reader's settings.
+    pub settings: sslf_reader::ResolveSettings,
+    /// Where each came from, for the report ("k = 4 (container), d = 2 (--max-distance; the
+    /// container says 1.5)").
+    pub note: String,
+}
+
+/// The reader's k when neither the command line nor the container gives one.
+const DEFAULT_K: u32 = 3;
+/// The reader's d when neither the command line nor the container gives one.
+const DEFAULT_MAX_DISTANCE: f32 = 1.5;
+
 impl RenderOptions {
-    /// The reader's ray-resolution settings for these options.
-    pub fn resolve(&self) -> sslf_reader::ResolveSettings {
-        sslf_reader::ResolveSettings::new(self.k, self.max_distance)
+    /// The reconstruction settings for the light field `lf`: flags override its metadata
+    /// (`reconstruction`, container.md §7), which overrides the reader's defaults.
+    pub fn resolve(&self, lf: &sslf_model::LightField) -> anyhow::Result<Resolved> {
+        let stored = lf.metadata()?.reconstruction;
+        if let Some(d) = self.max_distance {
+            anyhow::ensure!(
+                d.is_finite() && d > 0.0,
+                "--max-distance {d}: must be a finite number > 0"
+            );
+        }
+        fn pick<T: Copy + std::fmt::Display + PartialEq>(
+            name: &str,
+            flag: Option<T>,
+            stored: Option<T>,
+            default: T,
+        ) -> (T, String) {
+            match (flag, stored) {
+                (Some(f), Some(s)) if f != s => {
+                    (f, format!("{name} = {f} (--flag; the container says {s})"))
+                }
+                (Some(f), _) => (f, format!("{name} = {f} (command line)")),
+                (None, Some(s)) => (s, format!("{name} = {s} (container)")),
+                (None, None) => (default, format!("{name} = {default} (reader default)")),
+            }
+        }
+        let (k, nk) = pick("k", self.k, stored.idw_k, DEFAULT_K);
+        let (d, nd) = pick(
+            "d",
+            self.max_distance,
+            stored.idw_max_distance,
+            DEFAULT_MAX_DISTANCE,
+        );
+        Ok(Resolved {
+            settings: sslf_reader::ResolveSettings::new(k as usize, d),
+            note: format!(
+                "{}, {}",
+                nk.replace("--flag", "--k"),
+                nd.replace("--flag", "--max-distance")
+            ),
+        })
     }
 }
 

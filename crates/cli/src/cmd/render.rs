@@ -55,7 +55,8 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     let lf = LightFieldScene::open(&args.file)
         .with_context(|| format!("cannot read {}", args.file.display()))?;
     create_dir(&args.out)?;
-    let resolve = args.render.resolve();
+    let resolved = args.render.resolve(lf.light_field())?;
+    let resolve = resolved.settings;
     let bar = super::progress_bar();
     let progress = super::reader_progress(&bar);
     let mut written: Vec<PathBuf> = Vec::new();
@@ -78,7 +79,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
             written.extend(write_image_pair(&args.out, "panorama", &r.image, None)?);
             super::emit(
                 &(format!(
-                    "panorama at ({}, {}, {}): {}×{} {}, {} spp; {} pixels without an estimate",
+                    "panorama at ({}, {}, {}): {}×{} {}, {} spp, {}; {} pixels without an estimate",
                     args.at[0],
                     args.at[1],
                     args.at[2],
@@ -86,6 +87,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
                     args.height,
                     projection.name(),
                     args.render.spp,
+                    resolved.note,
                     r.uncovered
                 ) + "\n"),
             )?;
@@ -139,7 +141,8 @@ pub fn render_view(
     progress: &(dyn Fn(Progress<'_>) + Sync),
 ) -> anyhow::Result<RenderedView> {
     let view = SceneObjectView::load(scene_path, view)?;
-    let req = view.request(options.spp, options.seed, options.resolve());
+    let resolved = options.resolve(lf.light_field())?;
+    let req = view.request(options.spp, options.seed, resolved.settings);
     let c = &view.view;
     let r = render_object(lf, &req, progress)?;
     create_dir(out_dir)?;
@@ -160,13 +163,14 @@ pub fn render_view(
     out.push(p);
     super::emit(
         &(format!(
-            "object view {}: {} triangles, {}×{} at {} spp, {} object pixels",
+            "object view {}: {} triangles, {}×{} at {} spp, {} object pixels; {}",
             view.name,
             view.object.triangles.len(),
             c.width,
             c.height,
             options.spp,
-            r.mask.iter().filter(|m| **m).count()
+            r.mask.iter().filter(|m| **m).count(),
+            resolved.note
         ) + "\n"),
     )?;
     Ok(RenderedView {

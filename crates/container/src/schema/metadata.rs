@@ -78,8 +78,42 @@ pub struct Provenance {
     pub sources: Vec<SourceFile>,
 }
 
+/// How the converter means the light field to be read back (spec §7): the reconstruction
+/// settings it chose, as numbers, so that a reader renders what the converter decided. A
+/// field a writer leaves out (`None`) leaves the choice to the reader.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Reconstruction {
+    /// Probes blended per indirect-light estimate (Eq. 6's k), ≥ 1.
+    pub idw_k: Option<u32>,
+    /// Eq. 6's maximum probe distance d, in `coordinates.units`, finite and > 0.
+    pub idw_max_distance: Option<f32>,
+}
+
+impl Reconstruction {
+    /// Whether it states nothing.
+    pub fn is_empty(&self) -> bool {
+        self.idw_k.is_none() && self.idw_max_distance.is_none()
+    }
+
+    /// Checks the value rules of spec §7 (k ≥ 1, d finite and > 0).
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        if self.idw_k == Some(0) {
+            return Err("reconstruction.idw_k must be ≥ 1".into());
+        }
+        if let Some(d) = self.idw_max_distance {
+            if !(d.is_finite() && d > 0.0) {
+                return Err(format!(
+                    "reconstruction.idw_max_distance {d} must be finite and > 0"
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// The metadata section (spec §7).
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct Metadata {
     /// "major.minor" of the format the file follows.
@@ -94,6 +128,10 @@ pub struct Metadata {
     pub kdtree_layout: String,
     /// Origin of the data.
     pub provenance: Provenance,
+    /// The reconstruction settings the converter chose (left out of the bytes when empty, so
+    /// files that state none are what they were before the key existed).
+    #[serde(skip_serializing_if = "Reconstruction::is_empty")]
+    pub reconstruction: Reconstruction,
     /// Free-form keys for users.
     pub user: BTreeMap<String, String>,
 }
@@ -107,6 +145,7 @@ impl Default for Metadata {
             angular_parameterization: "azimuthal-equidistant-v1".into(),
             kdtree_layout: "implicit-median-v1".into(),
             provenance: Provenance::default(),
+            reconstruction: Reconstruction::default(),
             user: BTreeMap::new(),
         }
     }
@@ -160,6 +199,9 @@ impl Container {
             .split('.')
             .next()
             .and_then(|s| s.parse::<u16>().ok());
+        m.reconstruction
+            .validate()
+            .map_err(|message| ContainerError::format("metadata", offset, message))?;
         if major != Some(crate::header::MAJOR) {
             return Err(ContainerError::format(
                 "metadata",

@@ -1,0 +1,1054 @@
+//! Telling emitters from lit surfaces: the energy test of light-source extraction.
+//!
+//! Otsu on a probe's luminance (Sec. 3.1.1) finds what is *bright*, and in a real room a lit
+//! wall, a sunlit floor patch or the ceiling beside a lamp is bright too. What only a light
+//! source can do is send out more light than it receives: a surface that reflects, of albedo
+//! `ρ ≤ 1`, has radiance `L = ρ E / π` for the irradiance `E` it receives (diffuse), so its
+//! *apparent albedo* `a = π L / E` is at most 1. The probes measure both sides of that
+//! inequality: `L` where they see the surface, and `E` from what the surface itself sees —
+//! other surfaces (each read from a probe that sees it), distant light through openings (read
+//! from a probe's pixels that leave the mesh), and the bright candidates, integrated as area
+//! lights so that a small lamp beside a ceiling is never missed by sampling. A triangle is a
+//! light source when `a > τ`.
+//!
+//! Everything is measured, nothing inferred: the same capture gives `L` and `E`, so the test
+//! needs no albedo, no light model and no tuning to the scene. It is planned from the geometry
+//! alone ([`EmissionTest::plan`]), then fed each probe image once ([`EmissionTest::feed`]), so
+//! a converter streams its probes through it without holding them.
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use crate::image::{HdrImage, luminance};
+use crate::kdtree::KdTree;
+use crate::mesh::Mesh;
+use crate::pose::Pose;
+use crate::projection::{PIXEL_SPOTS, Projection, in_missing_cone};
+use crate::raycast::RayCaster;
+
+/// A probe as the planner sees it: where it is and how its pixels map to directions.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ProbeFrame {
+    /// Position and world-from-probe rotation.
+    pub pose: Pose,
+    /// Pixel ↔ direction mapping.
+    pub projection: Projection,
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// Half-angle of the missing cone around probe −Z (0 for none).
+    pub missing_cone: f32,
+}
+
+impl ProbeFrame {
+    /// The pixel (row-major index) that sees world direction `w`, if it carries light.
+    fn pixel_of(&self, w: Vec3) -> Option<u32> {
+        let d = self.pose.dir_to_probe(w);
+        if in_missing_cone(d, self.missing_cone) {
+            return None;
+        }
+        let (i, j) = self.projection.dir_to_pixel(d, self.width, self.height)?;
+        Some(j * self.width + i)
+    }
+
+    /// World direction through image point `(x, y)` (pixel units), if it carries light.
+    fn world_dir(&self, x: f32, y: f32) -> Option<Vec3> {
+        let d = self
+            .projection
+            .image_to_dir(x, y, self.width, self.height)?;
+        (!in_missing_cone(d, self.missing_cone)).then(|| self.pose.dir_to_world(d))
+    }
+}
+
+/// Settings of the energy test (defaults in [`EmissionParams::default`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EmissionParams {
+    /// Apparent-albedo threshold τ: a triangle is a light source when `π L / E > τ`.
+    pub tau: f32,
+    /// Nearest probes considered for each lookup.
+    pub neighbours: usize,
+    /// Probes whose view of a test point is averaged into its radiance.
+    pub radiance_probes: usize,
+    /// Cosine-distributed rays per test point towards non-candidate surfaces (a square number:
+    /// they are stratified on a square grid).
+    pub indirect_rays: u32,
+}
+
+impl Default for EmissionParams {
+    /// τ = 1.5: a reflector's apparent albedo is `ρ · E_true / E_measured`; with `ρ ≤ 0.9` (no
+    /// real diffuse material is whiter) it stays below 1.5 as long as the measured irradiance
+    /// is not short by more than 40 % (light from places no probe sees), while a lamp's is
+    /// tens to thousands. 8 neighbours, 3 radiance probes and 144 indirect rays keep the plan
+    /// at a few thousand rays per test point.
+    fn default() -> Self {
+        EmissionParams {
+            tau: 1.5,
+            neighbours: 8,
+            radiance_probes: 3,
+            indirect_rays: 144,
+        }
+    }
+}
+
+/// Barycentric weights of the test points on a triangle: its centroid and the midpoints from
+/// the centroid to each vertex, so an unevenly lit triangle is measured where it is lit and
+/// where it is not.
+const TEST_POINTS: [[f32; 3]; 4] = [
+    [1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0],
+    [2.0 / 3.0, 1.0 / 6.0, 1.0 / 6.0],
+    [1.0 / 6.0, 2.0 / 3.0, 1.0 / 6.0],
+    [1.0 / 6.0, 1.0 / 6.0, 2.0 / 3.0],
+];
+
+/// One point on a candidate triangle.
+#[derive(Clone, Copy, Debug)]
+struct TestPoint {
+    /// Index into the candidate list.
+    candidate: u32,
+    /// Ray origin: the point lifted off the surface along `normal`.
+    origin: Vec3,
+    /// Unit normal on the side the probes see.
+    normal: Vec3,
+}
+
+/// What a pixel lookup adds to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Slot {
+    /// The point's radiance (a mean over probes).
+    Radiance,
+    /// The point's irradiance from distant light (a weighted sum).
+    Distant,
+    /// The point's irradiance from surfaces, by cosine rays (a weighted sum).
+    Reflected,
+}
+
+/// One pixel to read from one probe.
+#[derive(Clone, Copy, Debug)]
+struct PixelQuery {
+    pixel: u32,
+    point: u32,
+    slot: Slot,
+    weight: f32,
+}
+
+/// A test point with its queries (by probe), as one candidate's planning gives it.
+type PlannedPoint = (TestPoint, Vec<(u32, PixelQuery)>);
+
+/// The verdict on one candidate triangle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EmissionVerdict {
+    /// The triangle.
+    pub triangle: u32,
+    /// Measured radiance (luminance), mean over its test points seen by a probe; `None` when
+    /// no probe sees any of them cleanly.
+    pub radiance: Option<f32>,
+    /// Measured irradiance (luminance) at the same points, mean.
+    pub irradiance: f32,
+    /// Its parts: distant light, light reflected by surfaces (cosine rays), bright sources
+    /// integrated as point lights.
+    pub irradiance_parts: [f32; 3],
+    /// The median over its test points of `π L / E` (∞ for light with nothing received): a
+    /// point on a shadow's edge, where the pixel that read `L` and the rays that measured `E`
+    /// disagree about a sun a pixel wide, does not decide the triangle.
+    pub apparent_albedo: f32,
+    /// Whether it is a light source (`apparent_albedo > τ`).
+    pub emitter: bool,
+}
+
+/// The energy test, planned for a set of candidate triangles (see the module doc).
+#[derive(Clone, Debug)]
+pub struct EmissionTest {
+    params: EmissionParams,
+    candidates: Vec<u32>,
+    /// Per triangle: whether it is a bright source integrated explicitly.
+    source: Vec<bool>,
+    /// Per triangle: its candidate index, if a candidate.
+    candidate_of: Vec<Option<u32>>,
+    points: Vec<TestPoint>,
+    /// Queries, per probe.
+    by_probe: Vec<Vec<PixelQuery>>,
+    radiance_sum: Vec<f64>,
+    radiance_n: Vec<u32>,
+    /// Per point: distant and reflected irradiance.
+    irradiance: Vec<[f64; 2]>,
+    areas: Vec<f32>,
+    centroids: Vec<Vec3>,
+}
+
+impl EmissionTest {
+    /// Plans the test of `candidates` (triangle numbers) against `mesh` as seen by `probes`.
+    /// `sources` are the bright triangles whose light reaches the test points by explicit
+    /// integration (the candidates Otsu found brightest; each should also be a candidate to
+    /// have its radiance measured). Out-of-range triangles are skipped.
+    pub fn plan(
+        mesh: &Mesh,
+        caster: &RayCaster,
+        probes: &[ProbeFrame],
+        candidates: &[u32],
+        sources: &[u32],
+        params: EmissionParams,
+    ) -> Self {
+        let n_tri = mesh.triangles.len();
+        let mut source = vec![false; n_tri];
+        for &s in sources {
+            if let Some(f) = source.get_mut(s as usize) {
+                *f = true;
+            }
+        }
+        let candidates: Vec<u32> = candidates
+            .iter()
+            .copied()
+            .filter(|&t| (t as usize) < n_tri)
+            .collect();
+        let mut candidate_of = vec![None; n_tri];
+        for (k, &t) in candidates.iter().enumerate() {
+            candidate_of[t as usize] = Some(k as u32);
+        }
+        let positions: Vec<[f32; 3]> = probes.iter().map(|p| p.pose.position.to_array()).collect();
+        let tree = KdTree::build(&positions).ok();
+        let mut test = EmissionTest {
+            params,
+            areas: candidates.iter().map(|&t| mesh.triangle_area(t)).collect(),
+            centroids: candidates
+                .iter()
+                .map(|&t| {
+                    mesh.triangle_positions(t)
+                        .map_or(Vec3::ZERO, |[a, b, c]| (a + b + c) / 3.0)
+                })
+                .collect(),
+            candidates,
+            source,
+            candidate_of,
+            points: Vec::new(),
+            by_probe: vec![Vec::new(); probes.len()],
+            radiance_sum: Vec::new(),
+            radiance_n: Vec::new(),
+            irradiance: Vec::new(),
+        };
+        let Some(tree) = tree else {
+            return test;
+        };
+        let planner = Planner {
+            mesh,
+            caster,
+            probes,
+            tree: &tree,
+            params,
+            source: &test.source,
+        };
+        let distant = DistantIndex::build(&planner);
+        // Each candidate's points and queries in parallel (query `point`s local to it),
+        // then numbered in candidate order, so the plan does not depend on the thread count.
+        let per_candidate: Vec<Vec<PlannedPoint>> = test
+            .candidates
+            .par_iter()
+            .enumerate()
+            .map(|(k, &t)| {
+                let mut out = Vec::new();
+                let Some(corners) = mesh.triangle_positions(t) else {
+                    return out;
+                };
+                let ng = mesh.geometric_normal(t);
+                if !ng.is_finite() || ng == Vec3::ZERO {
+                    return out;
+                }
+                for bary in TEST_POINTS {
+                    let x = corners[0] * bary[0] + corners[1] * bary[1] + corners[2] * bary[2];
+                    let mut queries = Vec::new();
+                    let Some((normal, seen_by, at)) =
+                        planner.radiance_queries(x, ng, t, 0, &mut queries)
+                    else {
+                        continue;
+                    };
+                    let origin = caster.offset_ray_origin(at, normal);
+                    planner.distant_queries(origin, normal, seen_by, &distant, 0, &mut queries);
+                    planner.indirect_queries(origin, normal, 0, &mut queries);
+                    let point = TestPoint {
+                        candidate: k as u32,
+                        origin,
+                        normal,
+                    };
+                    out.push((point, queries));
+                }
+                out
+            })
+            .collect();
+        for (point, queries) in per_candidate.into_iter().flatten() {
+            let index = test.points.len() as u32;
+            test.points.push(point);
+            for (probe, mut q) in queries {
+                q.point = index;
+                test.by_probe[probe as usize].push(q);
+            }
+        }
+        let n = test.points.len();
+        test.radiance_sum = vec![0.0; n];
+        test.radiance_n = vec![0; n];
+        test.irradiance = vec![[0.0; 2]; n];
+        test
+    }
+
+    /// The probes whose images the test reads, ascending (feed only these).
+    pub fn probes_needed(&self) -> Vec<usize> {
+        (0..self.by_probe.len())
+            .filter(|&p| !self.by_probe[p].is_empty())
+            .collect()
+    }
+
+    /// Pixel lookups planned, over all probes.
+    pub fn lookups(&self) -> usize {
+        self.by_probe.iter().map(Vec::len).sum()
+    }
+
+    /// Reads probe `probe`'s image (of the size it was planned with; another size is ignored).
+    pub fn feed(&mut self, probe: usize, image: &HdrImage) {
+        let Some(queries) = self.by_probe.get(probe) else {
+            return;
+        };
+        for q in queries {
+            let Some(px) = image.pixels.get(q.pixel as usize) else {
+                continue;
+            };
+            let y = luminance(*px);
+            let y = if y.is_finite() {
+                y.max(0.0) as f64
+            } else {
+                0.0
+            };
+            let p = q.point as usize;
+            match q.slot {
+                Slot::Radiance => {
+                    if brighter_neighbour(image, q.pixel, y) {
+                        continue;
+                    }
+                    self.radiance_sum[p] += y;
+                    self.radiance_n[p] += 1;
+                }
+                Slot::Distant => self.irradiance[p][0] += q.weight as f64 * y,
+                Slot::Reflected => self.irradiance[p][1] += q.weight as f64 * y,
+            }
+        }
+    }
+
+    /// The verdicts, in candidate order, once every needed probe was fed. The bright sources'
+    /// light is integrated here from their measured radiance (see [`Self::plan`]).
+    pub fn finish(&self, caster: &RayCaster) -> Vec<EmissionVerdict> {
+        let radiance: Vec<Option<f64>> = (0..self.points.len())
+            .map(|p| {
+                (self.radiance_n[p] > 0).then(|| self.radiance_sum[p] / self.radiance_n[p] as f64)
+            })
+            .collect();
+        // Each source as area lights: its measured test points, each a quarter of its area.
+        let mut source_points: Vec<Vec<usize>> = vec![Vec::new(); self.candidates.len()];
+        for (p, tp) in self.points.iter().enumerate() {
+            let t = self.candidates[tp.candidate as usize];
+            if self.source[t as usize] && radiance[p].is_some() {
+                source_points[tp.candidate as usize].push(p);
+            }
+        }
+        let sources: Vec<usize> = (0..self.candidates.len())
+            .filter(|&k| !source_points[k].is_empty())
+            .collect();
+        let mut sum_l = vec![0.0f64; self.candidates.len()];
+        let mut sum_e = vec![[0.0f64; 3]; self.candidates.len()];
+        let mut seen = vec![0u32; self.candidates.len()];
+        let mut ratios: Vec<Vec<f32>> = vec![Vec::new(); self.candidates.len()];
+        for (p, tp) in self.points.iter().enumerate() {
+            let Some(l) = radiance[p] else {
+                continue;
+            };
+            let k = tp.candidate as usize;
+            let [distant, reflected] = self.irradiance[p];
+            let mut from_sources = 0.0;
+            for &s in &sources {
+                if s == k {
+                    continue;
+                }
+                from_sources += self.source_irradiance(tp, &source_points[s], &radiance, s, caster);
+            }
+            sum_l[k] += l;
+            for (acc, e) in sum_e[k].iter_mut().zip([distant, reflected, from_sources]) {
+                *acc += e;
+            }
+            ratios[k].push(apparent_albedo(l, distant + reflected + from_sources));
+            seen[k] += 1;
+        }
+        self.candidates
+            .iter()
+            .enumerate()
+            .map(|(k, &triangle)| {
+                let n = seen[k].max(1) as f64;
+                let parts = sum_e[k].map(|e| (e / n) as f32);
+                let (l, e) = (sum_l[k] / n, sum_e[k].iter().sum::<f64>() / n);
+                let apparent_albedo = median(&mut ratios[k]);
+                EmissionVerdict {
+                    triangle,
+                    radiance: (seen[k] > 0).then_some(l as f32),
+                    irradiance: e as f32,
+                    irradiance_parts: parts,
+                    apparent_albedo,
+                    emitter: seen[k] > 0 && apparent_albedo > self.params.tau,
+                }
+            })
+            .collect()
+    }
+
+    /// Irradiance at `at` from source candidate `s` where it is small seen from there (see
+    /// `Planner::explicit`; elsewhere the cosine rays sampled it), as area lights of its
+    /// measured radiance, `Σ L A cos θ cos θ' / r²` with visibility: its measured points, each
+    /// with its share of the area, or beyond `r² ≥ 64 A` one point at its centroid.
+    fn source_irradiance(
+        &self,
+        at: &TestPoint,
+        points: &[usize],
+        radiance: &[Option<f64>],
+        s: usize,
+        caster: &RayCaster,
+    ) -> f64 {
+        let (area, centroid) = (self.areas[s], self.centroids[s]);
+        let r2 = (centroid - at.origin).length_squared();
+        if !(r2 >= EXPLICIT_R2 * area && r2 > 0.0) {
+            return 0.0;
+        }
+        let term = |origin: Vec3, normal: Vec3, l: f64, a: f32| -> f64 {
+            let v = origin - at.origin;
+            let r2 = v.length_squared();
+            if r2.is_nan() || r2 <= 0.0 {
+                return 0.0;
+            }
+            let d = v / r2.sqrt();
+            let (c0, c1) = (at.normal.dot(d), -normal.dot(d));
+            if c0 <= 0.0 || c1 <= 0.0 || caster.segment_occluded(at.origin, origin) {
+                return 0.0;
+            }
+            l * (a * c0 * c1 / r2) as f64
+        };
+        if r2 >= CENTROID_R2 * area {
+            let normal = self.points[points[0]].normal;
+            let l = points.iter().filter_map(|&p| radiance[p]).sum::<f64>() / points.len() as f64;
+            return term(caster.offset_ray_origin(centroid, normal), normal, l, area);
+        }
+        let share = area / points.len() as f32;
+        points
+            .iter()
+            .map(|&p| {
+                let tp = &self.points[p];
+                term(tp.origin, tp.normal, radiance[p].unwrap_or(0.0), share)
+            })
+            .sum()
+    }
+
+    /// The candidate triangles, in the order of [`Self::finish`]'s verdicts.
+    pub fn candidates(&self) -> &[u32] {
+        &self.candidates
+    }
+
+    /// Whether triangle `t` is a candidate.
+    pub fn is_candidate(&self, t: u32) -> bool {
+        self.candidate_of
+            .get(t as usize)
+            .is_some_and(Option::is_some)
+    }
+}
+
+/// A bright source is integrated explicitly at a test point where `r² ≥ EXPLICIT_R2 · A`
+/// (see `Planner::explicit`).
+const EXPLICIT_R2: f32 = 10.0;
+/// Beyond `r² ≥ CENTROID_R2 · A` one point light at its centroid stands for it (about 7°).
+const CENTROID_R2: f32 = 64.0;
+
+/// `π L / E`: ∞ for light with nothing received, 0 for neither.
+fn apparent_albedo(l: f64, e: f64) -> f32 {
+    if e > 0.0 {
+        (std::f64::consts::PI * l / e) as f32
+    } else if l > 0.0 {
+        f32::INFINITY
+    } else {
+        0.0
+    }
+}
+
+/// The median of `v` (mean of the middle two for an even count; 0 when empty).
+fn median(v: &mut [f32]) -> f32 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f32::total_cmp);
+    let m = v.len() / 2;
+    if v.len() % 2 == 1 {
+        v[m]
+    } else {
+        0.5 * (v[m - 1] + v[m])
+    }
+}
+
+/// How much brighter than a pixel one of its neighbours must be for [`brighter_neighbour`].
+/// 10: a pixel's own Monte Carlo noise seldom makes a neighbour ten times brighter (a lower
+/// ratio drops the dark draws of a noisy wall and biases its radiance up), while a lamp is
+/// tens of times brighter than the ceiling beside it.
+const NEIGHBOUR_RATIO: f64 = 10.0;
+
+/// Whether one of the 8 neighbours of `pixel` is more than [`NEIGHBOUR_RATIO`] times as
+/// bright as `y`: the pixel then sits beside a light the geometry could not tell apart (a lamp
+/// flush with, and coplanar to, a ceiling), and its footprint may hold some of it. Dropping
+/// such a reading costs a lamp nothing (its interior pixels have equal neighbours) and keeps a
+/// ceiling from reading the lamp's light as its own.
+fn brighter_neighbour(image: &HdrImage, pixel: u32, y: f64) -> bool {
+    let (w, h) = (image.width as i64, image.height as i64);
+    let (i, j) = (pixel as i64 % w.max(1), pixel as i64 / w.max(1));
+    (-1..=1).any(|dj| {
+        (-1..=1).any(|di| {
+            let (x, yy) = ((i + di).rem_euclid(w.max(1)), j + dj);
+            if (di, dj) == (0, 0) || !(0..h).contains(&yy) {
+                return false;
+            }
+            let n = luminance(image.pixels[(yy * w + x) as usize]) as f64;
+            n.is_finite() && n > NEIGHBOUR_RATIO * y
+        })
+    })
+}
+
+/// Which probe pixels see out of the mesh, by world direction: distant light (sun, sky
+/// through openings) is the same from every position, so any probe that sees out in a
+/// direction measures it there. A lat-long grid of [`DistantIndex::WIDTH`] ×
+/// [`DistantIndex::HEIGHT`] cells holds up to [`DistantIndex::PER_CELL`] probe pixels each,
+/// from at most [`DistantIndex::PROBES`] probes spread over the capture (each costs a ray per
+/// pixel to index).
+struct DistantIndex {
+    cells: Vec<Vec<(u32, u32)>>,
+    /// Per cell: the cell whose entries stand for it (itself, or the nearest non-empty cell
+    /// within [`Self::RING`]), if any.
+    nearest: Vec<Option<u32>>,
+    entries: usize,
+}
+
+impl DistantIndex {
+    const WIDTH: u32 = 256;
+    const HEIGHT: u32 = 128;
+    const PER_CELL: usize = 4;
+    const PROBES: usize = 64;
+    /// Cells searched around an empty one (about 8°): the sky varies slowly.
+    const RING: i64 = 6;
+
+    fn cell(w: Vec3) -> Option<(u32, u32)> {
+        Projection::LatLong.dir_to_pixel(w, Self::WIDTH, Self::HEIGHT)
+    }
+
+    fn build(planner: &Planner<'_>) -> Self {
+        let n = planner.probes.len();
+        let stride = n.div_ceil(Self::PROBES).max(1);
+        let mut cells = vec![Vec::new(); (Self::WIDTH * Self::HEIGHT) as usize];
+        let mut entries = 0;
+        let chosen: Vec<usize> = (0..n).step_by(stride).collect();
+        let masks: Vec<Vec<bool>> = chosen.par_iter().map(|&p| planner.escape_mask(p)).collect();
+        for (&p, mask) in chosen.iter().zip(masks) {
+            let f = &planner.probes[p];
+            for (k, escapes) in mask.into_iter().enumerate() {
+                if !escapes {
+                    continue;
+                }
+                let k = k as u32;
+                let Some(w) = f.world_dir((k % f.width) as f32 + 0.5, (k / f.width) as f32 + 0.5)
+                else {
+                    continue;
+                };
+                let Some((i, j)) = Self::cell(w) else {
+                    continue;
+                };
+                let c = &mut cells[(j * Self::WIDTH + i) as usize];
+                if c.len() < Self::PER_CELL {
+                    c.push((p as u32, k));
+                    entries += 1;
+                }
+            }
+        }
+        let nearest = if entries == 0 {
+            vec![None; cells.len()]
+        } else {
+            Self::dilate(&cells)
+        };
+        DistantIndex {
+            cells,
+            nearest,
+            entries,
+        }
+    }
+
+    fn is_empty(&self) -> bool {
+        self.entries == 0
+    }
+
+    /// For every cell, the nearest non-empty cell within [`Self::RING`] (Chebyshev rings,
+    /// first found in a ring), so that a lookup costs one cell.
+    fn dilate(cells: &[Vec<(u32, u32)>]) -> Vec<Option<u32>> {
+        let (w, h) = (Self::WIDTH as i64, Self::HEIGHT as i64);
+        (0..w * h)
+            .map(|c| {
+                let (ci, cj) = (c % w, c / w);
+                (0..=Self::RING).find_map(|r| {
+                    (-r..=r).find_map(|dj| {
+                        (-r..=r).find_map(|di| {
+                            let j = cj + dj;
+                            if di.abs().max(dj.abs()) != r || !(0..h).contains(&j) {
+                                return None;
+                            }
+                            let k = j * w + (ci + di).rem_euclid(w);
+                            (!cells[k as usize].is_empty()).then_some(k as u32)
+                        })
+                    })
+                })
+            })
+            .collect()
+    }
+
+    /// A probe pixel seeing out in world direction `w`: of those in `w`'s cell (or the
+    /// nearest non-empty cell within [`Self::RING`]), the one of the probe nearest `x`.
+    fn lookup(&self, w: Vec3, x: Vec3, probes: &[ProbeFrame]) -> Option<(u32, u32)> {
+        let (ci, cj) = Self::cell(w)?;
+        let cell = self.nearest[(cj * Self::WIDTH + ci) as usize]?;
+        self.cells[cell as usize]
+            .iter()
+            .min_by(|a, b| {
+                let da = (probes[a.0 as usize].pose.position - x).length_squared();
+                let db = (probes[b.0 as usize].pose.position - x).length_squared();
+                da.total_cmp(&db)
+            })
+            .copied()
+    }
+}
+
+/// The geometry side of planning: which pixel of which probe each measurement reads.
+struct Planner<'a> {
+    mesh: &'a Mesh,
+    caster: &'a RayCaster,
+    probes: &'a [ProbeFrame],
+    tree: &'a KdTree,
+    params: EmissionParams,
+    source: &'a [bool],
+}
+
+impl Planner<'_> {
+    /// Whether the ray from probe `p` along unit `d` first meets the surface at distance `dist`
+    /// (triangle `t` itself, or another triangle within a hair of that distance).
+    fn sees(&self, p: &ProbeFrame, d: Vec3, dist: f32, t: u32) -> bool {
+        self.caster
+            .closest_hit(p.pose.position, d, f32::INFINITY)
+            .is_some_and(|h| h.triangle == t || (h.t - dist).abs() <= 1e-3 * dist.max(1e-3))
+    }
+
+    /// Whether pixel `pixel` of probe `p` is a clean view of triangle `t` (class `class`:
+    /// bright source or not; plane through `x` with normal `ng`): its centre and four corners
+    /// all meet the mesh on `t`'s plane (within 1e-3 of the distance: a lamp 5 mm under a
+    /// ceiling is off it) and on triangles of its class; and, for a surface that is not a
+    /// bright source, no neighbour's centre on one. A pixel straddling a lamp's edge, or a
+    /// window's, would read light that the surface under its centre does not send.
+    fn clean(&self, p: &ProbeFrame, pixel: u32, t: (u32, bool), x: Vec3, ng: Vec3) -> bool {
+        let (i, j) = ((pixel % p.width) as f32, (pixel / p.width) as f32);
+        let dist = (x - p.pose.position).length();
+        // A surface that is not a bright source, seen in a pixel beside one (its neighbours'
+        // centres on a source): the pixel's footprint may hold some of that light.
+        let beside_source = !t.1
+            && (-1..=1).any(|dj: i32| {
+                (-1..=1).any(|di: i32| {
+                    (di, dj) != (0, 0)
+                        && p.world_dir(i + di as f32 + 0.5, j + dj as f32 + 0.5)
+                            .and_then(|w| {
+                                self.caster.closest_hit(p.pose.position, w, f32::INFINITY)
+                            })
+                            .is_some_and(|h| self.source.get(h.triangle as usize) == Some(&true))
+                })
+            });
+        !beside_source
+            && PIXEL_SPOTS.iter().all(|&(a, b)| {
+                p.world_dir(i + a, j + b).is_some_and(|w| {
+                    self.caster
+                        .closest_hit(p.pose.position, w, f32::INFINITY)
+                        .is_some_and(|h| {
+                            h.triangle == t.0
+                                || (ng.dot(h.point - x).abs() <= 1e-3 * dist
+                                    && self.source.get(h.triangle as usize) == Some(&t.1))
+                        })
+                })
+            })
+    }
+
+    /// Queries reading the radiance near point `x` on triangle `t` (geometric normal `ng`) from
+    /// the nearest probes that see it cleanly. Returns the normal on the probes' side, the
+    /// nearest such probe and the test point: the mean of the points the read pixels' centres
+    /// see, so irradiance is measured where the radiance was read (on a lit surface both vary
+    /// by tens of per cent across a pixel's footprint). `None` when no probe sees `x` cleanly:
+    /// a light smaller than a pixel is not measured (issue 10 asks for probes on which each
+    /// light spans several pixels), and is not a light source.
+    fn radiance_queries(
+        &self,
+        x: Vec3,
+        ng: Vec3,
+        t: u32,
+        point: u32,
+        out: &mut Vec<(u32, PixelQuery)>,
+    ) -> Option<(Vec3, u32, Vec3)> {
+        let class = self.source.get(t as usize) == Some(&true);
+        let near = self
+            .tree
+            .view()
+            .knn_vec(x, self.params.neighbours, f32::INFINITY);
+        let mut side: Option<(Vec3, u32)> = None;
+        let mut read: Vec<(u32, u32, Vec3)> = Vec::new();
+        for nb in &near {
+            let p = &self.probes[nb.probe as usize];
+            let v = x - p.pose.position;
+            let dist = v.length();
+            let Some(d) = v.try_normalize() else {
+                continue;
+            };
+            let facing = ng.dot(d);
+            if facing == 0.0 || !facing.is_finite() {
+                continue;
+            }
+            let normal = if facing < 0.0 { ng } else { -ng };
+            if side.is_some_and(|(n, _)| n != normal) {
+                continue;
+            }
+            let Some(pixel) = p.pixel_of(d) else {
+                continue;
+            };
+            if !self.sees(p, d, dist, t) {
+                continue;
+            }
+            // Where the pixel's centre ray meets the surface.
+            let (i, j) = (
+                (pixel % p.width) as f32 + 0.5,
+                (pixel / p.width) as f32 + 0.5,
+            );
+            let Some(centre) = p.world_dir(i, j).and_then(|w| {
+                self.caster
+                    .closest_hit(p.pose.position, w, f32::INFINITY)
+                    .filter(|h| h.triangle == t || (h.t - dist).abs() <= 0.1 * dist)
+                    .map(|h| h.point)
+            }) else {
+                continue;
+            };
+            if !self.clean(p, pixel, (t, class), x, ng) {
+                continue;
+            }
+            side.get_or_insert((normal, nb.probe));
+            read.push((nb.probe, pixel, centre));
+            if read.len() == self.params.radiance_probes {
+                break;
+            }
+        }
+        let (normal, seen_by) = side?;
+        let at = read.iter().map(|r| r.2).sum::<Vec3>() / read.len() as f32;
+        out.extend(read.iter().map(|&(probe, pixel, _)| {
+            (
+                probe,
+                PixelQuery {
+                    pixel,
+                    point,
+                    slot: Slot::Radiance,
+                    weight: 1.0,
+                },
+            )
+        }));
+        Some((normal, seen_by, at))
+    }
+
+    /// Which of probe `p`'s pixels see out of the mesh (their centre ray meets nothing).
+    fn escape_mask(&self, p: usize) -> Vec<bool> {
+        let f = &self.probes[p];
+        (0..f.width * f.height)
+            .map(|k| {
+                let (i, j) = ((k % f.width) as f32 + 0.5, (k / f.width) as f32 + 0.5);
+                f.world_dir(i, j).is_some_and(|w| {
+                    self.caster
+                        .closest_hit(f.pose.position, w, f32::INFINITY)
+                        .is_none()
+                })
+            })
+            .collect()
+    }
+
+    /// Queries integrating the distant light at `origin` (normal `n`): for every pixel
+    /// direction of probe `grid` (the grid of directions) that leaves the mesh from `origin`,
+    /// a probe pixel that sees out in that direction ([`DistantIndex`]), weighted by
+    /// `cos θ · Ω` and the share of the pixel's footprint that leaves the mesh from `origin`.
+    /// Every direction is taken, so a sun one pixel wide is counted with all its energy, never
+    /// missed by sampling, and read from a probe it shines on, even when the probes nearest
+    /// the point stand in a window frame's shadow.
+    fn distant_queries(
+        &self,
+        origin: Vec3,
+        n: Vec3,
+        grid: u32,
+        distant: &DistantIndex,
+        point: u32,
+        out: &mut Vec<(u32, PixelQuery)>,
+    ) {
+        if distant.is_empty() {
+            return;
+        }
+        let f = &self.probes[grid as usize];
+        for k in 0..f.width * f.height {
+            let (i, j) = (k % f.width, k / f.width);
+            let Some(w) = f.world_dir(i as f32 + 0.5, j as f32 + 0.5) else {
+                continue;
+            };
+            let c = n.dot(w);
+            if c <= 0.0 {
+                continue;
+            }
+            let Some((probe, pixel)) = distant.lookup(w, origin, self.probes) else {
+                continue;
+            };
+            // Where in the pixel a sun lies is unknown, so a point at a shadow's edge gets the
+            // pixel's mean visibility (2 × 2 rays).
+            let open = [0.25f32, 0.75]
+                .iter()
+                .flat_map(|&a| [0.25f32, 0.75].map(|b| (a, b)))
+                .filter(|&(a, b)| {
+                    f.world_dir(i as f32 + a, j as f32 + b)
+                        .is_some_and(|ws| !self.caster.occluded(origin, ws, f32::INFINITY))
+                })
+                .count();
+            if open == 0 {
+                continue;
+            }
+            let omega = f.projection.pixel_solid_angle(i, j, f.width, f.height);
+            out.push((
+                probe,
+                PixelQuery {
+                    pixel,
+                    point,
+                    slot: Slot::Distant,
+                    weight: c * omega * open as f32 / 4.0,
+                },
+            ));
+        }
+    }
+
+    /// Queries for the light reflected onto `origin` by surfaces that are not bright sources:
+    /// stratified cosine-distributed rays; each hit is read from the nearest probe that sees
+    /// it; hits no probe sees count as the mean of those seen.
+    fn indirect_queries(
+        &self,
+        origin: Vec3,
+        n: Vec3,
+        point: u32,
+        out: &mut Vec<(u32, PixelQuery)>,
+    ) {
+        let side = (self.params.indirect_rays as f64).sqrt().round().max(1.0) as u32;
+        let rays = side * side;
+        let (tx, ty) = n.any_orthonormal_pair();
+        let mut found: Vec<(u32, u32)> = Vec::new();
+        let mut hits = 0u32;
+        for s in 0..rays {
+            let u = ((s % side) as f32 + 0.5) / side as f32;
+            let v = ((s / side) as f32 + 0.5) / side as f32;
+            let r = u.sqrt();
+            let phi = std::f32::consts::TAU * v;
+            let w = (tx * (r * phi.cos()) + ty * (r * phi.sin()) + n * (1.0 - u).max(0.0).sqrt())
+                .normalize();
+            let Some(h) = self.caster.closest_hit(origin, w, f32::INFINITY) else {
+                continue;
+            };
+            if self.explicit(h.triangle, origin) {
+                continue;
+            }
+            hits += 1;
+            if let Some(q) = self.surface_lookup(h.point, h.geometric_normal, h.triangle, -w) {
+                found.push(q);
+            }
+        }
+        if found.is_empty() {
+            return;
+        }
+        let weight = std::f32::consts::PI / rays as f32 * hits as f32 / found.len() as f32;
+        out.extend(found.into_iter().map(|(probe, pixel)| {
+            (
+                probe,
+                PixelQuery {
+                    pixel,
+                    point,
+                    slot: Slot::Reflected,
+                    weight,
+                },
+            )
+        }));
+    }
+
+    /// Whether bright source `t` reaches `x` by explicit integration: when it subtends at
+    /// most about 0.1 sr there (`r² ≥ 10 A`), so that its four measured points (or its
+    /// centroid, beyond `r² ≥ 64 A`) represent it. A source that is large or near (a sunlit
+    /// floor seen from the ceiling, a lamp beside the wall it hangs on) is sampled by the
+    /// cosine rays instead, which see how its radiance varies over it.
+    fn explicit(&self, t: u32, x: Vec3) -> bool {
+        self.source.get(t as usize) == Some(&true)
+            && self
+                .mesh_tri(t)
+                .is_some_and(|(c, a)| (c - x).length_squared() >= EXPLICIT_R2 * a)
+    }
+
+    /// Centroid and area of triangle `t`.
+    fn mesh_tri(&self, t: u32) -> Option<(Vec3, f32)> {
+        let [a, b, c] = self.mesh.triangle_positions(t)?;
+        Some(((a + b + c) / 3.0, 0.5 * (b - a).cross(c - a).length()))
+    }
+
+    /// The nearest probe on the side of `y` facing `towards` that sees `y` (on triangle `t`),
+    /// and its pixel.
+    fn surface_lookup(&self, y: Vec3, ng: Vec3, t: u32, towards: Vec3) -> Option<(u32, u32)> {
+        let front = if ng.dot(towards) >= 0.0 { ng } else { -ng };
+        let near = self
+            .tree
+            .view()
+            .knn_vec(y, self.params.neighbours, f32::INFINITY);
+        near.iter().find_map(|nb| {
+            let p = &self.probes[nb.probe as usize];
+            let v = y - p.pose.position;
+            let d = v.try_normalize()?;
+            if front.dot(d) >= 0.0 {
+                return None;
+            }
+            let pixel = p.pixel_of(d)?;
+            self.sees(p, d, v.length(), t).then_some((nb.probe, pixel))
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::raycast::tests::box_room;
+
+    /// A closed 4 × 4 × 3 box, a 1 × 1 lamp under the ceiling (radiance 20), a floor of albedo
+    /// 0.6 lit by it (radiance by direct integration over the lamp) and black walls, so the
+    /// floor's irradiance is the lamp's alone and its apparent albedo is 0.6 exactly. Only the
+    /// lamp's two triangles pass.
+    #[test]
+    fn lamp_passes_and_lit_floor_does_not() {
+        let (mut p, mut t) = box_room(Vec3::ZERO, Vec3::new(4.0, 4.0, 3.0));
+        let base = p.len() as u32;
+        p.extend([
+            Vec3::new(1.5, 1.5, 2.9),
+            Vec3::new(2.5, 1.5, 2.9),
+            Vec3::new(2.5, 2.5, 2.9),
+            Vec3::new(1.5, 2.5, 2.9),
+        ]);
+        t.push([base, base + 2, base + 1]);
+        t.push([base, base + 3, base + 2]);
+        let mesh = Mesh {
+            positions: p.clone(),
+            normals: Vec::new(),
+            triangles: t.clone(),
+        };
+        let rc = RayCaster::new(&p, &t);
+        let lamp = [12u32, 13];
+        let (lamp_l, albedo) = (20.0f32, 0.6f32);
+        // One-bounce radiance at a wall point: albedo/π · E from the lamp (facing down).
+        let radiance_at = |x: Vec3, n: Vec3| -> f32 {
+            let mut e = 0.0;
+            let m = 16;
+            for a in 0..m {
+                for b in 0..m {
+                    let q = Vec3::new(
+                        1.5 + (a as f32 + 0.5) / m as f32,
+                        1.5 + (b as f32 + 0.5) / m as f32,
+                        2.9,
+                    );
+                    let v = q - x;
+                    let r2 = v.length_squared();
+                    let d = v / r2.sqrt();
+                    let (c0, c1) = (n.dot(d), d.z);
+                    if c0 > 0.0 && c1 > 0.0 && !rc.segment_occluded(x + n * 1e-4, q) {
+                        e += lamp_l * c0 * c1 / r2 / (m * m) as f32;
+                    }
+                }
+            }
+            albedo / std::f32::consts::PI * e
+        };
+        let (w, h) = (128u32, 64u32);
+        let poses = [
+            Vec3::new(1.0, 1.2, 1.5),
+            Vec3::new(3.0, 2.8, 1.2),
+            Vec3::new(2.0, 3.0, 0.8),
+        ];
+        let frames: Vec<ProbeFrame> = poses
+            .iter()
+            .map(|&x| ProbeFrame {
+                pose: Pose::at(x),
+                projection: Projection::LatLong,
+                width: w,
+                height: h,
+                missing_cone: 0.0,
+            })
+            .collect();
+        let images: Vec<HdrImage> = frames
+            .iter()
+            .map(|f| {
+                let mut img = HdrImage::new(w, h);
+                for j in 0..h {
+                    for i in 0..w {
+                        let d = Projection::LatLong.pixel_dir(i, j, w, h).unwrap();
+                        let hit = rc.closest_hit(f.pose.position, d, 100.0).unwrap();
+                        let n = if hit.geometric_normal.dot(d) < 0.0 {
+                            hit.geometric_normal
+                        } else {
+                            -hit.geometric_normal
+                        };
+                        let v = if lamp.contains(&hit.triangle) {
+                            if d.z > 0.0 { lamp_l } else { 0.0 }
+                        } else if hit.point.z < 1e-3 {
+                            radiance_at(hit.point, n)
+                        } else {
+                            0.0
+                        };
+                        img.set(i, j, [v; 3]);
+                    }
+                }
+                img
+            })
+            .collect();
+        // Candidates: the lamp and the floor (0, 1 in box_room).
+        let floor: Vec<u32> = (0..12)
+            .filter(|&k| {
+                mesh.geometric_normal(k).z.abs() > 0.9
+                    && mesh.triangle_positions(k).unwrap()[0].z < 0.1
+            })
+            .collect();
+        assert_eq!(floor.len(), 2);
+        let candidates: Vec<u32> = floor.iter().copied().chain(lamp).collect();
+        let mut test = EmissionTest::plan(
+            &mesh,
+            &rc,
+            &frames,
+            &candidates,
+            &lamp,
+            EmissionParams::default(),
+        );
+        assert!(test.lookups() > 0);
+        for k in test.probes_needed() {
+            test.feed(k, &images[k]);
+        }
+        let v = test.finish(&rc);
+        for verdict in &v {
+            println!("{verdict:?}");
+        }
+        for verdict in &v[..2] {
+            assert!(!verdict.emitter, "{verdict:?}");
+            // Lit by the lamp alone: apparent albedo 0.6, up to the lamp's integration as four
+            // point lights per triangle (a few per cent at 2.9 m from a 1 m lamp).
+            assert!(
+                (verdict.apparent_albedo - albedo).abs() < 0.02,
+                "{verdict:?}"
+            );
+        }
+        for verdict in &v[2..] {
+            assert!(verdict.emitter, "{verdict:?}");
+            assert!(
+                (verdict.radiance.unwrap() - lamp_l).abs() < 0.5,
+                "{verdict:?}"
+            );
+        }
+    }
+}

@@ -1,0 +1,275 @@
+#!/usr/bin/env python3
+"""Writes the light-extraction battery: one folder per scene, each a mesh (`mesh.obj`) and a
+scene file (`scene.json`, format-spec/scene.md) with its capture plan. Run from this folder;
+the output is committed. Python 3, no dependencies.
+
+The scenes are the hard cases of issue 10 for telling light sources from lit surfaces (the
+bundled sample room, with its sun patch, is the battery's sixth member):
+
+- open-box:     closed white box, one small ceiling lamp, one side open onto black; every
+                surface two triangles (a coarse mesh: a wall in two triangles);
+- night-room:   a room whose two windows look onto black; a lamp flush under a white ceiling;
+- three-lamps:  three lamps whose radiances span 100 : 1, one of them a wall sconce lighting the
+                ceiling beside it at a grazing angle;
+- dense:        the night room meshed in 5 cm cells (about 24 000 triangles), as a depth-camera
+                reconstruction gives, the lamp a grid of small triangles;
+- panel:        a light panel made of two long triangles whose radiance varies across it (two
+                materials, one per triangle), over a lit table.
+
+Every emitter is a material with `emission`; the test reads the truth from the materials.
+Probes are 128 x 64 lat-long at 16 spp (noisy on purpose), on four straight stage lines.
+"""
+
+import json
+import os
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+class Mesh:
+    def __init__(self):
+        self.verts = []
+        self.objs = {}
+
+    def v(self, p):
+        self.verts.append(tuple(float(c) for c in p))
+        return len(self.verts)
+
+    def quad(self, obj, a, b, c, d, cells=1):
+        """Quad a-b-c-d (counter-clockwise seen from its front), as cells x cells sub-quads."""
+        def lerp(p, q, t):
+            return tuple(p[i] + (q[i] - p[i]) * t for i in range(3))
+
+        grid = []
+        for j in range(cells + 1):
+            row = []
+            left = lerp(a, d, j / cells)
+            right = lerp(b, c, j / cells)
+            for i in range(cells + 1):
+                row.append(self.v(lerp(left, right, i / cells)))
+            grid.append(row)
+        for j in range(cells):
+            for i in range(cells):
+                self.objs.setdefault(obj, []).append(
+                    [grid[j][i], grid[j][i + 1], grid[j + 1][i + 1], grid[j + 1][i]]
+                )
+
+    def write(self, path):
+        with open(path, "w") as f:
+            f.write("# written by make_battery.py\n")
+            for p in self.verts:
+                f.write("v %.6g %.6g %.6g\n" % p)
+            for name, quads in self.objs.items():
+                f.write("o %s\n" % name)
+                for q in quads:
+                    # Two triangles per quad; a quad whose last corner is None is a triangle.
+                    f.write("f %d %d %d\n" % (q[0], q[1], q[2]))
+                    if q[3] is not None:
+                        f.write("f %d %d %d\n" % (q[0], q[2], q[3]))
+
+
+def cells_for(length, cell):
+    return max(1, round(length / cell)) if cell else 1
+
+
+def room(m, X, Y, Z, cell=None, open_side=None, windows=()):
+    """Floor, ceiling and walls of an X x Y x Z room facing inwards. `open_side` ('+x') leaves
+    that wall out; `windows` are openings (y0, y1, z0, z1) in the +x wall, meshed as the
+    cells of a 3 x 3 grid around the opening so no edge has a T-junction."""
+    def q(obj, a, b, c, d, size):
+        m.quad(obj, a, b, c, d, cells_for(size, cell))
+
+    q("floor", (0, 0, 0), (X, 0, 0), (X, Y, 0), (0, Y, 0), max(X, Y))
+    q("ceiling", (0, 0, Z), (0, Y, Z), (X, Y, Z), (X, 0, Z), max(X, Y))
+    q("walls", (0, 0, 0), (0, Y, 0), (0, Y, Z), (0, 0, Z), max(Y, Z))
+    q("walls", (0, 0, 0), (0, 0, Z), (X, 0, Z), (X, 0, 0), max(X, Z))
+    q("walls", (0, Y, 0), (X, Y, 0), (X, Y, Z), (0, Y, Z), max(X, Z))
+    if open_side == "+x":
+        return
+    if not windows:
+        q("walls", (X, 0, 0), (X, 0, Z), (X, Y, Z), (X, Y, 0), max(Y, Z))
+        return
+    (y0, y1, z0, z1) = windows[0]
+    ys = [0.0, y0, y1, Y]
+    zs = [0.0, z0, z1, Z]
+    for a in range(3):
+        for b in range(3):
+            if (a, b) == (1, 1):
+                continue
+            ya, yb, za, zb = ys[a], ys[a + 1], zs[b], zs[b + 1]
+            q("walls", (X, ya, za), (X, ya, zb), (X, yb, zb), (X, yb, za), max(yb - ya, zb - za))
+
+
+def down_lamp(m, obj, x0, y0, x1, y1, z, cell=None):
+    """A rectangle facing down (-z)."""
+    m.quad(obj, (x0, y0, z), (x0, y1, z), (x1, y1, z), (x1, y0, z), cells_for(max(x1 - x0, y1 - y0), cell))
+
+
+def box(m, obj, lo, hi):
+    """Closed box facing outwards."""
+    x0, y0, z0 = lo
+    x1, y1, z1 = hi
+    m.quad(obj, (x0, y0, z0), (x0, y1, z0), (x1, y1, z0), (x1, y0, z0))
+    m.quad(obj, (x0, y0, z1), (x1, y0, z1), (x1, y1, z1), (x0, y1, z1))
+    m.quad(obj, (x0, y0, z0), (x1, y0, z0), (x1, y0, z1), (x0, y0, z1))
+    m.quad(obj, (x1, y1, z0), (x0, y1, z0), (x0, y1, z1), (x1, y1, z1))
+    m.quad(obj, (x0, y1, z0), (x0, y0, z0), (x0, y0, z1), (x0, y1, z1))
+    m.quad(obj, (x1, y0, z0), (x1, y1, z0), (x1, y1, z1), (x1, y0, z1))
+
+
+WHITE = {"albedo": [0.8, 0.8, 0.8]}
+
+
+def scene(materials, groups, held_out, spp=16, seed=10):
+    return {
+        "format": "sslf-scene",
+        "version": 1,
+        "units": "m",
+        "up": "+z",
+        "meshes": [{"path": "mesh.obj"}],
+        "materials": materials,
+        "render": {"tolerance": 0.1, "max_bounces": 6, "spp": spp, "seed": seed},
+        "capture": {
+            "probes": {"projection": "lat-long", "width": 128, "height": 64, "missing_cone_deg": 20.0},
+            "groups": [
+                {"name": n, "start": s, "end": e, "count": c} for (n, s, e, c) in groups
+            ],
+            "held_out": held_out,
+        },
+    }
+
+
+def lines(X, Y, z0, z1, count=10):
+    """Four straight stage lines across an X x Y room at two heights."""
+    return [
+        ("low-x", [0.2 * X, 0.3 * Y, z0], [0.8 * X, 0.3 * Y, z0], count),
+        ("low-y", [0.7 * X, 0.15 * Y, z0], [0.7 * X, 0.85 * Y, z0], count),
+        ("high-x", [0.15 * X, 0.65 * Y, z1], [0.85 * X, 0.65 * Y, z1], count),
+        ("high-y", [0.35 * X, 0.2 * Y, z1], [0.35 * X, 0.8 * Y, z1], count),
+    ]
+
+
+def manifest(sc):
+    """The probe converter's manifest (format-spec/manifest.md) for the capture that
+    `sslf simulate scene.json -o capture` writes beside it."""
+    cap = sc["capture"]
+    p = cap["probes"]
+    return {
+        "format": "sslf-capture-manifest",
+        "version": 1,
+        "units": "m",
+        "radiance_units": "W/(sr m^2)",
+        "mesh": {"path": "mesh.obj", "up": "+z"},
+        "image": {"projection": p["projection"], "width": p["width"], "height": p["height"],
+                  "missing_cone_deg": p["missing_cone_deg"]},
+        "stages": [
+            {"name": g["name"], "start": g["start"], "end": g["end"], "count": g["count"],
+             "images": "capture/probes/%s_{k:02}.exr" % g["name"]}
+            for g in cap["groups"]
+        ],
+    }
+
+
+def write_json(path, value):
+    with open(path, "w") as f:
+        json.dump(value, f, indent=1)
+        f.write("\n")
+
+
+def save(name, mesh, sc, doc=None):
+    d = os.path.join(HERE, name)
+    os.makedirs(d, exist_ok=True)
+    mesh.write(os.path.join(d, "mesh.obj"))
+    write_json(os.path.join(d, "scene.json"), sc)
+    write_json(os.path.join(d, "manifest.json"), manifest(sc))
+
+
+def main():
+    # open-box: 3 x 3 x 2.5, the +x side open onto black, a 0.3 m lamp.
+    m = Mesh()
+    room(m, 3.0, 3.0, 2.5, open_side="+x")
+    down_lamp(m, "lamp", 1.2, 1.35, 1.5, 1.65, 2.49)
+    save(
+        "open-box",
+        m,
+        scene(
+            {"floor": WHITE, "ceiling": WHITE, "walls": WHITE,
+             "lamp": {"albedo": [0, 0, 0], "emission": [40.0, 38.0, 34.0]}},
+            lines(3.0, 3.0, 0.6, 1.5),
+            [[1.0, 1.0, 1.0], [2.2, 2.0, 1.6], [0.6, 2.4, 0.5], [2.6, 0.7, 1.2]],
+        ),
+        "closed white box, one small lamp, one side open to black; coarse mesh",
+    )
+
+    # night-room: 4 x 3 x 2.5 with a window onto black in +x; lamp flush under the ceiling.
+    for name, cell in (("night-room", None), ("dense", 0.05)):
+        m = Mesh()
+        X, Y, Z = (4.0, 3.0, 2.5) if cell is None else (2.5, 2.0, 2.2)
+        room(m, X, Y, Z, cell=cell, windows=[(0.3 * Y, 0.7 * Y, 0.9, 0.8 * Z)])
+        cx, cy = 0.4 * X, 0.5 * Y
+        down_lamp(m, "lamp", cx - 0.25, cy - 0.25, cx + 0.25, cy + 0.25, Z - 0.005, cell)
+        box(m, "table", (0.6 * X, 0.2 * Y, 0.0), (0.6 * X + 0.8, 0.2 * Y + 0.5, 0.7))
+        save(
+            name,
+            m,
+            scene(
+                {"floor": {"albedo": [0.5, 0.45, 0.4]}, "ceiling": WHITE, "walls": {"albedo": [0.7, 0.7, 0.65]},
+                 "table": {"albedo": [0.6, 0.4, 0.3]},
+                 "lamp": {"albedo": [0, 0, 0], "emission": [20.0, 19.0, 16.0]}},
+                lines(X, Y, 0.5, 1.4),
+                [[0.3 * X, 0.3 * Y, 1.0], [0.8 * X, 0.7 * Y, 1.5], [0.5 * X, 0.8 * Y, 0.6]],
+            ),
+            "a room at night, its window onto black, a lamp flush under a white ceiling"
+            + ("; meshed in 5 cm cells" if cell else ""),
+        )
+
+    # three-lamps: radiances 50, 5, 0.5 (100 : 1); the dim one a wall sconce facing +x just
+    # under the ceiling, so the ceiling beside it is lit at a grazing angle.
+    m = Mesh()
+    X, Y, Z = 5.0, 3.5, 2.6
+    room(m, X, Y, Z)
+    down_lamp(m, "lamp-bright", 1.0, 1.0, 1.3, 1.3, Z - 0.05)
+    down_lamp(m, "lamp-mid", 3.6, 2.2, 4.0, 2.6, Z - 0.05)
+    # Sconce on the west wall (x = 0), facing +x, 0.4 x 0.3 m, 2 cm off the wall.
+    m.quad("lamp-dim", (0.02, 2.2, Z - 0.4), (0.02, 2.6, Z - 0.4), (0.02, 2.6, Z - 0.1), (0.02, 2.2, Z - 0.1))
+    box(m, "table", (2.0, 1.2, 0.0), (3.0, 1.9, 0.75))
+    save(
+        "three-lamps",
+        m,
+        scene(
+            {"floor": {"albedo": [0.5, 0.45, 0.4]}, "ceiling": WHITE, "walls": {"albedo": [0.75, 0.75, 0.7]},
+             "table": {"albedo": [0.6, 0.4, 0.3]},
+             "lamp-bright": {"albedo": [0, 0, 0], "emission": [50.0, 48.0, 44.0]},
+             "lamp-mid": {"albedo": [0, 0, 0], "emission": [5.0, 5.0, 5.0]},
+             "lamp-dim": {"albedo": [0, 0, 0], "emission": [0.5, 0.48, 0.45]}},
+            lines(X, Y, 0.6, 1.6),
+            [[1.5, 1.5, 1.2], [4.0, 1.0, 0.8], [0.8, 2.8, 1.8]],
+        ),
+        "three lamps spanning 100 : 1, the dimmest a sconce under the ceiling",
+    )
+
+    # panel: a 1.2 x 0.3 m panel of two long triangles, one at radiance 12, one at 6.
+    m = Mesh()
+    X, Y, Z = 4.0, 3.0, 2.5
+    room(m, X, Y, Z)
+    z = Z - 0.3
+    a, b, c, d = (1.4, 1.35, z), (1.4, 1.65, z), (2.6, 1.65, z), (2.6, 1.35, z)
+    m.v(a), m.v(b), m.v(c), m.v(d)
+    n = len(m.verts)
+    # Triangles a-b-c and a-c-d face down (-z) with this winding.
+    m.objs["panel-hi"] = [[n - 3, n - 2, n - 1, None]]
+    m.objs["panel-lo"] = [[n - 3, n - 1, n, None]]
+    box(m, "table", (1.5, 1.0, 0.0), (2.5, 2.0, 0.75))
+    path_scene = scene(
+        {"floor": {"albedo": [0.5, 0.45, 0.4]}, "ceiling": WHITE, "walls": {"albedo": [0.7, 0.7, 0.65]},
+         "table": {"albedo": [0.7, 0.7, 0.7]},
+         "panel-hi": {"albedo": [0, 0, 0], "emission": [12.0, 12.0, 12.0]},
+         "panel-lo": {"albedo": [0, 0, 0], "emission": [6.0, 6.0, 6.0]}},
+        lines(X, Y, 0.9, 1.6),
+        [[1.0, 1.0, 1.2], [3.0, 2.2, 1.0], [2.0, 0.5, 1.8]],
+    )
+    save("panel", m, path_scene)
+
+
+if __name__ == "__main__":
+    main()
