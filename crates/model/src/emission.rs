@@ -91,6 +91,11 @@ impl Default for EmissionParams {
     }
 }
 
+/// Above this many candidates (a dense mesh, whose triangles are smaller than a probe pixel's
+/// footprint and lit evenly each) a triangle is tested at its centroid alone: a quarter of
+/// the rays, the test's cost on a 28 000-triangle room.
+const MANY_CANDIDATES: usize = 512;
+
 /// Barycentric weights of the test points on a triangle: its centroid and the midpoints from
 /// the centroid to each vertex, so an unevenly lit triangle is measured where it is lit and
 /// where it is not.
@@ -240,6 +245,7 @@ impl EmissionTest {
         let distant = DistantIndex::build(&planner);
         // Each candidate's points and queries in parallel (query `point`s local to it),
         // then numbered in candidate order, so the plan does not depend on the thread count.
+        let n_candidates = test.candidates.len();
         let per_candidate: Vec<Vec<PlannedPoint>> = test
             .candidates
             .par_iter()
@@ -253,7 +259,12 @@ impl EmissionTest {
                 if !ng.is_finite() || ng == Vec3::ZERO {
                     return out;
                 }
-                for bary in TEST_POINTS {
+                let points = if n_candidates > MANY_CANDIDATES {
+                    &TEST_POINTS[..1]
+                } else {
+                    &TEST_POINTS[..]
+                };
+                for &bary in points {
                     let x = corners[0] * bary[0] + corners[1] * bary[1] + corners[2] * bary[2];
                     let mut queries = Vec::new();
                     let Some((normal, seen_by, at)) =
