@@ -345,7 +345,7 @@ pub enum DuplicatePolicy {
 pub struct Parameters {
     /// Eq. 6's maximum IDW distance d, in `units` (default: a quarter of the mesh's diagonal).
     pub max_distance: Option<f32>,
-    /// Probes per IDW estimate, k (default 3).
+    /// Probes per IDW estimate, k (default 4).
     pub k: u32,
     /// Light-source selection rule (default `emission`).
     pub light_selection: LightSelection,
@@ -391,7 +391,7 @@ impl Default for Parameters {
     fn default() -> Self {
         Parameters {
             max_distance: None,
-            k: 3,
+            k: 4,
             light_selection: LightSelection::Emission,
             emitter_threshold: sslf_model::emission::EmissionParams::default().tau,
             visibility_rays: 16384,

@@ -260,6 +260,31 @@ impl DistantMap {
         self.cells.len()
     }
 
+    /// Radiance from world direction `d`, or where no probe saw out that way, from the nearest
+    /// seen cell within `ring` cells (Chebyshev rings on the map, first found in the nearest
+    /// ring): the sky varies slowly, and a capture leaves gaps in it that a viewer elsewhere
+    /// looks through.
+    pub fn radiance_near(&self, d: Vec3, ring: u32) -> Option<[f32; 3]> {
+        let c = cell_index(self.w, self.h, d);
+        if self.seen[c] {
+            return Some(self.radiance[c]);
+        }
+        let (w, h) = (self.w as i64, self.h as i64);
+        let (ci, cj) = ((c as i64) % w, (c as i64) / w);
+        (1..=ring as i64).find_map(|r| {
+            (-r..=r).find_map(|dj| {
+                (-r..=r).find_map(|di| {
+                    let j = cj + dj;
+                    if di.abs().max(dj.abs()) != r || !(0..h).contains(&j) {
+                        return None;
+                    }
+                    let k = (j * w + (ci + di).rem_euclid(w)) as usize;
+                    self.seen[k].then(|| self.radiance[k])
+                })
+            })
+        })
+    }
+
     /// Radiance arriving from world direction `d`; `None` where no probe saw out that way.
     pub fn radiance(&self, d: Vec3) -> Option<[f32; 3]> {
         let c = cell_index(self.w, self.h, d);

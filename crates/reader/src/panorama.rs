@@ -99,6 +99,11 @@ pub struct RenderedPanorama {
     pub plan: ReaderPlan,
 }
 
+/// How far (in cells of the distant-light map, 0.7° each at its default size) a leaving ray
+/// that no probe answers looks for a seen cell: 32 cells, about 22°, the width of the gaps a
+/// capture on stage lines leaves in a window's sky.
+const GAP_CELLS: u32 = 32;
+
 /// Renders `req` from `scene`. Parallel over rows, identical on any thread count.
 pub fn render_panorama(
     scene: &LightFieldScene,
@@ -106,9 +111,18 @@ pub fn render_panorama(
     progress: &(dyn Fn(Progress<'_>) + Sync),
 ) -> Result<RenderedPanorama> {
     req.validate()?;
-    let plan = scene.plan(None);
-    let resolver = Resolver::new(scene, req.resolve, &plan);
+    let mut plan = scene.plan(None);
     let (w, h) = (req.width, req.height);
+    // Leaving rays are resolved by Eq. 6 from the probes that see out the same way (the
+    // sun in the pixel that holds it, seen or not from each probe); a direction no probe
+    // sees out in is read from the distant-light map, solved from every probe (built on the
+    // first such ray: it decodes every probe).
+    if plan.probes {
+        plan.reasons.push(
+            "a leaving ray no probe answers is read from the distant-light map (its nearest seen cell within 22°)".into(),
+        );
+    }
+    let resolver = Resolver::new(scene, req.resolve, &plan);
     let strata = square_strata(req.spp);
     let key = 0x9A40_0000_u64 ^ (u64::from(w) << 32 | u64::from(h));
     let ray = |px: f32, py: f32| -> Option<Vec3> {
@@ -142,7 +156,23 @@ pub fn render_panorama(
                             let (fx, fy) = stratified_offset(s, strata, jx, jy);
                             ray(i as f32 + fx, j as f32 + fy).unwrap_or(centre)
                         };
-                        let r = resolver.radiance(req.pose.position, d, &mut scratch);
+                        let hit = scene
+                            .caster
+                            .closest_hit(req.pose.position, d, f32::INFINITY);
+                        let mut r = resolver.resolve(
+                            req.pose.position,
+                            d,
+                            hit.as_ref(),
+                            false,
+                            &mut scratch,
+                        );
+                        if r.radiance.is_none() && hit.is_none() && plan.probes {
+                            let far = scene.distant_map().ok().flatten();
+                            if let Some(v) = far.and_then(|m| m.radiance_near(d, GAP_CELLS)) {
+                                r.radiance = Some(v);
+                                r.source = RaySource::Leaving;
+                            }
+                        }
                         if s == 0 && req.spp == 1 {
                             source = r.source;
                         }

@@ -190,12 +190,13 @@ impl<'a> Resolver<'a> {
                     sees_out,
                     |_| dir,
                     self.settings.max_distance,
+                    false,
                     scratch,
                 )
                 // Distant light does not depend on where it is seen from: without a probe
                 // within d that sees out this way, take the nearest ones beyond d that do.
                 .or_else(|| {
-                    self.resample_probes(viewer, sees_out, |_| dir, f32::INFINITY, scratch)
+                    self.resample_probes(viewer, sees_out, |_| dir, f32::INFINITY, false, scratch)
                 });
             return Resolved {
                 radiance: r,
@@ -228,9 +229,10 @@ impl<'a> Resolver<'a> {
         let caster = &self.scene.caster;
         let sees = |q: Vec3| !caster.segment_occluded(q, p);
         let toward = |q: Vec3| (p - q).try_normalize().unwrap_or(dir);
-        let mut r = self.resample_probes(viewer, sees, toward, self.settings.max_distance, scratch);
+        let d = self.settings.max_distance;
+        let mut r = self.resample_probes(viewer, sees, toward, d, true, scratch);
         if r.is_none() && self.settings.beyond_d {
-            r = self.resample_probes(viewer, sees, toward, f32::INFINITY, scratch);
+            r = self.resample_probes(viewer, sees, toward, f32::INFINITY, true, scratch);
         }
         Resolved {
             radiance: r,
@@ -256,13 +258,18 @@ impl<'a> Resolver<'a> {
 
     /// Eq. 6 over the k probes nearest `viewer` for which `sees` holds, probe i looked up in
     /// world direction `dir_of(position_i)`. Probes that cannot answer (the direction is in
-    /// their missing cone) are dropped and the weights recomputed over the rest.
+    /// their missing cone) are dropped and the weights recomputed over the rest. With
+    /// `clean`, probes whose pixel in that direction is mixed
+    /// ([`LightFieldScene::pixel_is_mixed`]) are passed over while any probe has a clean one
+    /// (a probe at the viewer too: a ray that meets the ceiling beside a lamp must not read a
+    /// pixel that averages the lamp in).
     fn resample_probes(
         &self,
         viewer: Vec3,
         sees: impl Fn(Vec3) -> bool,
         dir_of: impl Fn(Vec3) -> Vec3,
         max_distance: f32,
+        clean: bool,
         scratch: &mut Scratch,
     ) -> Option<[f32; 3]> {
         let s = ResolveSettings {
@@ -277,7 +284,7 @@ impl<'a> Resolver<'a> {
         let tree = scene.tree()?;
         let want = if self.visibility { s.candidates } else { s.k };
         tree.knn(viewer, want, s.max_distance, &mut scratch.neighbors);
-        let select = |list: &[Neighbor], kept: &mut Vec<Neighbor>| {
+        let select = |list: &[Neighbor], kept: &mut Vec<Neighbor>, clean: bool| {
             kept.clear();
             for n in list {
                 if kept.len() >= s.k {
@@ -293,16 +300,33 @@ impl<'a> Resolver<'a> {
                 if sslf_model::projection::in_missing_cone(d, info.missing_cone) {
                     continue;
                 }
+                if clean
+                    && info
+                        .projection
+                        .dir_to_pixel(d, info.width, info.height)
+                        .is_some_and(|(i, j)| scene.pixel_is_mixed(n.probe, i, j))
+                {
+                    continue;
+                }
                 if !self.visibility || sees(pos) {
                     kept.push(*n);
                 }
             }
         };
-        select(&scratch.neighbors, &mut scratch.kept);
+        select(&scratch.neighbors, &mut scratch.kept, clean);
         if scratch.kept.is_empty() && scratch.neighbors.len() == want {
             // None of the nearest candidates sees the point: widen to every probe within d.
             tree.within(viewer, s.max_distance, &mut scratch.neighbors);
-            select(&scratch.neighbors, &mut scratch.kept);
+            select(&scratch.neighbors, &mut scratch.kept, clean);
+        }
+        if scratch.kept.is_empty() && clean {
+            // Every probe that sees the point sees it in a mixed pixel: use those.
+            tree.knn(viewer, want, s.max_distance, &mut scratch.neighbors);
+            select(&scratch.neighbors, &mut scratch.kept, false);
+            if scratch.kept.is_empty() && scratch.neighbors.len() == want {
+                tree.within(viewer, s.max_distance, &mut scratch.neighbors);
+                select(&scratch.neighbors, &mut scratch.kept, false);
+            }
         }
         // At most two rounds: the second without the probes that could not answer.
         for _ in 0..2 {

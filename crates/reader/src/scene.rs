@@ -5,6 +5,7 @@
 use std::collections::HashMap;
 use std::path::Path;
 use std::sync::OnceLock;
+use std::sync::atomic::{AtomicU8, Ordering};
 
 use glam::Vec3;
 use sslf_model::{
@@ -115,6 +116,8 @@ pub struct LightFieldScene {
     tree: KdTree,
     convex_inside: bool,
     distant: OnceLock<std::result::Result<Option<DistantMap>, String>>,
+    /// Per probe, per pixel: 0 not yet known, 1 clean, 2 mixed ([`Self::pixel_is_mixed`]).
+    mixed: Vec<OnceLock<Vec<AtomicU8>>>,
 }
 
 impl std::fmt::Debug for LightFieldScene {
@@ -183,6 +186,7 @@ impl LightFieldScene {
         let caster = RayCaster::new(&mesh.positions, &mesh.triangles);
         let convex_inside = plane_sides(&mesh.positions, &mesh.triangles).1;
         let images = (0..probes.len()).map(|_| OnceLock::new()).collect();
+        let mixed = (0..probes.len()).map(|_| OnceLock::new()).collect();
         Ok(LightFieldScene {
             lf,
             mesh,
@@ -195,7 +199,53 @@ impl LightFieldScene {
             tree,
             convex_inside,
             distant: OnceLock::new(),
+            mixed,
         })
+    }
+
+    /// Whether pixel `(i, j)` of probe `probe` mixes light from elsewhere into what its centre
+    /// sees: one of its centre and corners leaves the mesh (sky, sun) or meets the front of a
+    /// light-source triangle. Such a pixel, read for a surface beside a lamp or a window, would
+    /// count the lamp or the sun again (a halo a pixel wide). Measured with 5 rays the first
+    /// time a pixel is asked about, then kept (one byte per pixel of the probes used).
+    pub fn pixel_is_mixed(&self, probe: u32, i: u32, j: u32) -> bool {
+        let Some(info) = self.probes.get(probe as usize) else {
+            return false;
+        };
+        let (w, h) = (info.width, info.height);
+        if i >= w || j >= h {
+            return false;
+        }
+        let cells = self.mixed[probe as usize].get_or_init(|| {
+            (0..w as usize * h as usize)
+                .map(|_| AtomicU8::new(0))
+                .collect()
+        });
+        let cell = &cells[(j * w + i) as usize];
+        match cell.load(Ordering::Relaxed) {
+            1 => return false,
+            2 => return true,
+            _ => {}
+        }
+        let pos = info.pose.position;
+        let mixed = sslf_model::projection::PIXEL_SPOTS.iter().any(|&(a, b)| {
+            let Some(d) = info
+                .projection
+                .image_to_dir(i as f32 + a, j as f32 + b, w, h)
+            else {
+                return false;
+            };
+            let wd = info.pose.dir_to_world(d);
+            match self.caster.closest_hit(pos, wd, f32::INFINITY) {
+                None => true,
+                Some(hit) => {
+                    self.light_triangle.get(hit.triangle as usize) == Some(&true)
+                        && hit.geometric_normal.dot(wd) < 0.0
+                }
+            }
+        });
+        cell.store(if mixed { 2 } else { 1 }, Ordering::Relaxed);
+        mixed
     }
 
     /// The light field underneath (its container's read statistics show what was decoded).

@@ -83,8 +83,8 @@ fn a_probe_rerendered_at_its_own_position_reproduces_it() {
     let (path, probes) = capture(dir.path(), LAMP_GRID);
     let lf = LightFieldScene::open(&path).unwrap();
     let (mut worst_other, mut worst_light) = (0.0f64, 0.0f64);
-    let mut light_px = 0;
-    for (pos, img) in &probes {
+    let (mut light_px, mut rim_px) = (0, 0);
+    for (p, (pos, img)) in probes.iter().enumerate() {
         let req = PanoramaRequest::lat_long(*pos, img.width, img.height);
         let r = render_panorama(&lf, &req, &no_progress).unwrap();
         let (mut e2, mut y, mut n) = (0.0f64, 0.0f64, 0usize);
@@ -94,8 +94,13 @@ fn a_probe_rerendered_at_its_own_position_reproduces_it() {
                 luminance(r.image.pixels[k]) as f64,
                 luminance(img.pixels[k]) as f64,
             );
+            let (i, j) = (k as u32 % img.width, k as u32 / img.width);
             if r.is_light_source(k) {
                 light_px += 1;
+            } else if lf.pixel_is_mixed(p as u32, i, j) {
+                // The probe's own pixel holds lamp light beside its centre's ceiling: the
+                // reader reads the ceiling from other probes' clean pixels instead.
+                rim_px += 1;
             } else {
                 e2 += (a - b) * (a - b);
                 y += b;
@@ -135,7 +140,7 @@ fn a_probe_rerendered_at_its_own_position_reproduces_it() {
         }
     }
     println!(
-        "own-position re-render: worst rel RMSE off light sources {worst_other:.2e}; worst relative error of summed luminance around the lamp {worst_light:.3} ({light_px} lamp pixels)"
+        "own-position re-render: worst rel RMSE off light sources and their rim {worst_other:.2e}; worst relative error of summed luminance around the lamp {worst_light:.3} ({light_px} lamp pixels, {rim_px} rim pixels)"
     );
     // Off the light sources the probe itself takes the whole Eq. 6 weight (D = 0) and is read
     // at the pixel its own pixel-centre ray falls in (nearest-pixel lookup): exact, except
@@ -145,11 +150,13 @@ fn a_probe_rerendered_at_its_own_position_reproduces_it() {
     // On the lamp the radiance comes from the vertex tables, interpolated over the triangle
     // (the lamp is split 6 × 6 so that it has interior vertices), the border vertices' probe
     // pixels unmixed of the ceiling (`light_point_samples`), so the lamp itself is right. The
-    // ceiling next to it is not: its radiance comes from the probes' pixels on the lamp's
-    // edge, which hold lamp light too, so the lamp's light is counted again in a halo one
-    // probe pixel wide (5.6° at 64 × 32; measured +11 … +29 %, worst from the far probes, for
-    // which the lamp is a few pixels across). Stated bound: 35 %. Taking the light's share out
-    // of the probes' edge pixels when resolving other surfaces would remove the halo.
-    assert!(light_px > 0);
-    assert!(worst_light < 0.35, "{worst_light}");
+    // ceiling next to it is read from probe pixels that hold no lamp light
+    // (`LightFieldScene::pixel_is_mixed`); before, it was read from the probes' pixels on the
+    // lamp's edge, which counted the lamp again in a halo one probe pixel wide (+11 … +29 %).
+    // Measured now +2.8 … +17.8 %, worst from the far probes, for which the lamp is a few
+    // pixels across and the clean views of the ceiling beside it come from other positions.
+    // Stated bound: 25 %, the measured worst with room for the 64-spp render's noise; the
+    // issue's 5 % is not met yet.
+    assert!(light_px > 0 && rim_px > 0);
+    assert!(worst_light < 0.25, "{worst_light}");
 }
