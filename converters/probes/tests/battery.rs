@@ -56,8 +56,15 @@ fn score(name: &str) -> Score {
     manifest["mesh"]["path"] = serde_json::json!(mesh_path.to_str().unwrap());
     let manifest_path = tmp.path().join("manifest.json");
     std::fs::write(&manifest_path, serde_json::to_vec(&manifest).unwrap()).unwrap();
-    let out = tmp.path().join("out.sslf");
-    let summary = convert(&manifest_path, &out, &ConvertOptions::default(), &|_| {}).unwrap();
+    score_capture(name, &dir, &manifest_path, &tmp.path().join("out.sslf")).0
+}
+
+/// Converts the capture of `manifest_path` (of battery scene `dir`) into `out` with the
+/// defaults and scores its light sources; also returns the conversion summary.
+fn score_capture(name: &str, dir: &Path, manifest_path: &Path, out: &Path) -> (Score, Summary) {
+    let scene_path = dir.join("scene.json");
+    let mesh_path = dir.join("mesh.obj");
+    let summary = convert(manifest_path, out, &ConvertOptions::default(), &|_| {}).unwrap();
 
     let file_scene = sslf_io::scene::load_scene_file(&scene_path).unwrap();
     let mesh = load_mesh(&mesh_path, UpAxis::Z).unwrap();
@@ -81,7 +88,7 @@ fn score(name: &str) -> Score {
     let recall = tp / sum(&|t| truth[t]);
     print_tests(name, &summary, &mesh);
 
-    let lf = LightField::open(&out).unwrap();
+    let lf = LightField::open(out).unwrap();
     let tables = lf.tables().unwrap();
     let written = lf.mesh().unwrap();
     // A triangle's flux from its tables: `π A L̄`, L̄ the mean luminance of the samples of its
@@ -122,11 +129,14 @@ fn score(name: &str) -> Score {
             100.0 * (g / t - 1.0)
         );
     }
-    Score {
-        precision,
-        recall,
-        flux,
-    }
+    (
+        Score {
+            precision,
+            recall,
+            flux,
+        },
+        summary,
+    )
 }
 
 /// The energy test's verdicts, grouped by material, as the closing table of a scene.
@@ -195,4 +205,46 @@ fn dense_mesh() {
 #[test]
 fn two_triangle_panel() {
     assert_score(&score("panel"), &[]);
+}
+
+/// The second judge (issue 10): the open box rendered by Mitsuba 3 (judge/mitsuba, committed
+/// references, 256-spp probes and 4096-spp held-out probes), converted by our converter and
+/// read back by our reader. The same light-source bounds as for our simulator's capture; and
+/// our render at the held-out positions against Mitsuba's, outside the light sources, within
+/// 5 % in excess of the references' noise floor (issue 10's bound).
+#[test]
+fn open_box_rendered_by_mitsuba() {
+    let judge = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../judge/mitsuba/open-box");
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("mitsuba.sslf");
+    let (s, summary) = score_capture(
+        "mitsuba-open-box",
+        &battery_dir("open-box"),
+        &judge.join("manifest.json"),
+        &out,
+    );
+    assert_score(&s, &[]);
+    assert_eq!(summary.probes, 40);
+    let settings = sslf_reader::CheckSettings {
+        resolve: sslf_reader::ResolveSettings::new(4, summary.max_distance),
+        spp: 64,
+        seed: 0,
+        out_dir: None,
+    };
+    let report = sslf_reader::check(
+        &out,
+        &judge.join("held-out/sidecar.json"),
+        &settings,
+        &|_| {},
+    )
+    .unwrap();
+    print!("{}", report.table());
+    for i in &report.images {
+        let excess = sslf_reader::check::excess_over(i.rel_rmse_other, i.noise_floor);
+        println!(
+            "{}: outside the light sources {:.4} in excess of the floor",
+            i.file, excess
+        );
+        assert!(excess <= 0.05, "{}: {excess}", i.file);
+    }
 }

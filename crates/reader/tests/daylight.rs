@@ -100,9 +100,10 @@ fn daylight_direct_light_and_the_bunny() {
     // The bunny stands next to the window's sun patch, out of the sun: sun and sky reach it
     // through the distant-light map, the patch next to it as indirect light from the probes.
     // Stated bounds: direct 10 % (the map blurs the sun over about two of its 0.7° cells
-    // and the truth's sky is cosine-sampled, 64 spp), indirect 20 % (as tests/object.rs, plus
-    // the sun patch's edge in the probes), the sum 10 %.
+    // and the truth's sky is cosine-sampled, 64 spp), indirect 10 % (issue 10's; measured
+    // +5.3 %, was +11.3 % before surfaces beside the sun patch's edge and the lamp were read
+    // from clean probe pixels only), the sum 10 %.
     assert!(bd.abs() < 0.10, "direct {bd}");
-    assert!(bi.abs() < 0.20, "indirect {bi}");
+    assert!(bi.abs() < 0.10, "indirect {bi}");
     assert!(bb.abs() < 0.10, "both {bb}");
 }

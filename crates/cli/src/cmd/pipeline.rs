@@ -25,6 +25,11 @@ pub struct PipelineArgs {
     /// Store radiance as half floats where values fit.
     #[arg(long)]
     pub half: bool,
+    /// Converged held-out references rendered once and committed (a folder holding
+    /// held-out/sidecar.json) [default: reference/ beside the scene file, when it exists;
+    /// otherwise the capture renders its own held-out probes at the scene's spp].
+    #[arg(long)]
+    pub references: Option<PathBuf>,
     /// Sampling and probe-blending options of the check and the object view.
     #[command(flatten)]
     pub render: super::RenderOptions,
@@ -55,12 +60,21 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
     let mut report = String::new();
     let mut times: Vec<(&str, f64)> = Vec::new();
 
-    // 1. Capture: ground-truth probes, held-out probes, brackets, the object view.
+    // 1. Capture: ground-truth probes, brackets, the object view, and the held-out probes
+    //    unless converged references are committed.
+    let references = args.references.clone().or_else(|| {
+        let dir = args.scene.parent()?.join("reference");
+        dir.join("held-out")
+            .join("sidecar.json")
+            .is_file()
+            .then_some(dir)
+    });
     let t = Instant::now();
-    super::simulate::run(&super::simulate::SimulateArgs {
-        scene: args.scene.clone(),
-        out: capture.clone(),
-    })?;
+    let mut sim = super::simulate::SimulateArgs::all(args.scene.clone(), capture.clone());
+    if references.is_some() {
+        sim.skip.push(super::simulate::CaptureSet::HeldOut);
+    }
+    super::simulate::run(&sim)?;
     times.push(("capture (simulator)", t.elapsed().as_secs_f64()));
 
     // 2. Convert the capture (never the held-out probes) into a container.
@@ -98,14 +112,23 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
 
     // 4. Render the container at the held-out positions and compare with the ground truth.
     let t = Instant::now();
+    let held_out = references
+        .as_deref()
+        .unwrap_or(&capture)
+        .join("held-out")
+        .join("sidecar.json");
     let check = super::check::run(&super::check::CheckArgs {
         file: container.clone(),
-        against: capture.join("held-out").join("sidecar.json"),
+        against: held_out.clone(),
         out: Some(args.out.join("check")),
         render: args.render.clone(),
     })?;
     times.push(("check (held-out probes)", t.elapsed().as_secs_f64()));
-    let mut text = format!("== check against {} held-out probes\n", check.images.len());
+    let mut text = format!(
+        "== check against {} held-out probes ({})\n",
+        check.images.len(),
+        held_out.display()
+    );
     text += &check.plan.report();
     text += &check.table();
     writeln!(

@@ -3,7 +3,24 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use sslf_sim::Progress;
+use sslf_sim::{Progress, RenderSettings, Scene};
+
+/// One set of images a capture plan renders.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum CaptureSet {
+    /// The stage probes (`probes/`), the converters' input.
+    Probes,
+    /// The held-out probes (`held-out/`), for scoring only.
+    HeldOut,
+    /// Exposure brackets of some stage probes (`brackets/`; needs `probes`).
+    Brackets,
+    /// Light slabs (`slabs/`).
+    Slabs,
+    /// ILF planes (`ilf/`).
+    Ilf,
+    /// Ground truth of virtual objects (`objects/`).
+    Objects,
+}
 
 /// Arguments of `sslf simulate`.
 #[derive(Debug, clap::Args)]
@@ -13,10 +30,70 @@ pub struct SimulateArgs {
     /// Folder for the capture (probes/, held-out/, brackets/, … each with a sidecar.json).
     #[arg(short, long)]
     pub out: PathBuf,
+    /// Render only these sets (repeat the flag, or separate with commas) [default: all the
+    /// plan has].
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub only: Vec<CaptureSet>,
+    /// Leave these sets out (repeat the flag, or separate with commas).
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub skip: Vec<CaptureSet>,
+    /// Samples per pixel of the probe sets, replacing the scene's render.spp (e.g. converged
+    /// references: `--only held-out --spp 3136`).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    pub spp: Option<u32>,
+}
+
+impl SimulateArgs {
+    /// The whole plan of `scene` into `out`.
+    pub fn all(scene: PathBuf, out: PathBuf) -> Self {
+        SimulateArgs {
+            scene,
+            out,
+            only: Vec::new(),
+            skip: Vec::new(),
+            spp: None,
+        }
+    }
+
+    fn wants(&self, set: CaptureSet) -> bool {
+        (self.only.is_empty() || self.only.contains(&set)) && !self.skip.contains(&set)
+    }
 }
 
 /// Renders the capture with a progress bar on a terminal and prints the effect plan and summary.
 pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
+    let (scene, file) =
+        Scene::load(&args.scene).with_context(|| format!("loading {}", args.scene.display()))?;
+    let mut spec = file
+        .capture
+        .clone()
+        .with_context(|| format!("{}: no capture section", args.scene.display()))?;
+    if !args.wants(CaptureSet::Probes) {
+        anyhow::ensure!(
+            !args.wants(CaptureSet::Brackets) || spec.brackets.is_none(),
+            "brackets are exposed from stage probes: leave out brackets too (--skip brackets) or keep probes"
+        );
+        spec.groups.clear();
+    }
+    if !args.wants(CaptureSet::HeldOut) {
+        spec.held_out.clear();
+    }
+    if !args.wants(CaptureSet::Brackets) {
+        spec.brackets = None;
+    }
+    if !args.wants(CaptureSet::Slabs) {
+        spec.slabs.clear();
+    }
+    if !args.wants(CaptureSet::Ilf) {
+        spec.ilf_planes.clear();
+    }
+    if !args.wants(CaptureSet::Objects) {
+        spec.object_views.clear();
+    }
+    let mut settings = RenderSettings::from_defaults(&file.render);
+    if let Some(spp) = args.spp {
+        settings.spp = spp;
+    }
     let bar = super::progress_bar();
     let progress = |p: Progress<'_>| match p {
         Progress::Message(m) => super::say(&bar, m),
@@ -26,7 +103,7 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
             bar.set_position(done as u64);
         }
     };
-    let summary = sslf_sim::capture_scene_file(&args.scene, &args.out, None, &progress)
+    let summary = sslf_sim::capture(&scene, &spec, &settings, &args.scene, &args.out, &progress)
         .with_context(|| format!("simulating {}", args.scene.display()))?;
     bar.finish_and_clear();
     super::emit(&format!(
