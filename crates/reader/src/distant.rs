@@ -260,6 +260,55 @@ impl DistantMap {
         self.cells.len()
     }
 
+    /// Of the map's light whose cell centres lie within `radius` radians of `d` and satisfy
+    /// `inside` (a probe pixel's footprint), the share along directions `open` says are open;
+    /// `None` where that part of the map holds no light. This is how a viewer that sees out
+    /// through only part of a probe pixel's footprint gets that part of its light: a sun a
+    /// map cell wide counts fully or not at all, wherever the pixel's centre ray goes.
+    pub fn open_share(
+        &self,
+        d: Vec3,
+        radius: f32,
+        inside: impl Fn(Vec3) -> bool,
+        open: impl Fn(Vec3) -> bool,
+    ) -> Option<f32> {
+        let (w, h) = (self.w as i64, self.h as i64);
+        let c = cell_index(self.w, self.h, d) as i64;
+        let (ci, cj) = (c % w, c / w);
+        let pi = std::f32::consts::PI;
+        let rows = (radius / (pi / h as f32)).ceil() as i64 + 1;
+        let cos_r = radius.cos();
+        let (mut all, mut seen) = (0.0f64, 0.0f64);
+        for j in (cj - rows).max(0)..=(cj + rows).min(h - 1) {
+            let theta = pi * (j as f32 + 0.5) / h as f32;
+            let sin = theta.sin().max(1e-3);
+            let cols = ((radius / sin) / (std::f32::consts::TAU / w as f32)).ceil() as i64 + 1;
+            for i in (ci - cols)..=(ci + cols).min(ci + w / 2) {
+                let k = (j * w + i.rem_euclid(w)) as u32;
+                if !self.seen[k as usize] {
+                    continue;
+                }
+                let Some(dc) =
+                    Projection::LatLong.pixel_dir(k % self.w, k / self.w, self.w, self.h)
+                else {
+                    continue;
+                };
+                if dc.dot(d) < cos_r || !inside(dc) {
+                    continue;
+                }
+                let e = luminance(self.radiance[k as usize]) as f64 * self.solid_angle(k) as f64;
+                if e <= 0.0 {
+                    continue;
+                }
+                all += e;
+                if open(dc) {
+                    seen += e;
+                }
+            }
+        }
+        (all > 0.0).then(|| (seen / all) as f32)
+    }
+
     /// Radiance from world direction `d`, or where no probe saw out that way, from the nearest
     /// seen cell within `ring` cells (Chebyshev rings on the map, first found in the nearest
     /// ring): the sky varies slowly, and a capture leaves gaps in it that a viewer elsewhere

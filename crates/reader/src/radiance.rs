@@ -51,11 +51,15 @@ pub struct ResolveSettings {
     /// (conventions.md §7 gives none). Leaving rays always fall back: distant light does not
     /// depend on where it is seen from.
     pub beyond_d: bool,
+    /// Scale a leaving ray's probe pixel by the share of its light the viewer sees out
+    /// through, located within the pixel by the distant-light map (`Resolver::open_share`).
+    /// Building the map reads every probe once; off, a render reads only the probes it uses.
+    pub distant_share: bool,
 }
 
 impl ResolveSettings {
     /// `k` probes within `max_distance`, `max(4k, 16)` candidates, nearest-pixel lookups,
-    /// falling back beyond d.
+    /// falling back beyond d, leaving rays sharpened by the distant-light map.
     pub fn new(k: usize, max_distance: f32) -> Self {
         ResolveSettings {
             k,
@@ -63,6 +67,7 @@ impl ResolveSettings {
             candidates: (4 * k).max(16),
             lookup: Lookup::Nearest,
             beyond_d: true,
+            distant_share: true,
         }
     }
 
@@ -197,6 +202,14 @@ impl<'a> Resolver<'a> {
                 // within d that sees out this way, take the nearest ones beyond d that do.
                 .or_else(|| {
                     self.resample_probes(viewer, sees_out, |_| dir, f32::INFINITY, false, scratch)
+                })
+                .map(|v| {
+                    let share = if self.settings.distant_share {
+                        self.open_share(viewer, dir, scratch).unwrap_or(1.0)
+                    } else {
+                        1.0
+                    };
+                    v.map(|c| c * share)
                 });
             return Resolved {
                 radiance: r,
@@ -242,6 +255,38 @@ impl<'a> Resolver<'a> {
                 RaySource::None
             },
         }
+    }
+
+    /// The share of the distant light in the footprint of the pixel that answered a leaving
+    /// ray (the heaviest-weighted probe's pixel in `dir`, from the last
+    /// [`Self::resample_probes`]) that `viewer` sees: the probe saw out through all of it, the
+    /// viewer may see out through only part (a window frame's or a table's edge across it),
+    /// and the distant-light map says where in the footprint the light is (a sun 0.5° wide in
+    /// a 2.8° pixel). `None` without a map or light there.
+    fn open_share(&self, viewer: Vec3, dir: Vec3, scratch: &Scratch) -> Option<f32> {
+        let best = scratch
+            .weights
+            .iter()
+            .filter(|w| w.weight > 0.0)
+            .max_by(|a, b| a.weight.total_cmp(&b.weight))?;
+        let info = self.scene.probes.get(best.probe as usize)?;
+        let map = self.scene.distant_map().ok().flatten()?;
+        let (w, h) = (info.width, info.height);
+        let pixel = info
+            .projection
+            .dir_to_pixel(info.pose.dir_to_probe(dir), w, h)?;
+        let radius = 2.0 * std::f32::consts::PI / h.min(w / 2).max(1) as f32;
+        let caster = &self.scene.caster;
+        map.open_share(
+            dir,
+            radius,
+            |c| {
+                info.projection
+                    .dir_to_pixel(info.pose.dir_to_probe(c), w, h)
+                    == Some(pixel)
+            },
+            |c| !caster.occluded(viewer, c, f32::INFINITY),
+        )
     }
 
     /// Radiance leaving light-source triangle `t` at barycentric `w` in world direction

@@ -42,6 +42,9 @@ fn round_trip_through_copy_gives_identical_bytes_and_reads_lazily() {
     // (0.62–0.85 m; the others are 1.13 m or more away); surface points use only those.
     req.resolve.max_distance = 1.0;
     req.resolve.beyond_d = false;
+    // The distant-light map reads every probe once; without it a render reads only the
+    // probes it uses.
+    req.resolve.distant_share = false;
 
     let a = LightFieldScene::open(&path).unwrap();
     let ra = render_panorama(&a, &req, &no_progress).unwrap();
