@@ -257,6 +257,67 @@ impl<'a> Resolver<'a> {
         }
     }
 
+    /// Probe `info`'s pixel in world direction `d`, of value `y`, with the light sources' share
+    /// taken out: 4 × 4 rays through the pixel find the share `f` on light-source fronts and
+    /// their radiance from the tables (mean `L` over those rays), and the surface beside them
+    /// reads `(y − f·L) / (1 − f)`. When the light holds more than three quarters of the pixel
+    /// (too little of the surface is left to read) or `y < f·L` (tables and probe disagree),
+    /// the mean of its clean neighbours instead; `None` without one. The same unmixing as the converter's tables
+    /// (`sslf_model::light_point_samples`), the other way round.
+    fn unmix_lights(
+        &self,
+        probe: u32,
+        info: &sslf_model::ProbeInfo,
+        d: Vec3,
+        y: [f32; 3],
+    ) -> Option<[f32; 3]> {
+        const SUB: u32 = 4;
+        let (w, h) = (info.width, info.height);
+        let (i, j) = info
+            .projection
+            .dir_to_pixel(info.pose.dir_to_probe(d), w, h)?;
+        let pos = info.pose.position;
+        let (mut lit, mut valid) = (0u32, 0u32);
+        let mut sum = [0.0f64; 3];
+        for b in 0..SUB {
+            for a in 0..SUB {
+                let x = i as f32 + (a as f32 + 0.5) / SUB as f32;
+                let yy = j as f32 + (b as f32 + 0.5) / SUB as f32;
+                let Some(dp) = info.projection.image_to_dir(x, yy, w, h) else {
+                    continue;
+                };
+                let wd = info.pose.dir_to_world(dp);
+                valid += 1;
+                let Some(hit) = self.scene.caster.closest_hit(pos, wd, f32::INFINITY) else {
+                    continue;
+                };
+                let t = hit.triangle as usize;
+                if self.scene.light_triangle.get(t) == Some(&true)
+                    && hit.geometric_normal.dot(wd) < 0.0
+                {
+                    if let Some(l) = self.light_radiance(hit.triangle, hit.barycentric, -wd) {
+                        lit += 1;
+                        for c in 0..3 {
+                            sum[c] += l[c] as f64;
+                        }
+                    }
+                }
+            }
+        }
+        if valid == 0 || lit == 0 {
+            return Some(y);
+        }
+        let f = lit as f64 / valid as f64;
+        let rest: [f64; 3] = std::array::from_fn(|c| y[c] as f64 - sum[c] / valid as f64);
+        // Too little surface left in the pixel, or a pixel holding less than the tables say the
+        // light sends (tables and probes disagree): read the clean neighbours instead.
+        if f > 0.75 || rest.iter().any(|r| *r < 0.0) {
+            let img = self.scene.probe_image(probe).ok()?;
+            return img.neighbour_mean(i, j, |x, yy| !self.scene.pixel_is_mixed(probe, x, yy));
+        }
+        Some(rest.map(|r| (r / (1.0 - f)) as f32))
+    }
+
     /// The share of the distant light in the footprint of the pixel that answered a leaving
     /// ray (the heaviest-weighted probe's pixel in `dir`, from the last
     /// [`Self::resample_probes`]) that `viewer` sees: the probe saw out through all of it, the
@@ -364,8 +425,11 @@ impl<'a> Resolver<'a> {
             tree.within(viewer, s.max_distance, &mut scratch.neighbors);
             select(&scratch.neighbors, &mut scratch.kept, clean);
         }
+        let mut unmix = false;
         if scratch.kept.is_empty() && clean {
-            // Every probe that sees the point sees it in a mixed pixel: use those.
+            // Every probe that sees the point sees it in a mixed pixel: use those, with the
+            // light sources' share taken out.
+            unmix = true;
             tree.knn(viewer, want, s.max_distance, &mut scratch.neighbors);
             select(&scratch.neighbors, &mut scratch.kept, false);
             if scratch.kept.is_empty() && scratch.neighbors.len() == want {
@@ -383,8 +447,10 @@ impl<'a> Resolver<'a> {
             ) {
                 return None;
             }
-            let mut acc = [0.0f64; 3];
-            let mut wsum = 0.0f64;
+            // [unmixed or plain, raw pixels that could not be unmixed]: the second only when
+            // no probe's pixel could be.
+            let mut acc = [[0.0f64; 3]; 2];
+            let mut wsum = [0.0f64; 2];
             let mut failed = Vec::new();
             for w in &scratch.weights {
                 if w.weight <= 0.0 {
@@ -400,20 +466,27 @@ impl<'a> Resolver<'a> {
                             sample_world(img, info.projection, &info.pose, info.missing_cone, d)
                         }
                         Lookup::Nearest => nearest(img, info, d),
+                    })
+                    .map(|v| {
+                        if !unmix {
+                            return (v, 0);
+                        }
+                        self.unmix_lights(w.probe, info, d, v)
+                            .map_or((v, 1), |u| (u, 0))
                     });
                 match value {
-                    Some(v) if v.iter().all(|c| c.is_finite()) => {
+                    Some((v, tier)) if v.iter().all(|c| c.is_finite()) => {
                         for c in 0..3 {
-                            acc[c] += w.weight as f64 * v[c] as f64;
+                            acc[tier][c] += w.weight as f64 * v[c] as f64;
                         }
-                        wsum += w.weight as f64;
+                        wsum[tier] += w.weight as f64;
                     }
                     _ => failed.push(w.probe),
                 }
             }
-            if wsum > 0.0 {
+            if let Some(t) = (0..2).find(|&t| wsum[t] > 0.0) {
                 // Renormalized over the probes that answered: Eq. 6 over them.
-                return Some(acc.map(|a| (a / wsum) as f32));
+                return Some(acc[t].map(|a| (a / wsum[t]) as f32));
             }
             if failed.is_empty() {
                 return None;

@@ -204,10 +204,11 @@ impl LightFieldScene {
     }
 
     /// Whether pixel `(i, j)` of probe `probe` mixes light from elsewhere into what its centre
-    /// sees: one of its centre and corners leaves the mesh (sky, sun) or meets the front of a
-    /// light-source triangle. Such a pixel, read for a surface beside a lamp or a window, would
-    /// count the lamp or the sun again (a halo a pixel wide). Measured with 5 rays the first
-    /// time a pixel is asked about, then kept (one byte per pixel of the probes used).
+    /// sees: one of 4 × 4 rays through it or its corners leaves the mesh (sky, sun) or meets
+    /// the front of a light-source triangle. Such a pixel, read for a surface beside a lamp or
+    /// a window, would count the lamp or the sun again (a halo a pixel wide). Measured with 20
+    /// rays the first time a pixel is asked about, then kept (one byte per pixel of the probes
+    /// used).
     pub fn pixel_is_mixed(&self, probe: u32, i: u32, j: u32) -> bool {
         let Some(info) = self.probes.get(probe as usize) else {
             return false;
@@ -228,7 +229,11 @@ impl LightFieldScene {
             _ => {}
         }
         let pos = info.pose.position;
-        let mixed = sslf_model::projection::PIXEL_SPOTS.iter().any(|&(a, b)| {
+        // The corners and a 4 × 4 grid: the rays `Resolver`'s unmixing measures with, so a
+        // pixel it would find light in is never called clean.
+        let grid = (0..16).map(|k| ((k % 4) as f32 * 0.25 + 0.125, (k / 4) as f32 * 0.25 + 0.125));
+        let corners = sslf_model::projection::PIXEL_SPOTS.iter().copied().skip(1);
+        let mixed = grid.chain(corners).any(|(a, b)| {
             let Some(d) = info
                 .projection
                 .image_to_dir(i as f32 + a, j as f32 + b, w, h)

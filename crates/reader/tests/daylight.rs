@@ -101,7 +101,7 @@ fn daylight_direct_light_and_the_bunny() {
     // through the distant-light map, the patch next to it as indirect light from the probes.
     // Stated bounds: direct 10 % (the map blurs the sun over about two of its 0.7° cells
     // and the truth's sky is cosine-sampled, 64 spp), indirect 10 % (issue 10's; measured
-    // +5.3 %, was +11.3 % before surfaces beside the sun patch's edge and the lamp were read
+    // +4.0 %, was +11.3 % before surfaces beside the sun patch's edge and the lamp were read
     // from clean probe pixels only), the sum 10 %.
     assert!(bd.abs() < 0.10, "direct {bd}");
     assert!(bi.abs() < 0.10, "indirect {bi}");

@@ -114,7 +114,8 @@ fn virtual_object_agrees_with_ground_truth_direct_and_indirect() {
     assert!(bd.abs() < 0.05, "direct bias {bd}");
     // Indirect: probes captured without the bunny (no contact shadow on the floor), 44 probes
     // at 128 × 64 blended by Eq. 6, 4-spp probe noise; the ceiling beside the lamp read from
-    // probe pixels that hold no lamp light (measured +2.8 %; +9.9 % when the lamp's edge
-    // pixels counted it again). Stated bound: 10 %, issue 10's for indirect light.
+    // probe pixels that hold no lamp light, or with its share taken out (measured +1.0 %;
+    // +9.9 % when the lamp's edge pixels counted it again). Stated bound: 10 %, issue 10's for
+    // indirect light.
     assert!(bi.abs() < 0.10, "indirect bias {bi}");
 }

@@ -83,11 +83,33 @@ fn container(dir: &std::path::Path) -> std::path::PathBuf {
     w.write_tables(&[(tri[0], &table), (tri[1], &table), (tri[2], &table)])
         .unwrap();
     let mut s = w.begin_probes().unwrap();
+    // Each probe pixel is the box filter of a scene at 0.5 with the light at 5: 0.5 + 4.5 f,
+    // f the share of its footprint (4 × 4 rays) on the light's front.
+    let caster = sslf_model::RayCaster::new(&mesh.positions, &mesh.triangles);
     for x in [0.7, 1.3] {
+        let pos = Vec3::new(x, 1.0, 1.0);
         let mut img = HdrImage::new(16, 8);
-        img.pixels = vec![[0.5; 3]; 128];
+        for j in 0..8 {
+            for i in 0..16 {
+                let mut lit = 0;
+                for b in 0..4 {
+                    for a in 0..4 {
+                        let (px, py) = (
+                            i as f32 + (a as f32 + 0.5) / 4.0,
+                            j as f32 + (b as f32 + 0.5) / 4.0,
+                        );
+                        let d = Projection::LatLong.image_to_dir(px, py, 16, 8).unwrap();
+                        let h = caster.closest_hit(pos, d, f32::INFINITY).unwrap();
+                        lit += usize::from(
+                            h.triangle as usize == light_t && h.geometric_normal.dot(d) < 0.0,
+                        );
+                    }
+                }
+                img.set(i, j, [0.5 + 4.5 * lit as f32 / 16.0; 3]);
+            }
+        }
         let info = ProbeInfo {
-            pose: Pose::at(Vec3::new(x, 1.0, 1.0)),
+            pose: Pose::at(pos),
             projection: Projection::LatLong,
             width: 16,
             height: 8,
@@ -117,12 +139,13 @@ fn convex_room_plan_and_exact_constant_values() {
         .count();
     assert!(n_light > 0);
     for (k, px) in r.image.pixels.iter().enumerate() {
-        // Constant data: Eq. 6 is a convex combination of 0.5s, the tables of 5s
-        // (f32 rounding of the weights only).
+        // Constant data: Eq. 6 is a convex combination of 0.5s (read from clean pixels, or
+        // from pixels with the light's share taken out), the tables of 5s (f32 rounding only).
         let want = if r.is_light_source(k) { 5.0 } else { 0.5 };
         assert!(
             px.iter().all(|v| (v - want).abs() < 1e-5),
-            "{px:?} vs {want}"
+            "{px:?} vs {want} at pixel {k} ({:?})",
+            r.sources[k]
         );
     }
 }

@@ -154,12 +154,11 @@ fn a_probe_rerendered_at_its_own_position_reproduces_it() {
     // (the lamp is split 6 × 6 so that it has interior vertices), the border vertices' probe
     // pixels unmixed of the ceiling (`light_point_samples`), so the lamp itself is right. The
     // ceiling next to it is read from probe pixels that hold no lamp light
-    // (`LightFieldScene::pixel_is_mixed`); before, it was read from the probes' pixels on the
-    // lamp's edge, which counted the lamp again in a halo one probe pixel wide (+11 … +29 %).
-    // Measured now +2.8 … +17.8 %, worst from the far probes, for which the lamp is a few
-    // pixels across and the clean views of the ceiling beside it come from other positions.
-    // Stated bound: 25 %, the measured worst with room for the 64-spp render's noise; the
-    // issue's 5 % is not met yet.
+    // (`LightFieldScene::pixel_is_mixed`), or where every probe's pixel holds some, from those
+    // pixels with the lamp's share taken out (`Resolver::unmix_lights`); before, the lamp's
+    // edge pixels counted it again in a halo one probe pixel wide (+11 … +29 %). Measured now
+    // −1.0 … +5.4 %. Stated bound: 8 %, the measured worst with room for the 64-spp render's
+    // noise at the lamp's edge.
     assert!(light_px > 0 && rim_px > 0);
-    assert!(worst_light < 0.25, "{worst_light}");
+    assert!(worst_light < 0.08, "{worst_light}");
 }
