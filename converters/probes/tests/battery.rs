@@ -56,7 +56,51 @@ fn score(name: &str) -> Score {
     manifest["mesh"]["path"] = serde_json::json!(mesh_path.to_str().unwrap());
     let manifest_path = tmp.path().join("manifest.json");
     std::fs::write(&manifest_path, serde_json::to_vec(&manifest).unwrap()).unwrap();
-    score_capture(name, &dir, &manifest_path, &tmp.path().join("out.sslf")).0
+    let out = tmp.path().join("out.sslf");
+    let (score, summary) = score_capture(name, &dir, &manifest_path, &out);
+    let reference = dir.join("reference/held-out/sidecar.json");
+    if reference.is_file() {
+        held_out_check(
+            name,
+            &out,
+            &reference,
+            summary.max_distance,
+            OTHER_EXCESS_16SPP,
+        );
+    }
+    score
+}
+
+/// Bound on the error outside the light sources, in excess of the references' noise floor,
+/// for the battery's 16-spp captures: the probes' own noise (a quarter of a pixel's value at
+/// 16 spp, blended by Eq. 6 over 4 probes) is most of it. A regression guard, not issue 10's
+/// 5 %, which cleaner probes are needed to meet (measured 0.027 … 0.078 when it was set).
+const OTHER_EXCESS_16SPP: f32 = 0.12;
+
+/// Renders the container `out` at the held-out positions of `reference` (converged
+/// references committed beside the scene) at 64 spp, prints the table and checks every
+/// image's error outside the light sources, in excess of the noise floor, against `bound`.
+fn held_out_check(name: &str, out: &Path, reference: &Path, max_distance: f32, bound: f32) {
+    let settings = sslf_reader::CheckSettings {
+        resolve: sslf_reader::ResolveSettings::new(4, max_distance),
+        spp: 64,
+        seed: 0,
+        out_dir: None,
+    };
+    let report = sslf_reader::check(out, reference, &settings, &|_| {}).unwrap();
+    print!(
+        "{name}: held-out check against {}\n{}",
+        reference.display(),
+        report.table()
+    );
+    for i in &report.images {
+        let excess = sslf_reader::check::excess_over(i.rel_rmse_other, i.noise_floor);
+        println!(
+            "{name}: {}: outside the light sources {excess:.4} in excess of the floor",
+            i.file
+        );
+        assert!(excess <= bound, "{name} {}: {excess}", i.file);
+    }
 }
 
 /// Converts the capture of `manifest_path` (of battery scene `dir`) into `out` with the
@@ -225,26 +269,11 @@ fn open_box_rendered_by_mitsuba() {
     );
     assert_score(&s, &[]);
     assert_eq!(summary.probes, 40);
-    let settings = sslf_reader::CheckSettings {
-        resolve: sslf_reader::ResolveSettings::new(4, summary.max_distance),
-        spp: 64,
-        seed: 0,
-        out_dir: None,
-    };
-    let report = sslf_reader::check(
+    held_out_check(
+        "mitsuba-open-box",
         &out,
         &judge.join("held-out/sidecar.json"),
-        &settings,
-        &|_| {},
-    )
-    .unwrap();
-    print!("{}", report.table());
-    for i in &report.images {
-        let excess = sslf_reader::check::excess_over(i.rel_rmse_other, i.noise_floor);
-        println!(
-            "{}: outside the light sources {:.4} in excess of the floor",
-            i.file, excess
-        );
-        assert!(excess <= 0.05, "{}: {excess}", i.file);
-    }
+        summary.max_distance,
+        0.05,
+    );
 }
