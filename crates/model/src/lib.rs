@@ -9,6 +9,8 @@
 //! - [`table`]: angular radiance tables (Sec. 3.1.3; conventions.md §5);
 //! - [`kdtree`] and [`idw`]: the probe index (conventions.md §6) and indirect light (Eq. 6);
 //! - [`lights`]: light-source extraction (Sec. 3.1.1), Otsu on log luminance;
+//! - [`emission`]: the energy test that tells emitters from lit surfaces (`πL/E` from the
+//!   probes);
 //! - [`store`]: the light field stored in and loaded from a `.sslf` container, through the
 //!   container crate (this crate never touches file bytes itself).
 //!
