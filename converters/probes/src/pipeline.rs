@@ -290,7 +290,7 @@ fn emission_test(
         .filter(|&t| hits[t as usize] >= min_hits)
         .collect();
     let mut candidates: Vec<u32> = (0..candidate_hits.len() as u32)
-        .filter(|&t| candidate_hits[t as usize] >= 2 || sources.contains(&t))
+        .filter(|&t| candidate_hits[t as usize] >= 2 || hits[t as usize] >= min_hits)
         .collect();
     candidates.sort_by_key(|&t| std::cmp::Reverse(candidate_hits[t as usize]));
     candidates.truncate(MAX_EMISSION_CANDIDATES);

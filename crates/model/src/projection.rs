@@ -287,6 +287,26 @@ impl Projection {
         ))
     }
 
+    /// The probe-frame directions of a `sub × sub` grid of rays through pixel (i, j), row by
+    /// row, each through the centre of its sub-cell; those outside the valid region are left
+    /// out. How a pixel's footprint is measured: the light share of its edge (the converter's
+    /// tables, the reader's unmixing), whether it mixes lights in, what it sees out through.
+    pub fn sub_pixel_dirs(
+        self,
+        i: u32,
+        j: u32,
+        width: u32,
+        height: u32,
+        sub: u32,
+    ) -> impl Iterator<Item = Vec3> {
+        let n = sub.max(1);
+        (0..n * n).filter_map(move |k| {
+            let x = i as f32 + ((k % n) as f32 + 0.5) / n as f32;
+            let y = j as f32 + ((k / n) as f32 + 0.5) / n as f32;
+            self.image_to_dir(x, y, width, height)
+        })
+    }
+
     /// The direction through the centre of pixel (i, j); `None` when the centre is outside the
     /// valid region or the pixel is outside the image.
     pub fn pixel_dir(self, i: u32, j: u32, width: u32, height: u32) -> Option<Vec3> {

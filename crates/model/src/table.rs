@@ -804,9 +804,9 @@ pub fn light_point_samples(
             continue;
         };
         let y = probe.image.pixels[k].map(|x| if x.is_finite() { x.max(0.0) } else { 0.0 });
-        // Whether the ray through image point (x, y) first meets a light source's front.
-        let on_light = |x: f32, yy: f32| -> Option<bool> {
-            let d = proj.image_to_dir(x, yy, w, h)?;
+        // Whether the ray along probe-frame direction `d` first meets a light source's front
+        // (`None` in the missing cone).
+        let light_along = |d: Vec3| -> Option<bool> {
             if crate::projection::in_missing_cone(d, probe.missing_cone) {
                 return None;
             }
@@ -819,16 +819,16 @@ pub fn light_point_samples(
                     }),
             )
         };
+        // The same through image point (x, y).
+        let on_light =
+            |x: f32, yy: f32| -> Option<bool> { light_along(proj.image_to_dir(x, yy, w, h)?) };
         let (mut lit, mut valid) = (0u32, 0u32);
-        for b in 0..UNMIX_SUB {
-            for a in 0..UNMIX_SUB {
-                let x = i as f32 + (a as f32 + 0.5) / UNMIX_SUB as f32;
-                let yy = j as f32 + (b as f32 + 0.5) / UNMIX_SUB as f32;
-                if let Some(l) = on_light(x, yy) {
-                    valid += 1;
-                    lit += u32::from(l);
-                }
-            }
+        for l in proj
+            .sub_pixel_dirs(i, j, w, h, UNMIX_SUB)
+            .filter_map(light_along)
+        {
+            valid += 1;
+            lit += u32::from(l);
         }
         if valid == 0 {
             continue;

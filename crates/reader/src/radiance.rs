@@ -262,8 +262,11 @@ impl<'a> Resolver<'a> {
     /// their radiance from the tables (mean `L` over those rays), and the surface beside them
     /// reads `(y − f·L) / (1 − f)`. When the light holds more than three quarters of the pixel
     /// (too little of the surface is left to read) or `y < f·L` (tables and probe disagree),
-    /// the mean of its clean neighbours instead; `None` without one. The same unmixing as the converter's tables
-    /// (`sslf_model::light_point_samples`), the other way round.
+    /// the mean of its clean neighbours instead; `None` without one. The same unmixing as the
+    /// converter's tables (`sslf_model::light_point_samples`, [`UNMIX_SUB`] rays a side), the
+    /// other way round.
+    ///
+    /// [`UNMIX_SUB`]: sslf_model::table::UNMIX_SUB
     fn unmix_lights(
         &self,
         probe: u32,
@@ -271,7 +274,6 @@ impl<'a> Resolver<'a> {
         d: Vec3,
         y: [f32; 3],
     ) -> Option<[f32; 3]> {
-        const SUB: u32 = 4;
         let (w, h) = (info.width, info.height);
         let (i, j) = info
             .projection
@@ -279,27 +281,22 @@ impl<'a> Resolver<'a> {
         let pos = info.pose.position;
         let (mut lit, mut valid) = (0u32, 0u32);
         let mut sum = [0.0f64; 3];
-        for b in 0..SUB {
-            for a in 0..SUB {
-                let x = i as f32 + (a as f32 + 0.5) / SUB as f32;
-                let yy = j as f32 + (b as f32 + 0.5) / SUB as f32;
-                let Some(dp) = info.projection.image_to_dir(x, yy, w, h) else {
-                    continue;
-                };
-                let wd = info.pose.dir_to_world(dp);
-                valid += 1;
-                let Some(hit) = self.scene.caster.closest_hit(pos, wd, f32::INFINITY) else {
-                    continue;
-                };
-                let t = hit.triangle as usize;
-                if self.scene.light_triangle.get(t) == Some(&true)
-                    && hit.geometric_normal.dot(wd) < 0.0
-                {
-                    if let Some(l) = self.light_radiance(hit.triangle, hit.barycentric, -wd) {
-                        lit += 1;
-                        for c in 0..3 {
-                            sum[c] += l[c] as f64;
-                        }
+        for dp in info
+            .projection
+            .sub_pixel_dirs(i, j, w, h, sslf_model::table::UNMIX_SUB)
+        {
+            let wd = info.pose.dir_to_world(dp);
+            valid += 1;
+            let Some(hit) = self.scene.caster.closest_hit(pos, wd, f32::INFINITY) else {
+                continue;
+            };
+            let t = hit.triangle as usize;
+            if self.scene.light_triangle.get(t) == Some(&true) && hit.geometric_normal.dot(wd) < 0.0
+            {
+                if let Some(l) = self.light_radiance(hit.triangle, hit.barycentric, -wd) {
+                    lit += 1;
+                    for c in 0..3 {
+                        sum[c] += l[c] as f64;
                     }
                 }
             }

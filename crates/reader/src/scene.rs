@@ -229,17 +229,14 @@ impl LightFieldScene {
             _ => {}
         }
         let pos = info.pose.position;
-        // The corners and a 4 × 4 grid: the rays `Resolver`'s unmixing measures with, so a
-        // pixel it would find light in is never called clean.
-        let grid = (0..16).map(|k| ((k % 4) as f32 * 0.25 + 0.125, (k / 4) as f32 * 0.25 + 0.125));
-        let corners = sslf_model::projection::PIXEL_SPOTS.iter().copied().skip(1);
-        let mixed = grid.chain(corners).any(|(a, b)| {
-            let Some(d) = info
-                .projection
-                .image_to_dir(i as f32 + a, j as f32 + b, w, h)
-            else {
-                return false;
-            };
+        // The corners and the sub-pixel grid `Resolver`'s unmixing measures with, so a pixel it
+        // would find light in is never called clean.
+        let proj = info.projection;
+        let grid = proj.sub_pixel_dirs(i, j, w, h, sslf_model::table::UNMIX_SUB);
+        let corners = sslf_model::projection::PIXEL_SPOTS[1..]
+            .iter()
+            .filter_map(|&(a, b)| proj.image_to_dir(i as f32 + a, j as f32 + b, w, h));
+        let mixed = grid.chain(corners).any(|d| {
             let wd = info.pose.dir_to_world(d);
             match self.caster.closest_hit(pos, wd, f32::INFINITY) {
                 None => true,

@@ -171,8 +171,6 @@ pub struct EmissionTest {
     candidates: Vec<u32>,
     /// Per triangle: whether it is a bright source integrated explicitly.
     source: Vec<bool>,
-    /// Per triangle: its candidate index, if a candidate.
-    candidate_of: Vec<Option<u32>>,
     points: Vec<TestPoint>,
     /// Queries, per probe.
     by_probe: Vec<Vec<PixelQuery>>,
@@ -209,10 +207,6 @@ impl EmissionTest {
             .copied()
             .filter(|&t| (t as usize) < n_tri)
             .collect();
-        let mut candidate_of = vec![None; n_tri];
-        for (k, &t) in candidates.iter().enumerate() {
-            candidate_of[t as usize] = Some(k as u32);
-        }
         let positions: Vec<[f32; 3]> = probes.iter().map(|p| p.pose.position.to_array()).collect();
         let tree = KdTree::build(&positions).ok();
         let mut test = EmissionTest {
@@ -227,7 +221,6 @@ impl EmissionTest {
                 .collect(),
             candidates,
             source,
-            candidate_of,
             points: Vec::new(),
             by_probe: vec![Vec::new(); probes.len()],
             radiance_sum: Vec::new(),
@@ -451,18 +444,6 @@ impl EmissionTest {
                 term(tp.origin, tp.normal, radiance[p].unwrap_or(0.0), share)
             })
             .sum()
-    }
-
-    /// The candidate triangles, in the order of [`Self::finish`]'s verdicts.
-    pub fn candidates(&self) -> &[u32] {
-        &self.candidates
-    }
-
-    /// Whether triangle `t` is a candidate.
-    pub fn is_candidate(&self, t: u32) -> bool {
-        self.candidate_of
-            .get(t as usize)
-            .is_some_and(Option::is_some)
     }
 }
 

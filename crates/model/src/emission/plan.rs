@@ -394,7 +394,7 @@ impl Planner<'_> {
     /// Centroid and area of triangle `t`.
     fn mesh_tri(&self, t: u32) -> Option<(Vec3, f32)> {
         let [a, b, c] = self.mesh.triangle_positions(t)?;
-        Some(((a + b + c) / 3.0, 0.5 * (b - a).cross(c - a).length()))
+        Some(((a + b + c) / 3.0, self.mesh.triangle_area(t)))
     }
 
     /// The nearest probe on the side of `y` facing `towards` that sees `y` (on triangle `t`),
