@@ -41,17 +41,26 @@ pub struct CheckSettings {
     pub resolve: ResolveSettings,
     /// Rays per pixel of the renders (4 or more box-filters like the simulator).
     pub spp: u32,
+    /// Rays per pixel across a light's edge ([`PanoramaRequest::edge_spp`]).
+    pub edge_spp: u32,
     /// Seed of the jitter.
     pub seed: u64,
     /// Folder for renders, references and error maps (EXR + PNG); none written without it.
     pub out_dir: Option<PathBuf>,
 }
 
+/// Rays per pixel across a light's edge in a check: 16 × 16 strata, so that a lamp a hundred
+/// times brighter than the ceiling beside it takes its share of an edge pixel to about 1 %
+/// of its radiance (a share's stratified error is about one stratum row of the edge, 1/256
+/// of the pixel per stratum it crosses), below the converged references' noise.
+pub const DEFAULT_EDGE_SPP: u32 = 256;
+
 impl Default for CheckSettings {
     fn default() -> Self {
         CheckSettings {
             resolve: ResolveSettings::default(),
             spp: 4,
+            edge_spp: DEFAULT_EDGE_SPP,
             seed: 0,
             out_dir: None,
         }
@@ -87,6 +96,8 @@ pub struct ImageScore {
     pub excess_box4: f32,
     /// Valid pixels with a sample no probe could answer.
     pub uncovered: usize,
+    /// Pixels across a light's edge, rendered with the edge rays.
+    pub edge_pixels: usize,
 }
 
 /// The result of a check.
@@ -102,6 +113,8 @@ pub struct CheckReport {
     pub probes_decoded: usize,
     /// Probes in the file.
     pub probes_total: usize,
+    /// Rays per pixel across a light's edge.
+    pub edge_spp: u32,
     /// Files written (with `out_dir`).
     pub written: Vec<PathBuf>,
 }
@@ -185,6 +198,11 @@ impl CheckReport {
             f(self.mean_excess()),
             f(mean(self.images.iter().map(|s| s.rel_rmse_box4))),
             f(self.mean_excess_box4()),
+        ));
+        s.push_str(&format!(
+            "pixels across a light's edge, rendered at {} rays: {}\n",
+            self.edge_spp,
+            self.images.iter().map(|i| i.edge_pixels).sum::<usize>()
         ));
         s.push_str(&format!(
             "probe images decoded: {} of {}\n",
@@ -398,6 +416,7 @@ pub fn score(
             rel_rmse_box4,
             excess_box4: excess_over(rel_rmse_box4, noise_floor / 4.0),
             uncovered: render.uncovered,
+            edge_pixels: 0,
         },
         map,
     ))
@@ -456,6 +475,7 @@ pub fn check_scene(
             height: reference.height,
             missing_cone: sc.missing_cone,
             spp: settings.spp,
+            edge_spp: settings.edge_spp,
             seed: settings.seed,
             resolve: settings.resolve,
         };
@@ -463,6 +483,7 @@ pub fn check_scene(
         let (mut s, map) = score(&render, &reference, rec.noise_rms)?;
         s.file = rec.file.clone();
         s.position = rec.position;
+        s.edge_pixels = render.edge_pixels;
         if let Some(d) = &settings.out_dir {
             let stem = Path::new(&rec.file).file_stem().map_or_else(
                 || format!("image_{k:03}"),
@@ -500,6 +521,7 @@ pub fn check_scene(
         plan,
         probes_decoded: scene.decoded_probes(),
         probes_total: scene.probes.len(),
+        edge_spp: settings.edge_spp,
         written,
     })
 }
@@ -517,6 +539,7 @@ mod tests {
             valid: vec![true; (w * h) as usize],
             sources: vec![Some(RaySource::Probes); (w * h) as usize],
             uncovered: 0,
+            edge_pixels: 0,
             plan: ReaderPlan {
                 light_sources: false,
                 shadow_rays: false,

@@ -35,11 +35,14 @@ pub struct DistantSettings {
 }
 
 impl Default for DistantSettings {
-    /// 512 × 256 cells (0.7°, about the sun's diameter), 40 iterations.
+    /// 512 × 256 cells (0.7°, about the sun's diameter), 200 iterations: the update moves a
+    /// sun's light into its cell slowly, and at 40 a third of it still sat in cells up to two
+    /// cells away, open to viewers that do not see the sun (the sample's `held_04`: 0.58 → 0.14
+    /// relative RMSE; 1000 iterations change nothing more).
     fn default() -> Self {
         DistantSettings {
             width: 512,
-            iterations: 40,
+            iterations: 200,
         }
     }
 }

@@ -31,6 +31,11 @@ pub struct PanoramaRequest {
     /// Rays per pixel: 1 is the pixel centre; more are jittered over the pixel (stratified
     /// on a √spp grid when spp is a perfect square), a box filter like the simulator's.
     pub spp: u32,
+    /// Rays per pixel for a pixel across a light's edge: one whose first `spp` rays found
+    /// both a light (a light-source triangle or an opening) and something else is rendered
+    /// again with this many (when more than `spp`), so that a lamp or a window tens of times
+    /// brighter than the room around it takes its true share of the pixel.
+    pub edge_spp: u32,
     /// Seed of the jitter.
     pub seed: u64,
     /// Indirect resampling settings.
@@ -63,6 +68,7 @@ impl PanoramaRequest {
             height,
             missing_cone: 0.0,
             spp: 1,
+            edge_spp: 1,
             seed: 0,
             resolve: ResolveSettings::default(),
         }
@@ -76,6 +82,7 @@ impl PanoramaRequest {
             )));
         }
         crate::check_range("spp", self.spp, 1, crate::MAX_SPP)?;
+        crate::check_range("edge spp", self.edge_spp, 1, crate::MAX_SPP)?;
         if !self.pose.position.is_finite() {
             return Err(ReaderError::Invalid("non-finite panorama position".into()));
         }
@@ -95,6 +102,8 @@ pub struct RenderedPanorama {
     pub sources: Vec<Option<RaySource>>,
     /// Valid pixels with at least one sample without an estimate (no probe within d sees it).
     pub uncovered: usize,
+    /// Pixels rendered again with `edge_spp` rays (across a light's edge).
+    pub edge_pixels: usize,
     /// The effects used.
     pub plan: ReaderPlan,
 }
@@ -103,6 +112,16 @@ pub struct RenderedPanorama {
 /// that no probe answers looks for a seen cell: 32 cells, about 22°, the width of the gaps a
 /// capture on stage lines leaves in a window's sky.
 const GAP_CELLS: u32 = 32;
+
+/// One bit per ray source, to record which answered a pixel's rays.
+fn source_bit(s: RaySource) -> u8 {
+    match s {
+        RaySource::LightSource => 1,
+        RaySource::Probes => 2,
+        RaySource::Leaving => 4,
+        RaySource::None => 8,
+    }
+}
 
 /// Renders `req` from `scene`. Parallel over rows, identical on any thread count.
 pub fn render_panorama(
@@ -123,7 +142,6 @@ pub fn render_panorama(
         );
     }
     let resolver = Resolver::new(scene, req.resolve, &plan);
-    let strata = square_strata(req.spp);
     let key = 0x9A40_0000_u64 ^ (u64::from(w) << 32 | u64::from(h));
     let ray = |px: f32, py: f32| -> Option<Vec3> {
         let d = req.projection.image_to_dir(px, py, w, h)?;
@@ -132,66 +150,74 @@ pub fn render_panorama(
         }
         req.pose.dir_to_world(d).try_normalize()
     };
+    // `n` rays stratified over pixel (i, j) whose centre ray is `centre`, random streams
+    // from sample `offset` on.
+    let estimate = |i: u32, j: u32, centre: Vec3, n: u32, offset: u32, scratch: &mut Scratch| {
+        let pixel = u64::from(j) * u64::from(w) + u64::from(i);
+        let strata = square_strata(n);
+        let mut est = Estimate {
+            mean: [0.0; 3],
+            sources: 0,
+            first: RaySource::None,
+            uncovered: false,
+        };
+        let mut acc = [0.0f64; 3];
+        for s in 0..n {
+            let d = if n == 1 {
+                centre
+            } else {
+                let mut rng = sample_rng(req.seed, key, pixel, u64::from(offset + s));
+                let (jx, jy) = (rng.random::<f32>(), rng.random::<f32>());
+                let (fx, fy) = stratified_offset(s, strata, jx, jy);
+                ray(i as f32 + fx, j as f32 + fy).unwrap_or(centre)
+            };
+            let hit = scene
+                .caster
+                .closest_hit(req.pose.position, d, f32::INFINITY);
+            let mut r = resolver.resolve(req.pose.position, d, hit.as_ref(), false, scratch);
+            if r.radiance.is_none() && hit.is_none() && plan.probes {
+                let far = scene.distant_map().ok().flatten();
+                if let Some(v) = far.and_then(|m| m.radiance_near(d, GAP_CELLS)) {
+                    r.radiance = Some(v);
+                    r.source = RaySource::Leaving;
+                }
+            }
+            est.sources |= source_bit(r.source);
+            if s == 0 {
+                est.first = r.source;
+            }
+            match r.radiance {
+                Some(v) => {
+                    for c in 0..3 {
+                        acc[c] += v[c] as f64;
+                    }
+                }
+                None => est.uncovered = true,
+            }
+        }
+        est.mean = acc.map(|a| (a / f64::from(n.max(1))) as f32);
+        est
+    };
     let done = AtomicUsize::new(0);
-    type Px = ([f32; 3], bool, Option<RaySource>, bool);
-    let rows: Vec<Vec<Px>> = (0..h)
+    // Per pixel: its estimate and its centre ray's source; `None` outside the image's
+    // valid region.
+    let rows: Vec<Vec<Option<(Estimate, RaySource)>>> = (0..h)
         .into_par_iter()
         .map(|j| {
             let mut scratch = Scratch::default();
             let row = (0..w)
                 .map(|i| {
-                    let Some(centre) = ray(i as f32 + 0.5, j as f32 + 0.5) else {
-                        return ([0.0; 3], false, None, false);
-                    };
-                    let pixel = u64::from(j) * u64::from(w) + u64::from(i);
-                    let mut acc = [0.0f64; 3];
-                    let mut source = RaySource::None;
-                    let mut uncovered = false;
-                    for s in 0..req.spp {
-                        let d = if req.spp == 1 {
-                            centre
-                        } else {
-                            let mut rng = sample_rng(req.seed, key, pixel, u64::from(s));
-                            let (jx, jy) = (rng.random::<f32>(), rng.random::<f32>());
-                            let (fx, fy) = stratified_offset(s, strata, jx, jy);
-                            ray(i as f32 + fx, j as f32 + fy).unwrap_or(centre)
-                        };
-                        let hit = scene
-                            .caster
-                            .closest_hit(req.pose.position, d, f32::INFINITY);
-                        let mut r = resolver.resolve(
-                            req.pose.position,
-                            d,
-                            hit.as_ref(),
-                            false,
-                            &mut scratch,
-                        );
-                        if r.radiance.is_none() && hit.is_none() && plan.probes {
-                            let far = scene.distant_map().ok().flatten();
-                            if let Some(v) = far.and_then(|m| m.radiance_near(d, GAP_CELLS)) {
-                                r.radiance = Some(v);
-                                r.source = RaySource::Leaving;
-                            }
-                        }
-                        if s == 0 && req.spp == 1 {
-                            source = r.source;
-                        }
-                        match r.radiance {
-                            Some(v) => {
-                                for c in 0..3 {
-                                    acc[c] += v[c] as f64;
-                                }
-                            }
-                            None => uncovered = true,
-                        }
-                    }
-                    if req.spp > 1 {
-                        source = resolver
+                    let centre = ray(i as f32 + 0.5, j as f32 + 0.5)?;
+                    let est = estimate(i, j, centre, req.spp, 0, &mut scratch);
+                    // The centre ray's source (the first ray when it is the only one).
+                    let source = if req.spp == 1 {
+                        est.first
+                    } else {
+                        resolver
                             .radiance(req.pose.position, centre, &mut scratch)
-                            .source;
-                    }
-                    let n = req.spp as f64;
-                    (acc.map(|a| (a / n) as f32), true, Some(source), uncovered)
+                            .source
+                    };
+                    Some((est, source))
                 })
                 .collect();
             let k = done.fetch_add(1, Ordering::Relaxed) + 1;
@@ -203,18 +229,87 @@ pub fn render_panorama(
             row
         })
         .collect();
+    let mut pixels: Vec<Option<(Estimate, RaySource)>> = rows.into_iter().flatten().collect();
+    // A pixel across a light's edge (a light-source triangle or an opening beside something
+    // else) holds light tens of times brighter than the room in part of it, and its few rays
+    // decide the share. Such a pixel (its rays found both, or it borders a pixel whose rays
+    // differ from its own in finding a light: an edge that clips a corner) is rendered again
+    // with `edge_spp` rays on streams independent of the first.
+    let mut refined = 0;
+    if req.edge_spp > req.spp {
+        let edge: Vec<u32> = edge_pixels(&pixels, w, h);
+        refined = edge.len();
+        let again: Vec<(u32, Estimate)> = edge
+            .par_iter()
+            .map_init(Scratch::default, |scratch, &k| {
+                let (i, j) = (k % w, k / w);
+                let centre = ray(i as f32 + 0.5, j as f32 + 0.5).unwrap_or(Vec3::Z);
+                (k, estimate(i, j, centre, req.edge_spp, req.spp, scratch))
+            })
+            .collect();
+        for (k, est) in again {
+            if let Some(p) = pixels[k as usize].as_mut() {
+                p.0 = est;
+            }
+        }
+    }
     let mut out = RenderedPanorama {
         image: HdrImage::new(w, h),
         valid: Vec::with_capacity((w * h) as usize),
         sources: Vec::with_capacity((w * h) as usize),
         uncovered: 0,
+        edge_pixels: refined,
         plan,
     };
-    for (k, (v, valid, source, unc)) in rows.into_iter().flatten().enumerate() {
-        out.image.pixels[k] = v;
-        out.valid.push(valid);
-        out.sources.push(source);
-        out.uncovered += unc as usize;
+    for (k, p) in pixels.into_iter().enumerate() {
+        out.valid.push(p.is_some());
+        out.sources.push(p.map(|p| p.1));
+        if let Some((est, _)) = p {
+            out.image.pixels[k] = est.mean;
+            out.uncovered += est.uncovered as usize;
+        }
     }
     Ok(out)
+}
+
+/// One pixel's estimate.
+#[derive(Clone, Copy, Debug)]
+struct Estimate {
+    /// Mean radiance over its rays (without the rays that had no estimate).
+    mean: [f32; 3],
+    /// Which sources answered its rays, a bit each ([`source_bit`]).
+    sources: u8,
+    /// The first ray's source.
+    first: RaySource,
+    /// Whether a ray had no estimate.
+    uncovered: bool,
+}
+
+/// Pixels across a light's edge: whose rays found both a light (light-source triangle or
+/// opening) and something else, or that border (8-neighbourhood) a pixel that differs from
+/// them in finding a light at all.
+fn edge_pixels(pixels: &[Option<(Estimate, RaySource)>], w: u32, h: u32) -> Vec<u32> {
+    let bright = source_bit(RaySource::LightSource) | source_bit(RaySource::Leaving);
+    let lit = |k: usize| pixels[k].map(|p| p.0.sources & bright != 0);
+    let mut out = Vec::new();
+    for j in 0..h as i64 {
+        for i in 0..w as i64 {
+            let k = (j * w as i64 + i) as usize;
+            let Some((est, _)) = pixels[k] else { continue };
+            let mixed = est.sources & bright != 0 && est.sources & !bright != 0;
+            let own = est.sources & bright != 0;
+            let borders = (-1..=1i64).any(|dj| {
+                (-1..=1i64).any(|di| {
+                    let (x, y) = (i + di, j + dj);
+                    (0..w as i64).contains(&x)
+                        && (0..h as i64).contains(&y)
+                        && lit((y * w as i64 + x) as usize).is_some_and(|l| l != own)
+                })
+            });
+            if mixed || borders {
+                out.push(k as u32);
+            }
+        }
+    }
+    out
 }

@@ -162,3 +162,61 @@ fn a_probe_rerendered_at_its_own_position_reproduces_it() {
     assert!(light_px > 0 && rim_px > 0);
     assert!(worst_light < 0.08, "{worst_light}");
 }
+
+/// Pixels across the lamp's edge, rendered again with `edge_spp` rays, against a brute-force
+/// render with that many rays in every pixel: the refinement finds the edge pixels (an edge
+/// that clips a pixel's corner included), so that at 4 rays per pixel the lamp's edge is as
+/// close to the brute force as the brute force's own stratified noise allows, where plain 4
+/// rays leave it many times further off.
+#[test]
+fn pixels_across_a_lamps_edge_are_rendered_with_the_edge_rays() {
+    let dir = tempfile::tempdir().unwrap();
+    let (path, _) = capture(dir.path(), 1);
+    let lf = LightFieldScene::open(&path).unwrap();
+    let mut req = PanoramaRequest::lat_long(Vec3::new(2.0, 1.4, 1.1), 48, 24);
+    req.seed = 5;
+    // The lamp and the windows only: the refinement is about light sources and openings.
+    req.resolve.distant_share = false;
+    let brute = render_panorama(&lf, &PanoramaRequest { spp: 256, ..req }, &no_progress).unwrap();
+    let plain = render_panorama(&lf, &PanoramaRequest { spp: 4, ..req }, &no_progress).unwrap();
+    let refined = render_panorama(
+        &lf,
+        &PanoramaRequest {
+            spp: 4,
+            edge_spp: 256,
+            ..req
+        },
+        &no_progress,
+    )
+    .unwrap();
+    let lamp = lf
+        .tables
+        .values()
+        .map(|t| luminance(t.lookup(Vec3::NEG_Z)) as f64)
+        .fold(0.0, f64::max);
+    // RMS over every pixel, relative to the lamp's luminance.
+    let rms = |r: &sslf_reader::RenderedPanorama| {
+        let n = r.image.pixels.len() as f64;
+        let e2: f64 = r
+            .image
+            .pixels
+            .iter()
+            .zip(&brute.image.pixels)
+            .map(|(a, b)| (luminance(*a) as f64 - luminance(*b) as f64).powi(2))
+            .sum();
+        (e2 / n).sqrt() / lamp
+    };
+    let (e_plain, e_refined) = (rms(&plain), rms(&refined));
+    println!(
+        "edge pixels {} of {}: RMS against 256 rays everywhere, of the lamp's luminance: plain 4 rays {e_plain:.4}, refined {e_refined:.4}",
+        refined.edge_pixels,
+        refined.image.pixels.len()
+    );
+    assert!(refined.edge_pixels > 0);
+    // Two independent 256-ray stratified estimates of an edge pixel differ by a few
+    // hundredths of the lamp (a stratum is 1/256 of the pixel, the edge crosses about 16);
+    // over the whole image, measured 0.0020 of the lamp's luminance (plain 4 rays: 0.0189).
+    // Bound 0.005: the measured value with room for another seed's noise.
+    assert!(e_refined < 0.005, "{e_refined}");
+    assert!(e_plain > 3.0 * e_refined, "{e_plain} vs {e_refined}");
+}

@@ -35,6 +35,7 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<sslf_reader::CheckReport> {
     let settings = CheckSettings {
         resolve: resolved.settings,
         spp,
+        edge_spp: r.edge_spp,
         seed: r.seed,
         out_dir: out.map(Path::to_path_buf),
     };

@@ -71,6 +71,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
                 height: args.height,
                 missing_cone: 0.0,
                 spp: args.render.spp,
+                edge_spp: args.render.edge_spp,
                 seed: args.render.seed,
                 resolve,
             };
