@@ -1,7 +1,9 @@
 use std::io::Write;
 use std::path::Path;
 
-use crate::{IoError, Result};
+use crate::input::read_input;
+use crate::limits::Cap;
+use crate::{IoError, Limits, Result};
 
 /// Writes a file atomically: `write` fills a temporary file created in the destination's
 /// folder, which is then renamed over `path`. On any error the temporary file is removed and
@@ -42,10 +44,10 @@ pub fn write_json_atomic<T: serde::Serialize>(path: &Path, value: &T) -> Result<
     })
 }
 
-/// Reads and deserializes a JSON file.
-pub(crate) fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
-    let text = std::fs::read_to_string(path).map_err(|e| IoError::file(path, e))?;
-    serde_json::from_str(&text).map_err(|source| IoError::Json {
+/// Reads and deserializes a JSON file of at most [`Limits::max_text_bytes`].
+pub(crate) fn read_json<T: serde::de::DeserializeOwned>(path: &Path, limits: &Limits) -> Result<T> {
+    let data = read_input(path, limits, Cap::TextBytes)?;
+    serde_json::from_slice(&data).map_err(|source| IoError::Json {
         path: path.to_path_buf(),
         source,
     })

@@ -57,6 +57,24 @@ pub enum IoError {
         /// What is wrong, in words.
         message: String,
     },
+    /// A count or size read from the file exceeds a field of [`Limits`](crate::Limits): the
+    /// file is refused before anything is allocated for it.
+    #[error("{path}: {what} = {value} {unit} exceeds the limit of {limit} (Limits::{name})")]
+    Limit {
+        /// The file concerned.
+        path: PathBuf,
+        /// The field or quantity, as the file spells it (e.g. `capture.probes.width ×
+        /// height`).
+        what: String,
+        /// Its value (products saturate at `u64::MAX`).
+        value: u64,
+        /// Unit of `value` and `limit` (`"pixels"`, `"bytes"`, …).
+        unit: &'static str,
+        /// The limit exceeded.
+        limit: u64,
+        /// Name of the [`Limits`](crate::Limits) field holding the limit.
+        name: &'static str,
+    },
 }
 
 impl IoError {

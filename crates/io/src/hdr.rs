@@ -3,42 +3,128 @@
 //! The in-memory form is plain: width, height and row-major RGB `f32` pixels, row 0 at the
 //! top (conventions.md §3), the layout of `sslf_model::image::HdrImage`.
 
-use std::io::Write;
+use std::io::{Read, Seek, Write};
 use std::path::Path;
 
 use sslf_model::HdrImage;
 
-use crate::{IoError, Result, write_atomic};
+use crate::input::{ByteReader, guard, open_input};
+use crate::limits::{Cap, RGB_F32_BYTES};
+use crate::{IoError, Limits, Result, write_atomic};
 
 /// Width, height and row-major RGB pixels of a decoded HDR image.
 pub type RgbPixels = (u32, u32, Vec<[f32; 3]>);
 
 /// Reads the first RGB(A) layer of an OpenEXR file as linear `f32` RGB (alpha is dropped;
 /// a missing channel reads as 0). Any compression the `exr` crate supports is accepted.
+/// Within [`Limits::default()`]; see [`read_exr_with`].
 pub fn read_exr(path: &Path) -> Result<RgbPixels> {
+    read_exr_with(path, &Limits::default())
+}
+
+/// [`read_exr`] within `limits`: the file size, then every layer's data window (pixels) and
+/// the memory the decode will take (the `f32` RGB result and the blocks in flight) are
+/// checked from the headers before any pixel is allocated; the offset tables must fit in
+/// the file.
+pub fn read_exr_with(path: &Path, limits: &Limits) -> Result<RgbPixels> {
     let exr_err = |e: exr::error::Error| IoError::Exr {
         path: path.to_path_buf(),
         message: e.to_string(),
     };
-    let image = exr::prelude::read_first_rgba_layer_from_file(
-        path,
-        |resolution, _| {
-            let (w, h) = (resolution.width(), resolution.height());
-            (w, h, vec![[0.0f32; 3]; w * h])
-        },
-        |(w, _, px): &mut (usize, usize, Vec<[f32; 3]>),
-         pos,
-         (r, g, b, _a): (f32, f32, f32, f32)| {
-            px[pos.y() * *w + pos.x()] = [r, g, b];
-        },
-    )
-    .map_err(exr_err)?;
+    let (file, len) = open_input(path, limits, Cap::FileBytes)?;
+    let meta = guard(path, "OpenEXR", || {
+        exr::meta::MetaData::read_from_buffered(std::io::BufReader::new((&file).take(len)), false)
+            .map_err(exr_err)
+    })?;
+    check_exr_headers(path, &meta, len, limits)?;
+    // Decoded from the same open file the checks read.
+    (&file)
+        .seek(std::io::SeekFrom::Start(0))
+        .map_err(|e| IoError::file(path, e))?;
+    let image = guard(path, "OpenEXR", || {
+        use exr::prelude::{ReadChannels, ReadLayers};
+        exr::prelude::read()
+            .no_deep_data()
+            .largest_resolution_level()
+            .rgba_channels(
+                |resolution, _| {
+                    let (w, h) = (resolution.width(), resolution.height());
+                    (w, h, vec![[0.0f32; 3]; w * h])
+                },
+                |(w, _, px): &mut (usize, usize, Vec<[f32; 3]>),
+                 pos,
+                 (r, g, b, _a): (f32, f32, f32, f32)| {
+                    px[pos.y() * *w + pos.x()] = [r, g, b];
+                },
+            )
+            .first_valid_layer()
+            .all_attributes()
+            .from_buffered(std::io::BufReader::new(file))
+            .map_err(exr_err)
+    })?;
     let (w, h, px) = image.layer_data.channel_data.pixels;
     let (w32, h32) = (u32::try_from(w), u32::try_from(h));
     match (w32, h32) {
         (Ok(w), Ok(h)) => Ok((w, h, px)),
         _ => Err(IoError::invalid(path, "image too large")),
     }
+}
+
+/// Checks the headers of an OpenEXR file of `file_len` bytes against `limits` before
+/// anything is decoded: each layer's pixels, the bytes of the decode (the largest layer as
+/// `f32` RGB, plus two decompressed blocks per decoding thread), and that the offset tables
+/// (8 bytes a chunk) fit in the file.
+fn check_exr_headers(
+    path: &Path,
+    meta: &exr::meta::MetaData,
+    file_len: u64,
+    limits: &Limits,
+) -> Result<()> {
+    let mut out_bytes = 0u64;
+    let mut block_bytes = 0u64;
+    let mut chunks = 0u64;
+    for (k, h) in meta.headers.iter().enumerate() {
+        let (w, ht) = (h.layer_size.width() as u64, h.layer_size.height() as u64);
+        let pixels = w.saturating_mul(ht);
+        limits.check(
+            path,
+            Cap::Pixels,
+            format_args!("layer {k} dataWindow {w} × {ht}"),
+            pixels,
+        )?;
+        out_bytes = out_bytes.max(pixels.saturating_mul(RGB_F32_BYTES));
+        let block_pixels = match h.blocks {
+            exr::meta::BlockDescription::ScanLines => {
+                w.saturating_mul(ht.min(h.compression.scan_lines_per_block() as u64))
+            }
+            exr::meta::BlockDescription::Tiles(t) => (t.tile_size.width() as u64)
+                .min(w)
+                .saturating_mul((t.tile_size.height() as u64).min(ht)),
+        };
+        block_bytes =
+            block_bytes.max(block_pixels.saturating_mul(h.channels.bytes_per_pixel as u64));
+        chunks = chunks.saturating_add(h.chunk_count as u64);
+    }
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()) as u64;
+    let decode = out_bytes
+        .saturating_add(block_bytes.saturating_mul(2 * (threads + 2)))
+        .saturating_add(chunks.saturating_mul(8));
+    limits.check(
+        path,
+        Cap::AllocBytes,
+        "decoding (f32 RGB pixels and blocks)",
+        decode,
+    )?;
+    if chunks.saturating_mul(8) > file_len {
+        return Err(IoError::Exr {
+            path: path.to_path_buf(),
+            message: format!(
+                "truncated: the offset tables of {chunks} chunks need {} bytes, the file has {file_len}",
+                chunks.saturating_mul(8)
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// Writes linear RGB pixels as a 32-bit float OpenEXR file (ZIP compression), atomically.
@@ -80,77 +166,116 @@ pub fn write_exr(path: &Path, width: u32, height: u32, pixels: &[[f32; 3]]) -> R
 
 /// Reads a Radiance RGBE (`.hdr`, `.pic`) file: `#?RADIANCE`/`#?RGBE` header, `32-bit_rle_rgbe`
 /// format, `-Y h +X w` resolution line, flat or new-style run-length encoded scanlines.
-/// The `EXPOSURE` header is not applied (values are returned as stored).
+/// The `EXPOSURE` header is not applied (values are returned as stored). Within
+/// [`Limits::default()`]; see [`read_radiance_hdr_with`].
 pub fn read_radiance_hdr(path: &Path) -> Result<RgbPixels> {
-    let data = std::fs::read(path).map_err(|e| IoError::file(path, e))?;
-    decode_radiance_hdr(&data).map_err(|m| IoError::invalid(path, format!("Radiance HDR: {m}")))
+    read_radiance_hdr_with(path, &Limits::default())
 }
 
-fn decode_radiance_hdr(data: &[u8]) -> std::result::Result<RgbPixels, String> {
-    let mut pos = 0usize;
-    let next_line = |pos: &mut usize| -> Option<String> {
-        let start = *pos;
-        let end = data[start..].iter().position(|&b| b == b'\n')? + start;
-        *pos = end + 1;
-        Some(
-            String::from_utf8_lossy(&data[start..end])
-                .trim()
-                .to_string(),
-        )
+/// [`read_radiance_hdr`] within `limits`. The file is streamed, never held whole; the
+/// resolution is checked against [`Limits::max_pixels`], against the smallest pixel data
+/// it could have (4 bytes a pixel flat, 2 bytes a run of 127 run-length encoded) and the
+/// `f32` result against [`Limits::max_alloc_bytes`] before anything is allocated.
+pub fn read_radiance_hdr_with(path: &Path, limits: &Limits) -> Result<RgbPixels> {
+    let (file, len) = open_input(path, limits, Cap::FileBytes)?;
+    decode_radiance_hdr(path, &mut ByteReader::new(file.take(len)), len, limits)
+}
+
+/// Longest header line accepted in a Radiance header.
+const MAX_HEADER_LINE: usize = 64 << 10;
+
+fn decode_radiance_hdr<R: Read>(
+    path: &Path,
+    r: &mut ByteReader<R>,
+    file_len: u64,
+    limits: &Limits,
+) -> Result<RgbPixels> {
+    let bad = |m: &str| IoError::invalid(path, format!("Radiance HDR: {m}"));
+    let next_line = |r: &mut ByteReader<R>| -> Result<Option<String>> {
+        let mut line = Vec::new();
+        let more = r
+            .read_line(&mut line, MAX_HEADER_LINE)
+            .map_err(|e| IoError::file(path, e))?;
+        Ok(more.then(|| String::from_utf8_lossy(&line).trim().to_string()))
     };
-    let magic = next_line(&mut pos).ok_or("empty file")?;
+    let magic = next_line(r)?.ok_or_else(|| bad("empty file"))?;
     if !magic.starts_with("#?") {
-        return Err("missing #?RADIANCE signature".into());
+        return Err(bad("missing #?RADIANCE signature"));
     }
     loop {
-        let line = next_line(&mut pos).ok_or("header not terminated")?;
+        let line = next_line(r)?.ok_or_else(|| bad("header not terminated"))?;
         if line.is_empty() {
             break;
         }
         if let Some(fmt) = line.strip_prefix("FORMAT=")
             && fmt != "32-bit_rle_rgbe"
         {
-            return Err(format!("unsupported FORMAT={fmt}"));
+            return Err(bad(&format!("unsupported FORMAT={fmt}")));
         }
     }
-    let res = next_line(&mut pos).ok_or("missing resolution line")?;
+    let res = next_line(r)?.ok_or_else(|| bad("missing resolution line"))?;
     let parts: Vec<&str> = res.split_whitespace().collect();
     if parts.len() != 4 || parts[0] != "-Y" || parts[2] != "+X" {
-        return Err(format!(
+        return Err(bad(&format!(
             "unsupported resolution line {res:?} (need -Y h +X w)"
-        ));
+        )));
     }
-    let h: u32 = parts[1].parse().map_err(|_| "bad height")?;
-    let w: u32 = parts[3].parse().map_err(|_| "bad width")?;
-    if w == 0 || h == 0 || (w as u64) * (h as u64) > (1 << 28) {
-        return Err(format!("unsupported size {w}x{h}"));
+    let h: u32 = parts[1].parse().map_err(|_| bad("bad height"))?;
+    let w: u32 = parts[3].parse().map_err(|_| bad("bad width"))?;
+    if w == 0 || h == 0 {
+        return Err(bad(&format!("unsupported size {w}x{h}")));
     }
+    let (w64, h64) = (u64::from(w), u64::from(h));
+    limits.check(
+        path,
+        Cap::Pixels,
+        format_args!("resolution {w} × {h}"),
+        w64 * h64,
+    )?;
+    let rle_ok = (8..0x8000).contains(&w);
+    let flat_scan = 4 * w64;
+    let min_scan = if rle_ok {
+        flat_scan.min(4 + 8 * w64.div_ceil(127))
+    } else {
+        flat_scan
+    };
+    let remaining = file_len.saturating_sub(r.consumed());
+    if remaining < min_scan * h64 {
+        return Err(bad(&format!(
+            "truncated: {w} × {h} pixels need at least {} bytes of pixel data, the file has {remaining}",
+            min_scan * h64
+        )));
+    }
+    limits.check(
+        path,
+        Cap::AllocBytes,
+        format_args!("decoding {w} × {h} pixels as f32 RGB"),
+        w64 * h64 * RGB_F32_BYTES + flat_scan,
+    )?;
     let (wu, hu) = (w as usize, h as usize);
     let mut out = Vec::with_capacity(wu * hu);
     let mut scan = vec![[0u8; 4]; wu];
-    let byte = |p: usize| data.get(p).copied().ok_or_else(|| "truncated".to_string());
+    let io = |e| IoError::file(path, e);
+    let truncated = || bad("truncated");
     for _ in 0..hu {
-        let rle = (8..0x8000).contains(&wu)
-            && byte(pos)? == 2
-            && byte(pos + 1)? == 2
-            && byte(pos + 2)? & 0x80 == 0;
-        if rle {
-            let len = ((byte(pos + 2)? as usize) << 8) | byte(pos + 3)? as usize;
+        let mut head = [0u8; 4];
+        if !r.exact(&mut head).map_err(io)? {
+            return Err(truncated());
+        }
+        if rle_ok && head[0] == 2 && head[1] == 2 && head[2] & 0x80 == 0 {
+            let len = ((head[2] as usize) << 8) | head[3] as usize;
             if len != wu {
-                return Err("scanline width mismatch".into());
+                return Err(bad("scanline width mismatch"));
             }
-            pos += 4;
             for c in 0..4 {
                 let mut x = 0;
                 while x < wu {
-                    let count = byte(pos)? as usize;
-                    pos += 1;
+                    let count = r.byte().map_err(io)?.ok_or_else(truncated)? as usize;
                     if count > 128 {
                         let n = count - 128;
-                        let v = byte(pos)?;
-                        pos += 1;
+                        let v = r.byte().map_err(io)?.ok_or_else(truncated)?;
                         if x + n > wu {
-                            return Err("run overflows scanline".into());
+                            return Err(bad("run overflows scanline"));
                         }
                         for px in &mut scan[x..x + n] {
                             px[c] = v;
@@ -158,20 +283,19 @@ fn decode_radiance_hdr(data: &[u8]) -> std::result::Result<RgbPixels, String> {
                         x += n;
                     } else {
                         if count == 0 || x + count > wu {
-                            return Err("bad literal run".into());
+                            return Err(bad("bad literal run"));
                         }
                         for px in &mut scan[x..x + count] {
-                            px[c] = byte(pos)?;
-                            pos += 1;
+                            px[c] = r.byte().map_err(io)?.ok_or_else(truncated)?;
                         }
                         x += count;
                     }
                 }
             }
         } else {
-            for px in scan.iter_mut() {
-                *px = [byte(pos)?, byte(pos + 1)?, byte(pos + 2)?, byte(pos + 3)?];
-                pos += 4;
+            scan[0] = head;
+            if !r.exact(scan[1..].as_flattened_mut()).map_err(io)? {
+                return Err(truncated());
             }
         }
         out.extend(scan.iter().map(|&[r, g, b, e]| {
@@ -214,16 +338,22 @@ pub fn write_radiance_hdr(path: &Path, width: u32, height: u32, pixels: &[[f32; 
 }
 
 /// Reads an HDR image as an [`HdrImage`]: OpenEXR for `.exr`, Radiance RGBE for `.hdr` and
-/// `.pic` (by extension, case-insensitive).
+/// `.pic` (by extension, case-insensitive). Within [`Limits::default()`]; see
+/// [`read_hdr_image_with`].
 pub fn read_hdr_image(path: &Path) -> Result<HdrImage> {
+    read_hdr_image_with(path, &Limits::default())
+}
+
+/// [`read_hdr_image`] within `limits` ([`read_exr_with`], [`read_radiance_hdr_with`]).
+pub fn read_hdr_image_with(path: &Path, limits: &Limits) -> Result<HdrImage> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase)
         .unwrap_or_default();
     let (width, height, pixels) = match ext.as_str() {
-        "exr" => read_exr(path)?,
-        "hdr" | "pic" => read_radiance_hdr(path)?,
+        "exr" => read_exr_with(path, limits)?,
+        "hdr" | "pic" => read_radiance_hdr_with(path, limits)?,
         _ => {
             return Err(IoError::invalid(
                 path,
@@ -283,6 +413,16 @@ mod tests {
         }
     }
 
+    fn decode(d: &[u8]) -> Result<RgbPixels> {
+        let l = Limits::default();
+        decode_radiance_hdr(
+            Path::new("t.hdr"),
+            &mut ByteReader::new(d),
+            d.len() as u64,
+            &l,
+        )
+    }
+
     #[test]
     fn radiance_rle_scanlines_decode() {
         // One 8-pixel scanline, new-style RLE: each channel one run of 8 equal bytes.
@@ -291,10 +431,10 @@ mod tests {
         for v in [128u8, 64, 0, 129] {
             d.extend_from_slice(&[128 + 8, v]);
         }
-        let (w, h, px) = decode_radiance_hdr(&d).unwrap();
+        let (w, h, px) = decode(&d).unwrap();
         assert_eq!((w, h), (8, 1));
         // mantissa 128 with exponent 129 → 128 · 2^(129−136) = 1.0.
         assert!(px.iter().all(|p| *p == [1.0, 0.5, 0.0]));
-        assert!(decode_radiance_hdr(&d[..d.len() - 1]).is_err());
+        assert!(decode(&d[..d.len() - 1]).is_err());
     }
 }

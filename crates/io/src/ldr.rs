@@ -3,10 +3,12 @@
 //! Exposure brackets are written in this form because it needs no image crate; every image
 //! viewer and converter reads it. Rows are stored top first, as in conventions.md §3.
 
-use std::io::Write;
+use std::io::{Read, Write};
 use std::path::Path;
 
-use crate::{IoError, Result, write_atomic};
+use crate::input::{ByteReader, open_input};
+use crate::limits::Cap;
+use crate::{IoError, Limits, Result, write_atomic};
 
 /// An 8-bit RGB image: width, height and row-major pixels, row 0 at the top.
 pub type Rgb8Pixels = (u32, u32, Vec<[u8; 3]>);
@@ -42,42 +44,75 @@ pub fn write_pgm(path: &Path, width: u32, height: u32, pixels: &[u8]) -> Result<
 }
 
 /// Reads a binary PPM (`P6`) with maxval 255, as written by [`write_ppm`]; header comments
-/// (`#` to end of line) are allowed.
+/// (`#` to end of line) are allowed. Within [`Limits::default()`]; see [`read_ppm_with`].
 pub fn read_ppm(path: &Path) -> Result<Rgb8Pixels> {
-    let data = std::fs::read(path).map_err(|e| IoError::file(path, e))?;
+    read_ppm_with(path, &Limits::default())
+}
+
+/// [`read_ppm`] within `limits`. The file is streamed; width × height is checked against
+/// [`Limits::max_pixels`], against the bytes left in the file (3 a pixel) and against
+/// [`Limits::max_alloc_bytes`] before the pixels are allocated.
+pub fn read_ppm_with(path: &Path, limits: &Limits) -> Result<Rgb8Pixels> {
+    let (file, len) = open_input(path, limits, Cap::FileBytes)?;
+    let mut r = ByteReader::new(file.take(len));
     let bad = |m: &str| IoError::invalid(path, format!("PPM: {m}"));
-    let mut pos = 0usize;
-    let mut fields = Vec::new();
+    let io = |e| IoError::file(path, e);
+    let mut fields: Vec<String> = Vec::new();
     while fields.len() < 4 {
-        while pos < data.len() && (data[pos].is_ascii_whitespace() || data[pos] == b'#') {
-            if data[pos] == b'#' {
-                while pos < data.len() && data[pos] != b'\n' {
-                    pos += 1;
-                }
+        // Whitespace and comments before the field.
+        while let Some(b) = r.peek().map_err(io)? {
+            if b == b'#' {
+                while r.byte().map_err(io)?.is_some_and(|b| b != b'\n') {}
+            } else if b.is_ascii_whitespace() {
+                r.byte().map_err(io)?;
             } else {
-                pos += 1;
+                break;
             }
         }
-        let start = pos;
-        while pos < data.len() && !data[pos].is_ascii_whitespace() {
-            pos += 1;
+        let mut field = Vec::new();
+        while let Some(b) = r.peek().map_err(io)? {
+            if b.is_ascii_whitespace() {
+                break;
+            }
+            if field.len() == 32 {
+                return Err(bad("header field longer than 32 bytes"));
+            }
+            field.push(b);
+            r.byte().map_err(io)?;
         }
-        if start == pos {
+        if field.is_empty() {
             return Err(bad("truncated header"));
         }
-        fields.push(String::from_utf8_lossy(&data[start..pos]).to_string());
+        fields.push(String::from_utf8_lossy(&field).to_string());
     }
-    pos += 1; // the single whitespace byte after maxval
+    r.byte().map_err(io)?; // the single whitespace byte after maxval
     if fields[0] != "P6" || fields[3] != "255" {
         return Err(bad("only P6 with maxval 255 is supported"));
     }
     let w: u32 = fields[1].parse().map_err(|_| bad("bad width"))?;
     let h: u32 = fields[2].parse().map_err(|_| bad("bad height"))?;
-    let n = w as usize * h as usize;
-    let body = data
-        .get(pos..pos + 3 * n)
-        .ok_or_else(|| bad("truncated pixels"))?;
-    let px = body.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+    if w == 0 || h == 0 {
+        return Err(bad(&format!("empty image {w}x{h}")));
+    }
+    let n = u64::from(w) * u64::from(h);
+    limits.check(path, Cap::Pixels, format_args!("size {w} × {h}"), n)?;
+    let remaining = len.saturating_sub(r.consumed());
+    if remaining < 3 * n {
+        return Err(bad(&format!(
+            "truncated pixels: {w} × {h} needs {} bytes, the file has {remaining}",
+            3 * n
+        )));
+    }
+    limits.check(
+        path,
+        Cap::AllocBytes,
+        format_args!("{w} × {h} RGB pixels"),
+        3 * n,
+    )?;
+    let mut px = vec![[0u8; 3]; n as usize];
+    if !r.exact(px.as_flattened_mut()).map_err(io)? {
+        return Err(bad("truncated pixels"));
+    }
     Ok((w, h, px))
 }
 

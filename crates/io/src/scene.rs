@@ -4,14 +4,15 @@
 //! [`load_scene_file`] parses and validates; [`SceneFile::load_geometry`] loads the meshes
 //! and resolves every triangle's material. Paths inside the file are relative to its folder.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
 use glam::{Mat4, Quat, Vec3};
 use serde::{Deserialize, Serialize};
 
-use crate::mesh::{MeshData, UpAxis, load_mesh};
-use crate::{IoError, Result};
+use crate::limits::{Cap, RGB_F32_BYTES};
+use crate::mesh::{MeshData, UpAxis, group_map, load_mesh_with};
+use crate::{IoError, Limits, Result};
 
 /// The `format` value of a scene file.
 pub const SCENE_FORMAT: &str = "sslf-scene";
@@ -431,10 +432,18 @@ pub struct SceneGeometry {
     pub triangle_materials: Vec<u32>,
 }
 
-/// Reads and validates a scene file.
+/// Reads and validates a scene file, within [`Limits::default()`]; see
+/// [`load_scene_file_with`].
 pub fn load_scene_file(path: &Path) -> Result<SceneFile> {
-    let scene: SceneFile = crate::atomic::read_json(path)?;
-    scene.validate(path)?;
+    load_scene_file_with(path, &Limits::default())
+}
+
+/// [`load_scene_file`] within `limits`: the file must be within
+/// [`Limits::max_text_bytes`], and every count and size of it within the limits
+/// ([`SceneFile::validate_with`]) before anything is loaded or rendered.
+pub fn load_scene_file_with(path: &Path, limits: &Limits) -> Result<SceneFile> {
+    let scene: SceneFile = crate::atomic::read_json(path, limits)?;
+    scene.validate_with(path, limits)?;
     Ok(scene)
 }
 
@@ -458,8 +467,16 @@ fn check_name(path: &Path, what: &str, name: &str) -> Result<()> {
 }
 
 impl SceneFile {
-    /// Checks every value is in range; `path` names the file in errors.
+    /// Checks every value is in range; `path` names the file in errors. Within
+    /// [`Limits::default()`]; see [`validate_with`](Self::validate_with).
     pub fn validate(&self, path: &Path) -> Result<()> {
+        self.validate_with(path, &Limits::default())
+    }
+
+    /// [`validate`](Self::validate) within `limits`: the number of meshes
+    /// ([`Limits::max_count`]), `render.spp` ([`Limits::max_spp`]) and the capture plan
+    /// ([`CaptureSpec::validate_with`]).
+    pub fn validate_with(&self, path: &Path, limits: &Limits) -> Result<()> {
         let bad = |m: String| Err(IoError::invalid(path, m));
         if self.format != SCENE_FORMAT {
             return bad(format!(
@@ -479,6 +496,7 @@ impl SceneFile {
         if self.meshes.is_empty() {
             return bad("no meshes".into());
         }
+        limits.check(path, Cap::Count, "meshes", self.meshes.len() as u64)?;
         for m in &self.meshes {
             let t = &m.transform;
             if !(t.scale.is_finite()
@@ -537,8 +555,9 @@ impl SceneFile {
         if !(r.tolerance > 0.0 && r.tolerance < 1.0) || r.spp == 0 || r.max_bounces > 64 {
             return bad("render: tolerance in (0, 1), spp ≥ 1, max_bounces ≤ 64".into());
         }
+        limits.check(path, Cap::Spp, "render.spp", u64::from(r.spp))?;
         if let Some(c) = &self.capture {
-            c.validate(path)?;
+            c.validate_with(path, limits)?;
         }
         Ok(())
     }
@@ -554,21 +573,46 @@ impl SceneFile {
     }
 
     /// Loads every mesh (up-axis rotation, then placement) and gives each triangle its
-    /// material. `scene_path` is where this file lives (paths are relative to it).
+    /// material. `scene_path` is where this file lives (paths are relative to it). Within
+    /// [`Limits::default()`]; see [`load_geometry_with`](Self::load_geometry_with).
     pub fn load_geometry(&self, scene_path: &Path) -> Result<SceneGeometry> {
+        self.load_geometry_with(scene_path, &Limits::default())
+    }
+
+    /// [`load_geometry`](Self::load_geometry) within `limits`: the meshes together must stay
+    /// within [`Limits::max_triangles`], [`Limits::max_vertices`] and
+    /// [`Limits::max_alloc_bytes`] (each is loaded within what the ones before it left).
+    pub fn load_geometry_with(&self, scene_path: &Path, limits: &Limits) -> Result<SceneGeometry> {
         let mut geo = SceneGeometry::default();
-        let index_of = |name: &str, m: Material, geo: &mut SceneGeometry| -> u32 {
-            if let Some(k) = geo.material_names.iter().position(|n| n == name) {
-                return k as u32;
+        let mut material_index: HashMap<String, u32> = HashMap::new();
+        let mut index_of = |name: &str, m: Material, geo: &mut SceneGeometry| -> u32 {
+            if let Some(&k) = material_index.get(name) {
+                return k;
             }
             geo.material_names.push(name.to_string());
             geo.materials.push(m);
-            (geo.materials.len() - 1) as u32
+            let k = (geo.materials.len() - 1) as u32;
+            material_index.insert(name.to_string(), k);
+            k
         };
+        let mut groups = group_map(&geo.mesh.groups);
         for mref in &self.meshes {
             let file = Self::resolve(scene_path, &mref.path);
-            let mesh = load_mesh_ref(&file, mref)?;
+            let (t, v) = (
+                geo.mesh.triangles.len() as u64,
+                geo.mesh.positions.len() as u64,
+            );
+            // What the geometry so far holds: the mesh, and 4 bytes a triangle's material.
+            let held = MeshData::bytes_for(v, t) + 8 * t;
+            let mesh = load_mesh_ref_with(&file, mref, &limits.less(t, v, held))
+                .map_err(|e| with_meshes_before(e, t, v, held))?;
+            // Each group's material, found at its first triangle.
+            let mut group_material: Vec<Option<u32>> = vec![None; mesh.groups.len()];
             for &g in &mesh.triangle_groups {
+                if let Some(k) = group_material[g as usize] {
+                    geo.triangle_materials.push(k);
+                    continue;
+                }
                 let group = &mesh.groups[g as usize];
                 let name = mref.material.as_deref().unwrap_or(group);
                 let k = match (self.materials.get(name), &self.default_material) {
@@ -584,17 +628,54 @@ impl SceneFile {
                         ));
                     }
                 };
+                group_material[g as usize] = Some(k);
                 geo.triangle_materials.push(k);
             }
-            geo.mesh.append(&mesh);
+            geo.mesh.append_with(&mesh, &mut groups);
         }
         Ok(geo)
     }
 }
 
+/// Restates a limit error of one mesh of a scene, loaded within what the meshes before it
+/// left, against the whole limit: the value and the limit with what those meshes hold.
+fn with_meshes_before(e: IoError, triangles: u64, vertices: u64, bytes: u64) -> IoError {
+    match e {
+        IoError::Limit {
+            path,
+            what,
+            value,
+            unit,
+            limit,
+            name,
+        } if matches!(name, "max_triangles" | "max_vertices" | "max_alloc_bytes") => {
+            let before = match name {
+                "max_triangles" => triangles,
+                "max_vertices" => vertices,
+                _ => bytes,
+            };
+            IoError::Limit {
+                path,
+                what: format!("{what}, with the {before} {unit} of the scene's meshes before it"),
+                value: value.saturating_add(before),
+                unit,
+                limit: limit.saturating_add(before),
+                name,
+            }
+        }
+        e => e,
+    }
+}
+
 /// Loads the mesh a [`MeshRef`] names (already resolved to `file`): up-axis rotation (the
-/// default for the file's format when `up` is absent), then its transform.
+/// default for the file's format when `up` is absent), then its transform. Within
+/// [`Limits::default()`]; see [`load_mesh_ref_with`].
 pub fn load_mesh_ref(file: &Path, mref: &MeshRef) -> Result<MeshData> {
+    load_mesh_ref_with(file, mref, &Limits::default())
+}
+
+/// [`load_mesh_ref`] within `limits` ([`crate::mesh::load_mesh_with`]).
+pub fn load_mesh_ref_with(file: &Path, mref: &MeshRef, limits: &Limits) -> Result<MeshData> {
     let is_gltf = file
         .extension()
         .and_then(|e| e.to_str())
@@ -602,56 +683,140 @@ pub fn load_mesh_ref(file: &Path, mref: &MeshRef) -> Result<MeshData> {
     let up = mref
         .up
         .unwrap_or(if is_gltf { UpAxis::Y } else { UpAxis::Z });
-    let mut mesh = load_mesh(file, up)?;
+    let mut mesh = load_mesh_with(file, up, limits)?;
     mesh.transform(mref.transform.matrix());
     Ok(mesh)
 }
 
 impl CaptureSpec {
-    /// Checks names, counts and sizes.
+    /// Checks names, counts and sizes, within [`Limits::default()`]; see
+    /// [`validate_with`](Self::validate_with).
     pub fn validate(&self, path: &Path) -> Result<()> {
+        self.validate_with(path, &Limits::default())
+    }
+
+    /// [`validate`](Self::validate) within `limits`, before anything is allocated or
+    /// rendered: list and grid counts (probes of a group and of all groups, held-out
+    /// positions, bracketed probes × exposures, slab and ILF grids) within
+    /// [`Limits::max_count`]; probe, slab and camera images within [`Limits::max_pixels`];
+    /// object-view `spp` within [`Limits::max_spp`]; and every output set, as `f32` RGB
+    /// images, within [`Limits::max_alloc_bytes`] (readers load a set whole). Errors name
+    /// the field as the scene file spells it.
+    pub fn validate_with(&self, path: &Path, limits: &Limits) -> Result<()> {
         let bad = |m: String| Err(IoError::invalid(path, m));
-        let check_probe = |p: &ProbeFormat| {
+        let pixels = |what: &str, w: u32, h: u32| -> Result<u64> {
+            let n = u64::from(w) * u64::from(h);
+            limits.check(path, Cap::Pixels, format_args!("{what}.width × height"), n)?;
+            Ok(n)
+        };
+        // A set of `images` images of `px` pixels each, as f32 RGB.
+        let set_bytes = |what: String, images: u64, px: u64| {
+            limits.check(
+                path,
+                Cap::AllocBytes,
+                format_args!("{what} as f32 RGB"),
+                images.saturating_mul(px).saturating_mul(RGB_F32_BYTES),
+            )
+        };
+        let check_probe = |what: &str, p: &ProbeFormat| -> Result<u64> {
             if sslf_model::Projection::from_name(&p.projection).is_none() {
-                return bad(format!(
-                    "probe projection {:?}: one of angular-map, angular-map-debevec, lat-long, mirror-ball",
-                    p.projection
+                return Err(IoError::invalid(
+                    path,
+                    format!(
+                        "{what}: probe projection {:?}: one of angular-map, angular-map-debevec, lat-long, mirror-ball",
+                        p.projection
+                    ),
                 ));
             }
             if p.width == 0 || p.height == 0 || p.width > 8192 || p.height > 8192 {
-                return bad("probe size must be 1 … 8192".into());
+                return Err(IoError::invalid(
+                    path,
+                    format!(
+                        "{what}: probe size must be 1 … 8192 (is {} × {})",
+                        p.width, p.height
+                    ),
+                ));
             }
             if !(0.0..90.0).contains(&p.missing_cone_deg) {
-                return bad("missing_cone_deg must be in [0, 90)".into());
+                return Err(IoError::invalid(
+                    path,
+                    format!("{what}: missing_cone_deg must be in [0, 90)"),
+                ));
             }
-            Ok(())
+            pixels(what, p.width, p.height)
         };
-        check_probe(&self.probes)?;
-        let mut names = Vec::new();
-        for g in &self.groups {
+        let probe_px = check_probe("capture.probes", &self.probes)?;
+        for (what, n) in [
+            ("capture.groups", self.groups.len()),
+            ("capture.slabs", self.slabs.len()),
+            ("capture.ilf_planes", self.ilf_planes.len()),
+            ("capture.object_views", self.object_views.len()),
+        ] {
+            limits.check(path, Cap::Count, what, n as u64)?;
+        }
+        let mut names = HashSet::new();
+        let mut stage_probes = 0u64;
+        for (k, g) in self.groups.iter().enumerate() {
             check_name(path, "group", &g.name)?;
             if g.count == 0 || !finite3(&g.start) || !finite3(&g.end) || !g.yaw_deg.is_finite() {
                 return bad(format!("group {}: count ≥ 1 and finite positions", g.name));
             }
-            if g.name == "held-out" || names.contains(&&g.name) {
+            if g.name == "held-out" || !names.insert(g.name.as_str()) {
                 return bad(format!("group name {:?} repeated or reserved", g.name));
             }
-            names.push(&g.name);
+            limits.check(
+                path,
+                Cap::Count,
+                format_args!("capture.groups[{k}].count"),
+                u64::from(g.count),
+            )?;
+            stage_probes += u64::from(g.count);
         }
+        limits.check(
+            path,
+            Cap::Count,
+            "capture.groups: probes of all groups",
+            stage_probes,
+        )?;
+        set_bytes(
+            format!("capture.groups: {stage_probes} probes of {probe_px} pixels"),
+            stage_probes,
+            probe_px,
+        )?;
+        let held = self.held_out.len() as u64;
+        limits.check(path, Cap::Count, "capture.held_out", held)?;
         if self.held_out.iter().any(|p| !finite3(p)) {
             return bad("held-out positions must be finite".into());
         }
+        set_bytes(
+            format!("capture.held_out: {held} probes of {probe_px} pixels"),
+            held,
+            probe_px,
+        )?;
         if let Some(b) = &self.brackets {
+            let (n_p, n_e) = (b.probes.len() as u64, b.exposures.len() as u64);
+            limits.check(path, Cap::Count, "capture.brackets.probes", n_p)?;
+            limits.check(path, Cap::Count, "capture.brackets.exposures", n_e)?;
+            limits.check(
+                path,
+                Cap::Count,
+                "capture.brackets: probes × exposures",
+                n_p * n_e,
+            )?;
             if b.exposures.is_empty() || b.exposures.iter().any(|t| !(*t > 0.0 && t.is_finite())) {
                 return bad("bracket exposures must be > 0".into());
             }
             if !(b.gamma > 0.0 && b.gain > 0.0 && b.gamma.is_finite() && b.gain.is_finite()) {
                 return bad("bracket gamma and gain must be > 0".into());
             }
+            let groups: HashMap<&str, u32> = self
+                .groups
+                .iter()
+                .map(|g| (g.name.as_str(), g.count))
+                .collect();
             for p in &b.probes {
                 let ok = p.split_once(':').is_some_and(|(g, k)| {
-                    let group = self.groups.iter().find(|x| x.name == g);
-                    matches!((group, k.parse::<u32>()), (Some(gr), Ok(k)) if k < gr.count)
+                    matches!((groups.get(g), k.parse::<u32>()), (Some(&count), Ok(k)) if k < count)
                 });
                 if !ok {
                     return bad(format!(
@@ -659,24 +824,43 @@ impl CaptureSpec {
                     ));
                 }
             }
+            // The bracketed probes' renders are kept (f32 RGB) to expose them.
+            set_bytes(
+                format!("capture.brackets.probes: {n_p} probes of {probe_px} pixels"),
+                n_p,
+                probe_px,
+            )?;
         }
         let mut outs = Vec::new();
-        for s in &self.slabs {
+        for (k, s) in self.slabs.iter().enumerate() {
             check_name(path, "slab", &s.name)?;
             if s.n_u == 0 || s.n_v == 0 || s.width == 0 || s.height == 0 {
                 return bad(format!("slab {}: counts and sizes ≥ 1", s.name));
             }
+            let what = format!("capture.slabs[{k}]");
+            let cams = u64::from(s.n_u) * u64::from(s.n_v);
+            limits.check(path, Cap::Count, format_args!("{what}.n_u × n_v"), cams)?;
+            let px = pixels(&what, s.width, s.height)?;
+            set_bytes(format!("{what}: {cams} images of {px} pixels"), cams, px)?;
             outs.push(&s.name);
         }
-        for p in &self.ilf_planes {
+        for (k, p) in self.ilf_planes.iter().enumerate() {
             check_name(path, "ILF plane", &p.name)?;
-            check_probe(&p.probe)?;
+            let what = format!("capture.ilf_planes[{k}]");
+            let px = check_probe(&format!("{what}.probe"), &p.probe)?;
             if p.n_u == 0 || p.n_v == 0 {
                 return bad(format!("ILF plane {}: counts ≥ 1", p.name));
             }
+            let probes = u64::from(p.n_u) * u64::from(p.n_v);
+            limits.check(path, Cap::Count, format_args!("{what}.n_u × n_v"), probes)?;
+            set_bytes(
+                format!("{what}: {probes} probes of {px} pixels"),
+                probes,
+                px,
+            )?;
             outs.push(&p.name);
         }
-        for v in &self.object_views {
+        for (k, v) in self.object_views.iter().enumerate() {
             check_name(path, "object view", &v.name)?;
             let c = &v.camera;
             if c.width == 0 || c.height == 0 || !(c.vfov_deg > 0.0 && c.vfov_deg < 179.0) {
@@ -688,6 +872,13 @@ impl CaptureSpec {
             if !v.albedo.iter().all(|a| (0.0..1.0).contains(a)) || v.spp == Some(0) {
                 return bad(format!("object view {}: albedo in [0, 1), spp ≥ 1", v.name));
             }
+            let what = format!("capture.object_views[{k}]");
+            if let Some(spp) = v.spp {
+                limits.check(path, Cap::Spp, format_args!("{what}.spp"), u64::from(spp))?;
+            }
+            let px = pixels(&format!("{what}.camera"), c.width, c.height)?;
+            // Direct, indirect and both.
+            set_bytes(format!("{what}: 3 images of {px} pixels"), 3, px)?;
             outs.push(&v.name);
         }
         let mut sorted = outs.clone();

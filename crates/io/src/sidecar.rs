@@ -6,7 +6,8 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::{IoError, Result};
+use crate::limits::{Cap, RGB_F32_BYTES};
+use crate::{IoError, Limits, Result};
 
 /// The `format` value of a sidecar.
 pub const SIDECAR_FORMAT: &str = "sslf-capture-sidecar";
@@ -186,15 +187,30 @@ impl Sidecar {
         crate::write_json_atomic(path, self)
     }
 
-    /// Reads a sidecar, checking its format and version.
+    /// Reads a sidecar, checking its format and version, within [`Limits::default()`]; see
+    /// [`read_with`](Self::read_with).
     pub fn read(path: &Path) -> Result<Sidecar> {
-        let s: Sidecar = crate::atomic::read_json(path)?;
+        Self::read_with(path, &Limits::default())
+    }
+
+    /// [`read`](Self::read) within `limits`: the file within [`Limits::max_text_bytes`],
+    /// `width × height` within [`Limits::max_pixels`], and the number of images within
+    /// [`Limits::max_count`].
+    pub fn read_with(path: &Path, limits: &Limits) -> Result<Sidecar> {
+        let s: Sidecar = crate::atomic::read_json(path, limits)?;
         if s.format != SIDECAR_FORMAT || s.version != SIDECAR_VERSION {
             return Err(IoError::invalid(
                 path,
                 format!("not an {SIDECAR_FORMAT} version {SIDECAR_VERSION} file"),
             ));
         }
+        limits.check(
+            path,
+            Cap::Pixels,
+            format_args!("width × height ({} × {})", s.width, s.height),
+            u64::from(s.width) * u64::from(s.height),
+        )?;
+        limits.check(path, Cap::Count, "images", s.images.len() as u64)?;
         Ok(s)
     }
 }
@@ -212,19 +228,44 @@ impl ImageRecord {
 
 /// Reads the sidecar of an output folder and every HDR image it lists (EXR or Radiance
 /// `.hdr`), in sidecar order: what a converter needs to load a probe set. Sets of 8-bit
-/// images (brackets) are an error: read those with [`crate::ldr::read_ppm`].
+/// images (brackets) are an error: read those with [`crate::ldr::read_ppm`]. Within
+/// [`Limits::default()`]; see [`read_image_set_with`].
 pub fn read_image_set(dir: &Path) -> Result<(Sidecar, Vec<sslf_model::HdrImage>)> {
-    let sc = Sidecar::read(&dir.join(SIDECAR_FILE))?;
+    read_image_set_with(dir, &Limits::default())
+}
+
+/// [`read_image_set`] within `limits`: the sidecar is read with [`Sidecar::read_with`], and
+/// the whole set (images × width × height as `f32` RGB) must be within
+/// [`Limits::max_alloc_bytes`] before the first image is read; each image is read within
+/// the budget the ones before it left.
+pub fn read_image_set_with(
+    dir: &Path,
+    limits: &Limits,
+) -> Result<(Sidecar, Vec<sslf_model::HdrImage>)> {
+    let sidecar = dir.join(SIDECAR_FILE);
+    let sc = Sidecar::read_with(&sidecar, limits)?;
     if sc.kind == OutputKind::Brackets {
         return Err(IoError::invalid(
             dir,
             "a bracket set holds 8-bit images, not HDR",
         ));
     }
+    let image_bytes = u64::from(sc.width) * u64::from(sc.height) * RGB_F32_BYTES;
+    let n = sc.images.len() as u64;
+    limits.check(
+        &sidecar,
+        Cap::AllocBytes,
+        format_args!(
+            "images × width × height ({n} × {} × {}) as f32 RGB",
+            sc.width, sc.height
+        ),
+        n.saturating_mul(image_bytes),
+    )?;
     let mut images = Vec::with_capacity(sc.images.len());
-    for rec in &sc.images {
+    for (k, rec) in sc.images.iter().enumerate() {
         let path = dir.join(&rec.file);
-        let img = crate::hdr::read_hdr_image(&path)?;
+        let held = (k as u64) * image_bytes;
+        let img = crate::hdr::read_hdr_image_with(&path, &limits.less(0, 0, held))?;
         if img.width != sc.width || img.height != sc.height {
             return Err(IoError::invalid(
                 &path,
