@@ -92,6 +92,20 @@ pub(crate) fn decode_index(
                 what: "max_chunk_bytes",
             });
         }
+        // A chunk whose stored bytes cannot expand to its rows is refused here, before any
+        // read sizes a buffer from the rows it claims.
+        let most = u64::from(ch.stored_len) * crate::codec::ZSTD_MAX_EXPANSION;
+        if decoded > most {
+            return Err(ContainerError::DecodedSize {
+                where_: format!("chunk {i} of {}", section.kind.name()),
+                offset: section.offset + ch.offset,
+                claimed: decoded,
+                what: format!(
+                    "{} stored bytes of zstd decode to at most {most}",
+                    ch.stored_len
+                ),
+            });
+        }
         next_row = add(next_row, u64::from(ch.rows), &w, at)?;
         next_byte = end;
         chunks.push(ch);

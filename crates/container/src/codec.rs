@@ -1,6 +1,16 @@
 //! Byte-level transforms: the shuffle filter and zstd, both ways (spec §5).
 
+use std::ops::Range;
+
 use crate::error::{ContainerError, Result};
+
+/// Most decoded bytes one stored zstd byte can stand for. A zstd block decodes to at most
+/// 128 KiB (Block_Maximum_Size, RFC 8878 §3.1.1.2) and takes at least 4 stored bytes to
+/// produce anything (a 3-byte block header and the byte an RLE block repeats), so no frame
+/// expands more than 131072 / 4 = 32768-fold. A table that claims more than this many times a
+/// block's stored length lies, whatever its frame header says. (Runs of zeros, the most
+/// compressible data, reach about 32500-fold.)
+pub const ZSTD_MAX_EXPANSION: u64 = 32768;
 
 /// Byte-shuffles `data` by scalar size `size`: output holds byte 0 of every scalar, then byte 1, …
 ///
@@ -27,25 +37,56 @@ pub fn unshuffle_into(data: &[u8], size: usize, out: &mut [u8]) {
         return;
     }
     let n = data.len() / size;
+    unshuffle_span(data, n, size, 0..n, &mut out[..n * size]);
+}
+
+/// Appends the inverse of [`shuffle`] of `data` to `out`, writing each byte once: unlike
+/// [`unshuffle_into`] it needs no zero-filled destination, so a large block is never touched
+/// twice.
+pub fn unshuffle_extend(data: &[u8], size: usize, out: &mut Vec<u8>) {
+    if size <= 1 {
+        out.extend_from_slice(data);
+        return;
+    }
+    // Scalars per step: the step's output stays in a small buffer that is then appended.
+    const STEP: usize = 4096;
+    let n = data.len() / size;
+    out.reserve_exact(data.len());
+    let mut tmp = vec![0u8; STEP.min(n) * size];
+    let mut i = 0;
+    while i < n {
+        let k = STEP.min(n - i);
+        unshuffle_span(data, n, size, i..i + k, &mut tmp[..k * size]);
+        out.extend_from_slice(&tmp[..k * size]);
+        i += k;
+    }
+    // Bytes past the last whole scalar (never present in a block of whole rows) are copied as
+    // they are.
+    out.extend_from_slice(&data[n * size..]);
+}
+
+/// Unshuffles scalars `span` of the `n` scalars of `size` bytes held as planes in `data` into
+/// `out`, which holds `span.len() × size` bytes.
+fn unshuffle_span(data: &[u8], n: usize, size: usize, span: Range<usize>, out: &mut [u8]) {
+    if span.is_empty() {
+        return;
+    }
+    let plane = |b: usize| &data[b * n + span.start..b * n + span.end];
     match size {
         // The common cases get loops without bounds checks, which the compiler vectorizes.
         2 => {
-            let (p0, p1) = data.split_at(n);
-            for ((o, &a), &b) in out.chunks_exact_mut(2).zip(p0).zip(&p1[..n]) {
+            for ((o, &a), &b) in out.chunks_exact_mut(2).zip(plane(0)).zip(plane(1)) {
                 o[0] = a;
                 o[1] = b;
             }
         }
         4 => {
-            let (p0, rest) = data.split_at(n);
-            let (p1, rest) = rest.split_at(n);
-            let (p2, p3) = rest.split_at(n);
             for ((((o, &a), &b), &c), &d) in out
                 .chunks_exact_mut(4)
-                .zip(p0)
-                .zip(p1)
-                .zip(p2)
-                .zip(&p3[..n])
+                .zip(plane(0))
+                .zip(plane(1))
+                .zip(plane(2))
+                .zip(plane(3))
             {
                 o[0] = a;
                 o[1] = b;
@@ -55,8 +96,8 @@ pub fn unshuffle_into(data: &[u8], size: usize, out: &mut [u8]) {
         }
         _ => {
             for b in 0..size {
-                for (i, &v) in data[b * n..(b + 1) * n].iter().enumerate() {
-                    out[i * size + b] = v;
+                for (o, &v) in out[b..].iter_mut().step_by(size).zip(plane(b)) {
+                    *o = v;
                 }
             }
         }
@@ -67,6 +108,75 @@ pub fn unshuffle_into(data: &[u8], size: usize, out: &mut [u8]) {
 pub(crate) fn compress(data: &[u8], level: i32) -> Result<Vec<u8>> {
     zstd::bulk::compress(data, level)
         .map_err(|e| ContainerError::InvalidInput(format!("zstd compression failed: {e}")))
+}
+
+/// Checks, before anything is allocated, that the zstd frame `stored` can decode to the `want`
+/// bytes the section table (or chunk index) gives: the stored bytes must be enough to expand
+/// that far ([`ZSTD_MAX_EXPANSION`]) and the frame header must record exactly that content size.
+/// `where_` and `offset` name the block in errors ([`ContainerError::DecodedSize`]).
+pub(crate) fn check_frame(stored: &[u8], want: u64, where_: &str, offset: u64) -> Result<()> {
+    let fail = |what: String| ContainerError::DecodedSize {
+        where_: where_.to_string(),
+        offset,
+        claimed: want,
+        what,
+    };
+    let most = (stored.len() as u64).saturating_mul(ZSTD_MAX_EXPANSION);
+    if want > most {
+        return Err(fail(format!(
+            "{} stored bytes of zstd decode to at most {most}",
+            stored.len()
+        )));
+    }
+    match zstd::zstd_safe::get_frame_content_size(stored) {
+        Ok(Some(n)) if n == want => Ok(()),
+        Ok(Some(n)) => Err(fail(format!("its zstd frame header records {n}"))),
+        Ok(None) => Err(fail(
+            "its zstd frame header does not record the decoded size".into(),
+        )),
+        Err(_) => Err(fail("its zstd frame header is missing or damaged".into())),
+    }
+}
+
+/// Decompresses one zstd frame into `out`, replacing what it held, straight into capacity
+/// reserved for exactly `want` bytes (nothing is zero-filled first); the frame must produce
+/// exactly `want` bytes. Call [`check_frame`] first: this allocates `want` bytes.
+pub(crate) fn decompress_to_vec(
+    stored: &[u8],
+    want: usize,
+    out: &mut Vec<u8>,
+    where_: &str,
+    offset: u64,
+) -> Result<()> {
+    out.clear();
+    out.try_reserve_exact(want)
+        .map_err(|_| ContainerError::LimitExceeded {
+            where_: where_.to_string(),
+            offset,
+            requested: want as u64,
+            limit: out.capacity() as u64,
+            what: "memory the allocator could give",
+        })?;
+    let fail = |e: std::io::Error| {
+        ContainerError::format(
+            where_,
+            offset,
+            format!("zstd data does not decode to {want} bytes: {e}"),
+        )
+    };
+    let n = zstd::bulk::Decompressor::new()
+        .map_err(fail)?
+        .decompress_to_buffer(stored, out)
+        .map_err(fail)?;
+    if n != want {
+        out.clear();
+        return Err(ContainerError::format(
+            where_,
+            offset,
+            format!("zstd data decodes to {n} bytes, the table says {want}"),
+        ));
+    }
+    Ok(())
 }
 
 /// Decompresses one zstd frame into `out`, whose length is the one the section table gives
@@ -117,6 +227,72 @@ mod tests {
             assert_eq!(unshuffle(&shuffle(&long, size), size), long, "size {size}");
         }
         assert!(shuffle(&[], 4).is_empty());
+    }
+
+    #[test]
+    fn unshuffle_extend_matches_unshuffle_into_and_appends() {
+        // Lengths around the step size, and scalar sizes with and without a fast path.
+        for size in [1usize, 2, 3, 4, 8] {
+            for n in [0usize, 1, 7, 4095, 4096, 4097, 10_000] {
+                let data: Vec<u8> = (0..n * size).map(|i| (i * 7 + i / 251) as u8).collect();
+                let s = shuffle(&data, size);
+                let mut out = vec![9u8];
+                unshuffle_extend(&s, size, &mut out);
+                assert_eq!(out[0], 9);
+                assert_eq!(&out[1..], &data[..], "size {size}, {n} scalars");
+                assert_eq!(unshuffle(&s, size), data, "size {size}, {n} scalars");
+            }
+        }
+    }
+
+    #[test]
+    fn check_frame_wants_the_table_size_in_the_frame_header() {
+        let z = compress(&[7u8; 1000], 3).unwrap();
+        assert!(check_frame(&z, 1000, "t", 0).is_ok());
+        for want in [0, 999, 1001, 1 << 32] {
+            let e = check_frame(&z, want, "t", 64).unwrap_err();
+            assert!(
+                matches!(
+                    &e,
+                    ContainerError::DecodedSize { claimed, offset: 64, .. } if *claimed == want
+                ),
+                "{e}"
+            );
+        }
+        // Beyond what the stored bytes can expand to, whatever the header says.
+        let e = check_frame(&z, z.len() as u64 * ZSTD_MAX_EXPANSION + 1, "t", 0).unwrap_err();
+        assert!(e.to_string().contains("decode to at most"), "{e}");
+        assert!(check_frame(&z[..3], 1000, "t", 0).is_err());
+        assert!(check_frame(&[], 0, "t", 0).is_err());
+        // The reference writer's frames record their size, also when empty.
+        let empty = compress(&[], 3).unwrap();
+        assert!(check_frame(&empty, 0, "t", 0).is_ok());
+    }
+
+    #[test]
+    fn zstd_cannot_beat_the_expansion_bound() {
+        // The most compressible input there is: a run of one byte value.
+        for (n, level) in [(1usize, 19), (1 << 17, 19), (3 << 20, 19), (16 << 20, 3)] {
+            let z = compress(&vec![0u8; n], level).unwrap();
+            assert!(
+                (n as u64) <= z.len() as u64 * ZSTD_MAX_EXPANSION,
+                "{n} bytes from {} stored",
+                z.len()
+            );
+        }
+    }
+
+    #[test]
+    fn decompress_to_vec_fills_exactly_and_refuses_more_or_less() {
+        let z = compress(&[7u8; 1000], 3).unwrap();
+        let mut out = vec![1u8; 5000];
+        decompress_to_vec(&z, 1000, &mut out, "t", 0).unwrap();
+        assert_eq!(out, vec![7u8; 1000]);
+        assert!(decompress_to_vec(&z, 999, &mut out, "t", 0).is_err());
+        assert!(out.is_empty());
+        let mut fresh = Vec::new();
+        assert!(decompress_to_vec(&z, 1001, &mut fresh, "t", 0).is_err());
+        assert!(decompress_to_vec(&z[..z.len() - 1], 1000, &mut fresh, "t", 0).is_err());
     }
 
     #[test]

@@ -69,6 +69,20 @@ pub enum ContainerError {
         /// Which limit.
         what: &'static str,
     },
+    /// A compressed section or chunk cannot decode to the length its table entry claims: its
+    /// zstd frame header records no length or another one, or its stored bytes are too few to
+    /// expand that far. Found before anything is allocated for it.
+    #[error("{where_} at offset {offset}: the table claims {claimed} decoded bytes, but {what}")]
+    DecodedSize {
+        /// The section or chunk being decoded.
+        where_: String,
+        /// Absolute byte offset of its stored bytes.
+        offset: u64,
+        /// Decoded bytes the table (or chunk index) claims.
+        claimed: u64,
+        /// What the stored bytes say instead, in words.
+        what: String,
+    },
     /// A required section is absent.
     #[error("missing section {0}")]
     MissingSection(&'static str),

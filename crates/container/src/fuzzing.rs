@@ -13,6 +13,7 @@ pub fn fuzz_limits() -> Limits {
         cache_bytes: 8 << 20,
         max_sections: 256,
         max_metadata_bytes: 1 << 20,
+        max_decode_bytes: 64 << 20,
     }
 }
 

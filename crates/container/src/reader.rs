@@ -38,6 +38,42 @@ struct SectionState {
     index: OnceLock<Arc<Vec<ChunkEntry>>>,
 }
 
+/// Scratch buffers of more than this many bytes are freed after use instead of being kept for
+/// the thread's next decode, so that one large section does not pin its size in every thread.
+const SCRATCH_KEEP_BYTES: usize = 64 << 20;
+
+thread_local! {
+    /// Per-thread scratch for the zstd output of shuffled blocks, before the inverse filter.
+    static SCRATCH: std::cell::RefCell<Vec<u8>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// Runs `f` with this thread's scratch buffer, then frees the buffer if it grew past
+/// [`SCRATCH_KEEP_BYTES`] (also when `f` failed).
+fn with_scratch<R>(f: impl FnOnce(&mut Vec<u8>) -> R) -> R {
+    SCRATCH.with(|s| {
+        let mut s = s.borrow_mut();
+        let r = f(&mut s);
+        if s.capacity() > SCRATCH_KEEP_BYTES {
+            *s = Vec::new();
+        } else {
+            s.clear();
+        }
+        r
+    })
+}
+
+/// True when entry `e`'s blocks are byte-shuffled with a scalar of more than one byte, so that
+/// decoding one needs scratch for the zstd output besides the result.
+fn shuffled(e: &SectionEntry) -> bool {
+    e.filter() == Some(Filter::Shuffle) && e.dtype().map_or(1, DType::size) > 1
+}
+
+/// Capacity of this thread's scratch buffer (for tests of its bound).
+#[cfg(test)]
+fn scratch_capacity() -> usize {
+    SCRATCH.with(|s| s.borrow().capacity())
+}
+
 /// Counters of the work a container has done, to check that reads stay lazy.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct ReadStats {
@@ -250,9 +286,14 @@ impl Container {
 
     /// The stored bytes of chunk `c` of entry `i` (for an unchunked zstd section, chunk 0 is the
     /// whole section) with their checksum verified, its decoded length, name and file offset.
+    ///
+    /// Everything that bounds the memory decoding it takes is checked here, before the caller
+    /// allocates: the decoded length against the limits (`max_read_bytes` for a whole section,
+    /// `max_chunk_bytes` when the index was decoded, `max_decode_bytes` with the shuffle
+    /// scratch), and against what the zstd frame can produce ([`codec::check_frame`]).
     fn chunk_source(&self, i: usize, c: u32) -> Result<(&[u8], usize, String, u64)> {
         let e = &self.entries[i];
-        match e.codec() {
+        let (bytes, len, w, abs, chunk_crc) = match e.codec() {
             Some(Codec::Zstd) if c == 0 => {
                 self.check_alloc(
                     e,
@@ -260,13 +301,7 @@ impl Container {
                     self.limits.max_read_bytes,
                     "max_read_bytes",
                 )?;
-                self.verify_section(i)?;
-                Ok((
-                    self.stored(i),
-                    e.decoded_len as usize,
-                    e.kind.name(),
-                    e.offset,
-                ))
+                (self.stored(i), e.decoded_len, e.kind.name(), e.offset, None)
             }
             Some(Codec::ChunkedZstd) => {
                 let ix = self.chunk_index(i)?;
@@ -277,63 +312,89 @@ impl Container {
                 let bytes = &self.stored(i)[start..start + ch.stored_len as usize];
                 let abs = e.offset + ch.offset;
                 let w = format!("chunk {c} of {}", e.kind.name());
-                check_crc(bytes, ch.crc, &w, abs)?;
                 // The size was checked against max_chunk_bytes when the index was decoded.
-                Ok((bytes, (u64::from(ch.rows) * e.row_bytes()) as usize, w, abs))
+                let len = u64::from(ch.rows) * e.row_bytes();
+                (bytes, len, w, abs, Some(ch.crc))
             }
-            _ => Err(ContainerError::format(
-                e.kind.name(),
-                e.offset,
-                format!("codec {} has no chunk {c}", e.codec),
-            )),
+            _ => {
+                return Err(ContainerError::format(
+                    e.kind.name(),
+                    e.offset,
+                    format!("codec {} has no chunk {c}", e.codec),
+                ));
+            }
+        };
+        let decode = if shuffled(e) {
+            len.saturating_mul(2)
+        } else {
+            len
+        };
+        if decode > self.limits.max_decode_bytes {
+            return Err(ContainerError::LimitExceeded {
+                where_: w,
+                offset: abs,
+                requested: decode,
+                limit: self.limits.max_decode_bytes,
+                what: "max_decode_bytes",
+            });
         }
+        match chunk_crc {
+            Some(crc) => check_crc(bytes, crc, &w, abs)?,
+            None => self.verify_section(i)?,
+        }
+        codec::check_frame(bytes, len, &w, abs)?;
+        let len = usize::try_from(len).map_err(|_| ContainerError::LimitExceeded {
+            where_: w.clone(),
+            offset: abs,
+            requested: len,
+            limit: usize::MAX as u64,
+            what: "address space",
+        })?;
+        Ok((bytes, len, w, abs))
     }
 
     /// Decodes chunk `c` of entry `i` into `dst`, which has exactly its decoded length.
     fn decode_chunk_into(&self, i: usize, c: u32, dst: &mut [u8]) -> Result<()> {
-        thread_local! {
-            static SCRATCH: std::cell::RefCell<Vec<u8>> = const { std::cell::RefCell::new(Vec::new()) };
-        }
         let (stored, len, w, abs) = self.chunk_source(i, c)?;
         debug_assert_eq!(len, dst.len());
         let e = &self.entries[i];
-        match e.filter().unwrap_or(Filter::None) {
-            Filter::None => codec::decompress_into(stored, dst, &w, abs)?,
-            Filter::Shuffle => SCRATCH.with(|s| -> Result<()> {
-                let mut s = s.borrow_mut();
-                if s.len() < len {
-                    s.resize(len, 0);
-                }
-                codec::decompress_into(stored, &mut s[..len], &w, abs)?;
-                codec::unshuffle_into(&s[..len], e.dtype().map_or(1, DType::size) as usize, dst);
+        if shuffled(e) {
+            with_scratch(|s| -> Result<()> {
+                codec::decompress_to_vec(stored, len, s, &w, abs)?;
+                codec::unshuffle_into(s, e.dtype().map_or(1, DType::size) as usize, dst);
                 Ok(())
-            })?,
+            })?;
+        } else {
+            codec::decompress_into(stored, dst, &w, abs)?;
         }
-        self.chunks_decoded.fetch_add(1, Ordering::Relaxed);
-        self.bytes_decoded.fetch_add(len as u64, Ordering::Relaxed);
+        self.count_decoded(len);
         Ok(())
     }
 
-    /// Decodes chunk `c` of entry `i` into `buf` (resized to its decoded length), bypassing
-    /// the cache; the chunk's checksum is verified once, by `decode_chunk_into`.
+    /// Counts one decoded block of `len` bytes in the stats.
+    fn count_decoded(&self, len: usize) {
+        self.chunks_decoded.fetch_add(1, Ordering::Relaxed);
+        self.bytes_decoded.fetch_add(len as u64, Ordering::Relaxed);
+    }
+
+    /// Decodes chunk `c` of entry `i` into `buf` (replacing its contents), bypassing the cache.
+    /// Nothing is allocated before the sizes are checked (`chunk_source`), and zstd writes
+    /// straight into `buf`'s spare capacity, so no buffer is zero-filled first.
     pub(crate) fn decode_chunk_vec(&self, i: usize, c: u32, buf: &mut Vec<u8>) -> Result<()> {
+        let (stored, len, w, abs) = self.chunk_source(i, c)?;
         let e = &self.entries[i];
-        let len = match e.codec() {
-            Some(Codec::ChunkedZstd) => {
-                let ix = self.chunk_index(i)?;
-                ix.get(c as usize)
-                    .map_or(0, |ch| u64::from(ch.rows) * e.row_bytes())
-            }
-            _ => e.decoded_len,
-        };
-        // For unchunked sections the length is checked against the budget in `chunk_source`
-        // before anything is decoded; chunk sizes were checked when the index was decoded.
-        if e.codec() != Some(Codec::ChunkedZstd) {
-            self.check_alloc(e, len, self.limits.max_read_bytes, "max_read_bytes")?;
+        if shuffled(e) {
+            with_scratch(|s| -> Result<()> {
+                codec::decompress_to_vec(stored, len, s, &w, abs)?;
+                buf.clear();
+                codec::unshuffle_extend(s, e.dtype().map_or(1, DType::size) as usize, buf);
+                Ok(())
+            })?;
+        } else {
+            codec::decompress_to_vec(stored, len, buf, &w, abs)?;
         }
-        buf.clear();
-        buf.resize(len as usize, 0);
-        self.decode_chunk_into(i, c, buf)
+        self.count_decoded(len);
+        Ok(())
     }
 
     /// Decoded bytes of chunk `c` of entry `i`, through the cache.
@@ -499,5 +560,26 @@ impl Container {
     /// Row count of a section, 0 when absent.
     pub fn rows(&self, kind: Kind) -> u64 {
         self.section(kind).map_or(0, |e| e.rows)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_scratch_buffer_does_not_keep_a_large_allocation() {
+        // Reserving does not touch the pages, so this costs no memory.
+        with_scratch(|s| s.reserve_exact(SCRATCH_KEEP_BYTES + 1));
+        assert_eq!(scratch_capacity(), 0);
+        with_scratch(|s| s.reserve_exact(1 << 20));
+        assert!(scratch_capacity() >= 1 << 20);
+        // Also when the decode fails.
+        let r: Result<(), ()> = with_scratch(|s| {
+            s.reserve_exact(SCRATCH_KEEP_BYTES + 1);
+            Err(())
+        });
+        assert!(r.is_err());
+        assert_eq!(scratch_capacity(), 0);
     }
 }
