@@ -320,6 +320,38 @@ fn emission_test(
     Ok(test.finish(caster))
 }
 
+/// How far apart (relative) the energy test's radiance of two light triangles may be for
+/// them to count as one light when a vertex's samples are read (`light_point_samples`): a
+/// light split into triangles reads one radiance on all of them, to within its probes' noise
+/// (the battery's lamps: within 1 %), while lights side by side that differ, such as the
+/// battery's two-triangle panel (2 : 1), differ by far more than this.
+const SAME_LIGHT_TOLERANCE: f32 = 0.2;
+
+/// Per triangle: the energy test's measured radiance (luminance), where it measured one.
+fn measured_radiance(triangles: usize, tests: &[EmissionVerdict]) -> Vec<Option<f32>> {
+    let mut out = vec![None; triangles];
+    for v in tests {
+        if let Some(slot) = out.get_mut(v.triangle as usize) {
+            *slot = v.radiance.filter(|r| r.is_finite() && *r > 0.0);
+        }
+    }
+    out
+}
+
+/// Whether light triangles `a` and `b` are one light of one radiance: the same triangle, or
+/// both measured by the energy test within [`SAME_LIGHT_TOLERANCE`] of each other (without a
+/// measurement, only the same triangle).
+fn same_light(measured: &[Option<f32>], a: u32, b: u32) -> bool {
+    if a == b {
+        return true;
+    }
+    let get = |t: u32| measured.get(t as usize).copied().flatten();
+    match (get(a), get(b)) {
+        (Some(x), Some(y)) => (x - y).abs() <= SAME_LIGHT_TOLERANCE * x.max(y),
+        _ => false,
+    }
+}
+
 /// Where each light-source vertex's samples are read (see `Parameters::sample_inset`).
 fn sample_points(
     mesh: &sslf_model::Mesh,
@@ -501,6 +533,8 @@ fn convert_in_pool(
         light_flag[t as usize] = true;
     }
     let is_light = |t: u32| light_flag[t as usize];
+    let measured = measured_radiance(mesh.triangles.len(), &light_tests);
+    let same_light = |a: u32, b: u32| same_light(&measured, a, b);
     for chunk in table_probes.chunks(batch) {
         let images = load_batch(probes, chunk, &masks, &curves, &params)?;
         for ((img, _), &i) in images.iter().zip(chunk) {
@@ -509,7 +543,9 @@ fn convert_in_pool(
             let per_vertex: Vec<(Vec<Vec3>, Vec<[f32; 3]>)> = vpos
                 .par_iter()
                 .map(|&x| match occl {
-                    Some(c) if params.unmix_edges => light_point_samples(x, &v, c, &is_light),
+                    Some(c) if params.unmix_edges => {
+                        light_point_samples(x, &v, c, &is_light, &same_light)
+                    }
                     _ => vertex_samples(x, &v, occl),
                 })
                 .collect();

@@ -77,6 +77,14 @@ fn score(name: &str) -> Score {
 /// 5 %, which cleaner probes are needed to meet (measured 0.027 … 0.078 when it was set).
 const OTHER_EXCESS_16SPP: f32 = 0.12;
 
+/// Bound on the whole image's error in excess of the noise floor, mean over a scene's
+/// held-out views, lights included: issue 10 asks 5 %; measured 0.039 (dense), 0.043 (night
+/// room), 0.072 (open box), 0.054 (Mitsuba's open box), 0.157 (panel: a two-triangle light of
+/// two radiances that vertex tables blend across the diagonal) and 0.180 (three lamps: the
+/// bright lamp's tables a few per cent off in some directions, 200 times the room's mean) when
+/// it was set. A regression guard at 0.25 until every scene meets the 5 %.
+const MEAN_EXCESS: f32 = 0.25;
+
 /// Renders the container `out` at the held-out positions of `reference` (converged
 /// references committed beside the scene) at 64 spp, prints the table and checks every
 /// image's error outside the light sources, in excess of the noise floor, against `bound`.
@@ -93,6 +101,11 @@ fn held_out_check(name: &str, out: &Path, reference: &Path, max_distance: f32, b
         "{name}: held-out check against {}\n{}",
         reference.display(),
         report.table()
+    );
+    assert!(
+        report.mean_excess() <= MEAN_EXCESS,
+        "{name}: mean excess {}",
+        report.mean_excess()
     );
     for i in &report.images {
         let excess = sslf_reader::check::excess_over(i.rel_rmse_other, i.noise_floor);
@@ -186,19 +199,25 @@ fn score_capture(name: &str, dir: &Path, manifest_path: &Path, out: &Path) -> (S
 
 /// The energy test's verdicts, grouped by material, as the closing table of a scene.
 fn print_tests(name: &str, s: &Summary, mesh: &sslf_convert_probes::validate::LoadedMesh) {
-    let mut by: BTreeMap<&str, (usize, usize, f32, f32)> = BTreeMap::new();
+    // Per material: tested, emitters, apparent albedo range, measured radiance range.
+    type Row = (usize, usize, f32, f32, f32, f32);
+    let mut by: BTreeMap<&str, Row> = BTreeMap::new();
     for v in &s.light_tests {
         let e = by
             .entry(mesh.groups[v.triangle as usize].as_str())
-            .or_insert((0, 0, f32::INFINITY, 0.0));
+            .or_insert((0, 0, f32::INFINITY, 0.0, f32::INFINITY, 0.0));
         e.0 += 1;
         e.1 += v.emitter as usize;
         e.2 = e.2.min(v.apparent_albedo);
         e.3 = e.3.max(v.apparent_albedo);
+        if let Some(r) = v.radiance {
+            e.4 = e.4.min(r);
+            e.5 = e.5.max(r);
+        }
     }
-    for (g, (n, k, lo, hi)) in by {
+    for (g, (n, k, lo, hi, rlo, rhi)) in by {
         println!(
-            "{name}: candidates {g:<12} {n:>5} tested, {k:>5} emitters, apparent albedo {lo:.3} … {hi:.3}"
+            "{name}: candidates {g:<12} {n:>5} tested, {k:>5} emitters, apparent albedo {lo:.3} … {hi:.3}, radiance {rlo:.3} … {rhi:.3}"
         );
     }
 }
@@ -233,13 +252,10 @@ fn night_room() {
 
 #[test]
 fn three_lamps() {
-    // Known gap, not the 5 % asked: the dim sconce's tables read −5.0 % (measured). It hangs
-    // 2 cm off the wall, 10 cm under a ceiling the bright lamp lights, and most probes see it
-    // at a grazing angle, a sliver a few pixels across: edge unmixing takes the background of
-    // its rim pixels from their neighbours' mean, which the lit ceiling raises, and some
-    // samples read near 0. Bound 7 %, the measured gap with room for noise, to catch it
-    // growing.
-    assert_score(&score("three-lamps"), &[("lamp-dim", 0.07)]);
+    // The dim sconce hangs 2 cm off the wall, 10 cm under a ceiling the bright lamp lights,
+    // and most probes see it at a grazing angle, a sliver a few pixels across; its tables read
+    // −2.7 % (−5.0 % while every rim pixel was unmixed with its neighbours' background).
+    assert_score(&score("three-lamps"), &[]);
 }
 
 #[test]

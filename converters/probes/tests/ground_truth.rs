@@ -126,7 +126,7 @@ fn tables_reproduce_their_input_samples() {
         let p = mesh.positions[v as usize];
         let x = p + inset * ((a + b + cc) / 3.0 - p);
         let is_light = |t: u32| light.contains(&t);
-        let (dirs, rad) = light_point_samples(x, &views, &caster, &is_light);
+        let (dirs, rad) = light_point_samples(x, &views, &caster, &is_light, &|_, _| true);
         let top = table
             .data()
             .radiance
@@ -230,9 +230,11 @@ fn held_out_probes_see_the_lamp_as_predicted() {
     }
     let [(bias0, rms0), (bias_u, rms_u)] = [rows[0], rows[1]];
     // Plain lookups on the rim see about a quarter lamp at a corner: a much dimmer lamp.
-    // Unmixed, the rim vertices read the lamp itself: stated bounds 10 % bias, 15 % RMS
-    // (at a corner only a quarter of a pixel is lamp, so its noise is amplified 4 ×).
-    assert!(bias_u.abs() < 0.10 && rms_u < 0.15, "{bias_u} {rms_u}");
+    // Unmixed, the rim vertices read the lamp itself, from a neighbouring pixel wholly on the
+    // lamp where the probe has one, else the corner pixel unmixed (a quarter of it is lamp,
+    // so its errors are amplified 4 ×). Measured +2.4 % bias, 5.2 % RMS (16.9 % when every
+    // corner pixel was unmixed with a 4 × 4-ray share); stated bounds 5 % bias, 8 % RMS.
+    assert!(bias_u.abs() < 0.05 && rms_u < 0.08, "{bias_u} {rms_u}");
     assert!(bias0 < -0.4 && rms0 > rms_u, "{bias0} {rms0}");
 }
 

@@ -763,25 +763,40 @@ pub fn vertex_samples(
     (dirs, rad)
 }
 
-/// Fewest light-source sub-rays (of [`UNMIX_SUB`]²) a probe pixel must hold for
-/// [`light_point_samples`] to unmix it; below this the probe is left out.
+/// Smallest share of a probe pixel's footprint on light sources for [`light_point_samples`]
+/// to unmix it; below this the probe is left out.
 pub const UNMIX_MIN_SHARE: f32 = 0.2;
-/// Sub-rays per pixel side with which [`light_point_samples`] measures a pixel's light share.
+/// Sub-rays per pixel side with which the reader's unmixing measures a pixel's light share.
 pub const UNMIX_SUB: u32 = 4;
+/// Sub-rays per pixel side with which [`light_point_samples`] measures a pixel's light share:
+/// the share divides the sample, so its error is the sample's (4 × 4 rays put a pixel a
+/// quarter on the light anywhere from 0.19 to 0.31: ±12 %).
+pub const SAMPLE_SUB: u32 = 16;
 
-/// The samples of a point on a light source, as [`vertex_samples`], with each probe pixel's
-/// background taken out: a pixel that sees the light's edge holds `f·L + (1 − f)·B`, `f` the
-/// share of its footprint on light-source triangles (`is_light`, front side; measured with
-/// [`UNMIX_SUB`]² rays against `caster`) and `B` the mean of its neighbours that see no light
-/// source, so the sample is `(y − (1 − f)·B) / f`. On a coarse emitter mesh every vertex lies
-/// on the light's rim, where plain lookups read a half (an edge) or a quarter (a corner) of
-/// its radiance. Probes whose pixel holds less than [`UNMIX_MIN_SHARE`] of light are left
-/// out; without background neighbours the pixel is kept as it is. Nearest-pixel lookups.
+/// The samples of a point on a light source, as [`vertex_samples`], each read from a probe
+/// pixel that holds only the light where the probe has one, its background taken out where
+/// it has not:
+///
+/// - the pixel the point falls in, when it lies wholly on light-source fronts (`is_light`);
+/// - else the nearest of its 8 neighbours that lies wholly on the point's own light (every
+///   [`SAMPLE_SUB`]² ray meets a triangle that `same_light` pairs with the point's), a
+///   pixel away but clean;
+/// - else the point's pixel unmixed: it holds `f·L + (1 − f)·B`, `f` the share of its
+///   footprint on light-source fronts ([`SAMPLE_SUB`]² rays against `caster`) and `B` the
+///   mean of its neighbours that see no light source, so the sample is `(y − (1 − f)·B) / f`.
+///
+/// On a coarse emitter mesh every vertex lies on the light's rim, where plain lookups read a
+/// half (an edge) or a quarter (a corner) of its radiance, and unmixing divides the error of
+/// `f` and `B` by `f`. Probes whose pixel holds less than [`UNMIX_MIN_SHARE`] of light are
+/// left out; without background neighbours the pixel is kept as it is. Nearest-pixel
+/// lookups. `same_light(a, b)` says whether light triangles `a` and `b` are one light of one
+/// radiance (a panel of two triangles of different radiance is two lights).
 pub fn light_point_samples(
     point: Vec3,
     probes: &[crate::lights::ProbeView<'_>],
     caster: &crate::raycast::RayCaster,
     is_light: &(dyn Fn(u32) -> bool + Sync),
+    same_light: &(dyn Fn(u32, u32) -> bool + Sync),
 ) -> (Vec<Vec3>, Vec<[f32; 3]>) {
     let mut dirs = Vec::with_capacity(probes.len());
     let mut rad = Vec::with_capacity(probes.len());
@@ -797,13 +812,9 @@ pub fn light_point_samples(
         if crate::projection::in_missing_cone(dp, probe.missing_cone) {
             continue;
         }
-        let Some((i, j)) = proj.dir_to_pixel(dp, w, h) else {
+        let Some(c) = proj.dir_to_image(dp, w, h) else {
             continue;
         };
-        let Some(k) = probe.image.index(i, j) else {
-            continue;
-        };
-        let y = probe.image.pixels[k].map(|x| if x.is_finite() { x.max(0.0) } else { 0.0 });
         // Whether the ray along probe-frame direction `d` first meets a light source's front
         // (`None` in the missing cone).
         let light_along = |d: Vec3| -> Option<bool> {
@@ -822,19 +833,73 @@ pub fn light_point_samples(
         // The same through image point (x, y).
         let on_light =
             |x: f32, yy: f32| -> Option<bool> { light_along(proj.image_to_dir(x, yy, w, h)?) };
-        let (mut lit, mut valid) = (0u32, 0u32);
-        for l in proj
-            .sub_pixel_dirs(i, j, w, h, UNMIX_SUB)
-            .filter_map(light_along)
-        {
-            valid += 1;
-            lit += u32::from(l);
-        }
-        if valid == 0 {
+        // Pixel (i, j)'s footprint: the share on light-source fronts, whether all of it lies
+        // on light `own` (`same_light` with that triangle), and the light triangle met
+        // nearest `point`; `None` without a valid sub-ray.
+        let share = |i: u32, j: u32, own: Option<u32>| -> Option<(f32, bool, Option<u32>)> {
+            let (mut lit, mut valid, mut on_own) = (0u32, 0u32, 0u32);
+            let mut nearest: Option<(f32, u32)> = None;
+            for d in proj.sub_pixel_dirs(i, j, w, h, SAMPLE_SUB) {
+                if crate::projection::in_missing_cone(d, probe.missing_cone) {
+                    continue;
+                }
+                valid += 1;
+                let wd = probe.pose.dir_to_world(d);
+                if let Some(hit) = caster.closest_hit(pos, wd, f32::INFINITY)
+                    && is_light(hit.triangle)
+                    && hit.geometric_normal.dot(wd) < 0.0
+                {
+                    lit += 1;
+                    on_own += u32::from(own.is_some_and(|t| same_light(t, hit.triangle)));
+                    let d2 = hit.point.distance_squared(point);
+                    if nearest.is_none_or(|(n, _)| d2 < n) {
+                        nearest = Some((d2, hit.triangle));
+                    }
+                }
+            }
+            (valid > 0).then(|| {
+                (
+                    lit as f32 / valid as f32,
+                    on_own == valid,
+                    nearest.map(|n| n.1),
+                )
+            })
+        };
+        let (ci, cj) = (
+            (c.x.floor().max(0.0) as u32).min(w - 1),
+            (c.y.floor().max(0.0) as u32).min(h - 1),
+        );
+        // The pixel the point falls in, or the nearest of its neighbours that lies wholly on
+        // the point's own light: a clean reading of the light a pixel away beats an unmixed
+        // one (and `same_light` keeps lights of different radiance side by side apart).
+        // The point's own light: the light triangle its pixel meets nearest to it.
+        let Some((f0, _, own)) = share(ci, cj, None) else {
             continue;
+        };
+        let mut pick = (ci, cj, f0);
+        if f0 < 1.0 {
+            let mut best = f32::INFINITY;
+            for dj in -1i64..=1 {
+                for di in -1i64..=1 {
+                    let (x, y) = (ci as i64 + di, cj as i64 + dj);
+                    if (di, dj) == (0, 0) || x < 0 || y < 0 || x >= w as i64 || y >= h as i64 {
+                        continue;
+                    }
+                    let (x, y) = (x as u32, y as u32);
+                    let d2 = (x as f32 + 0.5 - c.x).powi(2) + (y as f32 + 0.5 - c.y).powi(2);
+                    if d2 < best && share(x, y, own).is_some_and(|(_, on_own, _)| on_own) {
+                        best = d2;
+                        pick = (x, y, 1.0);
+                    }
+                }
+            }
         }
-        let f = lit as f32 / valid as f32;
-        let r = if lit == valid {
+        let (i, j, f) = pick;
+        let Some(k) = probe.image.index(i, j) else {
+            continue;
+        };
+        let y = probe.image.pixels[k].map(|x| if x.is_finite() { x.max(0.0) } else { 0.0 });
+        let r = if f >= 1.0 {
             y
         } else if f < UNMIX_MIN_SHARE {
             continue;
@@ -899,7 +964,7 @@ mod tests {
     use proptest::prelude::*;
 
     /// A 0.4 m square light (radiance 10, facing down) just under a ceiling (0.5), probes
-    /// whose pixels hold the mean over the same 4 × 4 sub-rays the unmixing measures with:
+    /// whose pixels hold the mean over the same sub-rays the unmixing measures with:
     /// the rim vertices' samples must come back as the light's own radiance.
     #[test]
     fn light_point_samples_take_the_background_out_of_rim_pixels() {
@@ -931,10 +996,10 @@ mod tests {
             for j in 0..h {
                 for i in 0..w {
                     let mut sum = 0.0f32;
-                    for bb in 0..UNMIX_SUB {
-                        for aa in 0..UNMIX_SUB {
-                            let x = i as f32 + (aa as f32 + 0.5) / UNMIX_SUB as f32;
-                            let y = j as f32 + (bb as f32 + 0.5) / UNMIX_SUB as f32;
+                    for bb in 0..SAMPLE_SUB {
+                        for aa in 0..SAMPLE_SUB {
+                            let x = i as f32 + (aa as f32 + 0.5) / SAMPLE_SUB as f32;
+                            let y = j as f32 + (bb as f32 + 0.5) / SAMPLE_SUB as f32;
                             let d = Projection::LatLong.image_to_dir(x, y, w, h).unwrap();
                             sum += match caster.closest_hit(p, d, f32::INFINITY) {
                                 Some(hit) if is_light(hit.triangle) => l,
@@ -943,7 +1008,7 @@ mod tests {
                             };
                         }
                     }
-                    img.set(i, j, [sum / (UNMIX_SUB * UNMIX_SUB) as f32; 3]);
+                    img.set(i, j, [sum / (SAMPLE_SUB * SAMPLE_SUB) as f32; 3]);
                 }
             }
             (img, pose)
@@ -972,7 +1037,7 @@ mod tests {
             Vec3::new(0.2, 0.0, z),
             Vec3::new(-0.2, 0.2, z),
         ] {
-            let (d, r) = light_point_samples(v, &views, &caster, &is_light);
+            let (d, r) = light_point_samples(v, &views, &caster, &is_light, &|_, _| true);
             assert_eq!(d.len(), r.len());
             for x in &r {
                 // Exact up to f32 rounding: the pixels were made by the model unmixed.

@@ -136,8 +136,13 @@ pub fn write_container(path: &Path, scene: &Scene, probes: &[(Vec3, HdrImage)]) 
     let mut tables: Vec<(u32, RadianceTable)> = Vec::new();
     for v in verts {
         let is_light = |t: u32| light[t as usize];
-        let (d, r) =
-            light_point_samples(mesh.positions[v as usize], &views, &scene.caster, &is_light);
+        let (d, r) = light_point_samples(
+            mesh.positions[v as usize],
+            &views,
+            &scene.caster,
+            &is_light,
+            &|_, _| true,
+        );
         if let Ok(t) = RadianceTable::build_mean_axis(&d, &r) {
             tables.push((v, t));
         }
