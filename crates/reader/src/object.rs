@@ -648,5 +648,6 @@ pub fn render_object(
         out.mask.push(m);
     }
     out.interior = interior(&out.mask, w, h);
+    scene.read_failure()?;
     Ok(out)
 }

@@ -269,6 +269,7 @@ pub fn render_panorama(
             out.uncovered += est.uncovered as usize;
         }
     }
+    scene.read_failure()?;
     Ok(out)
 }
 

@@ -291,6 +291,22 @@ impl LightFieldScene {
             .map_err(|e| ReaderError::Missing(format!("distant light: {e}")))
     }
 
+    /// The first probe image, or the distant-light map, that could not be read so far: a
+    /// render that met one (a failed checksum, a damaged chunk index or zstd frame) must not
+    /// pass for a render of the whole light field, so every render ends with this check and
+    /// fails with the probe and the cause.
+    pub fn read_failure(&self) -> Result<()> {
+        for (i, slot) in self.images.iter().enumerate() {
+            if let Some(Err(e)) = slot.get() {
+                return Err(ReaderError::Missing(format!("probe {i}: {e}")));
+            }
+        }
+        if let Some(Err(e)) = self.distant.get() {
+            return Err(ReaderError::Missing(format!("distant light: {e}")));
+        }
+        Ok(())
+    }
+
     /// Number of probe images decoded so far.
     pub fn decoded_probes(&self) -> usize {
         self.images.iter().filter(|s| s.get().is_some()).count()

@@ -220,3 +220,33 @@ fn pixels_across_a_lamps_edge_are_rendered_with_the_edge_rays() {
     assert!(e_refined < 0.005, "{e_refined}");
     assert!(e_plain > 3.0 * e_refined, "{e_plain} vs {e_refined}");
 }
+
+/// A render that meets a damaged probe image fails, naming the probe, instead of leaving the
+/// probe out (issue 11: `render` used to exit 0 on such files, with changed pixels).
+#[test]
+fn a_damaged_probe_image_fails_the_render() {
+    let dir = tempfile::tempdir().unwrap();
+    let (path, _) = capture(dir.path(), 1);
+    let c = Container::open(&path).unwrap();
+    let pixels = c.section(sslf_container::kinds::PROBE_PIXELS).unwrap();
+    let mid = (pixels.offset + pixels.stored_len / 2) as usize;
+    drop(c);
+    // Flip bytes in the middle of the probe pixels' stored bytes (past the chunk index).
+    let mut bytes = std::fs::read(&path).unwrap();
+    for b in &mut bytes[mid..mid + 64] {
+        *b ^= 0x5A;
+    }
+    let damaged = dir.path().join("damaged.sslf");
+    std::fs::write(&damaged, &bytes).unwrap();
+    let lf = LightFieldScene::open(&damaged).unwrap();
+    let mut req = PanoramaRequest::lat_long(Vec3::new(2.0, 1.4, 1.1), 48, 24);
+    req.resolve.distant_share = false;
+    let err = render_panorama(&lf, &req, &no_progress)
+        .unwrap_err()
+        .to_string();
+    println!("{err}");
+    assert!(err.contains("probe"), "{err}");
+    // The undamaged file renders.
+    let ok = LightFieldScene::open(&path).unwrap();
+    render_panorama(&ok, &req, &no_progress).unwrap();
+}
