@@ -639,7 +639,9 @@ fn every_sample_loads_within_the_default_limits() {
     }
     let mut sidecars = Vec::new();
     files_named(&samples, SIDECAR_FILE, &mut sidecars);
-    assert!(sidecars.len() >= 10, "{sidecars:?}");
+    // The committed references (the sample's and the five battery scenes'); the captures,
+    // which git ignores, as well where they have been simulated.
+    assert!(sidecars.len() >= 6, "{sidecars:?}");
     for p in &sidecars {
         let sc = Sidecar::read(p).unwrap();
         let dir = p.parent().unwrap();
