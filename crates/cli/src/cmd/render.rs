@@ -20,16 +20,15 @@ pub struct RenderArgs {
     /// Output folder (created if missing).
     #[arg(short, long)]
     pub out: PathBuf,
-    /// Panorama centre `X,Y,Z` in scene units.
+    /// Panorama centre `X,Y,Z` in scene units (e.g. `--at 1.2,-0.5,1`).
     #[arg(
         long,
-        value_delimiter = ',',
-        num_args = 3,
-        allow_negative_numbers = true,
+        value_parser = parse_point,
+        allow_hyphen_values = true,
         required_unless_present = "scene",
         value_name = "X,Y,Z"
     )]
-    pub at: Vec<f32>,
+    pub at: Option<[f32; 3]>,
     /// Panorama projection (`lat-long`, `angular-map`, `angular-map-debevec`, `mirror-ball`).
     #[arg(long, default_value = "lat-long")]
     pub projection: String,
@@ -62,10 +61,13 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     let mut written: Vec<PathBuf> = Vec::new();
     match &args.scene {
         None => {
+            let at = args
+                .at
+                .context("--at X,Y,Z or --scene SCENE: one of them is needed")?;
             let projection = Projection::from_name(&args.projection)
                 .with_context(|| format!("unknown projection {:?}", args.projection))?;
             let req = PanoramaRequest {
-                pose: Pose::at(Vec3::new(args.at[0], args.at[1], args.at[2])),
+                pose: Pose::at(Vec3::from_array(at)),
                 projection,
                 width: args.width,
                 height: args.height,
@@ -81,9 +83,9 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
             super::emit(
                 &(format!(
                     "panorama at ({}, {}, {}): {}×{} {}, {} spp, {}; {} pixels without an estimate",
-                    args.at[0],
-                    args.at[1],
-                    args.at[2],
+                    at[0],
+                    at[1],
+                    at[2],
                     args.width,
                     args.height,
                     projection.name(),
@@ -179,4 +181,35 @@ pub fn render_view(
         render: r,
         written: out,
     })
+}
+
+/// Parses `X,Y,Z` (three finite numbers, commas between) into a point.
+fn parse_point(s: &str) -> Result<[f32; 3], String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        return Err(format!("{s:?}: want X,Y,Z (three numbers, commas between)"));
+    }
+    let mut p = [0.0f32; 3];
+    for (v, t) in p.iter_mut().zip(&parts) {
+        *v = t
+            .parse::<f32>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| format!("{s:?}: {t:?} is not a finite number"))?;
+    }
+    Ok(p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_point;
+
+    #[test]
+    fn points_parse_as_documented() {
+        assert_eq!(parse_point("1,1,1"), Ok([1.0, 1.0, 1.0]));
+        assert_eq!(parse_point("-0.5, 2,3e-1"), Ok([-0.5, 2.0, 0.3]));
+        assert!(parse_point("1,1").is_err());
+        assert!(parse_point("1,nan,1").is_err());
+        assert!(parse_point("1,x,1").is_err());
+    }
 }
