@@ -166,6 +166,14 @@ pub enum ConvertError {
         #[source]
         source: sslf_model::ModelError,
     },
+    /// The output path cannot be written (checked before any work starts).
+    #[error("output {path}: {message}")]
+    Output {
+        /// The output file.
+        path: PathBuf,
+        /// Why it cannot be written.
+        message: String,
+    },
     /// Writing the output failed (nothing is left at the output path).
     #[error("writing {path}: {source}")]
     Write {

@@ -116,6 +116,7 @@ pub fn convert(
     options: &ConvertOptions,
     progress: &(dyn Fn(Progress<'_>) + Sync),
 ) -> Result<Summary, ConvertError> {
+    check_output(out)?;
     match options.threads {
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n.max(1))
@@ -123,6 +124,41 @@ pub fn convert(
             .map_err(|e| ConvertError::Empty(format!("cannot start {n} threads: {e}")))?
             .install(|| convert_in_pool(manifest_path, out, options, progress)),
         None => convert_in_pool(manifest_path, out, options, progress),
+    }
+}
+
+/// Fails before any work when `out` cannot be written: its folder missing or not a folder,
+/// `out` itself a folder, or the folder refusing a new file (a conversion can take minutes;
+/// its output path should not fail at the end).
+fn check_output(out: &Path) -> Result<(), ConvertError> {
+    let fail = |message: String| ConvertError::Output {
+        path: out.to_path_buf(),
+        message,
+    };
+    if out.is_dir() {
+        return Err(fail("is a folder".into()));
+    }
+    let dir = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        return Err(fail(format!("its folder {} does not exist", dir.display())));
+    }
+    let probe = dir.join(format!(".sslf-write-test-{}", std::process::id()));
+    match std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&probe)
+    {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        Err(e) => Err(fail(format!(
+            "cannot create a file in {}: {e}",
+            dir.display()
+        ))),
     }
 }
 

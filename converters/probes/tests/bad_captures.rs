@@ -238,3 +238,33 @@ fn a_manifest_with_a_typo_names_the_key() {
     assert!(e.to_string().contains("paramters"), "{e}");
     assert!(files.is_empty());
 }
+
+/// An output path that cannot be written fails before the manifest is even read (issue 11:
+/// `-o` problems were found only after the whole conversion), naming the path.
+#[test]
+fn an_unwritable_output_fails_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let stages = std::sync::Mutex::new(0usize);
+    let count = |p: sslf_convert_probes::Progress<'_>| {
+        if matches!(p, sslf_convert_probes::Progress::Stage { .. }) {
+            *stages.lock().unwrap() += 1;
+        }
+    };
+    let missing = dir.path().join("no-such-folder/out.sslf");
+    let manifest = dir.path().join("no-such-manifest.json");
+    let opts = sslf_convert_probes::ConvertOptions::default();
+    for (out, says) in [
+        (missing.as_path(), "does not exist"),
+        (dir.path(), "is a folder"),
+    ] {
+        let err = sslf_convert_probes::convert(&manifest, out, &opts, &count).unwrap_err();
+        assert!(
+            matches!(err, sslf_convert_probes::ConvertError::Output { .. }),
+            "{err}"
+        );
+        assert!(err.to_string().contains(says), "{err}");
+    }
+    assert_eq!(*stages.lock().unwrap(), 0);
+    // Nothing left behind by the check.
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+}
