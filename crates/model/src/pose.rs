@@ -271,10 +271,20 @@ pub struct Bundle {
     pub points: Vec<BundlerPoint>,
 }
 
-/// A line-oriented reader of whitespace-separated numbers that remembers line numbers.
+/// A line-oriented reader of whitespace-separated numbers that remembers line numbers and
+/// how many data lines are left (so a count read from the file can be checked against what
+/// the rest of the text can hold before anything is allocated for it).
 struct Lines<'a> {
     lines: std::iter::Peekable<std::iter::Enumerate<std::str::Lines<'a>>>,
     last: usize,
+    /// Data lines (neither blank nor a `#` comment) not yet read.
+    left: usize,
+}
+
+/// Whether a line holds data (is neither blank nor a `#` comment).
+fn is_data(line: &str) -> bool {
+    let t = line.trim();
+    !t.is_empty() && !t.starts_with('#')
 }
 
 impl<'a> Lines<'a> {
@@ -282,6 +292,7 @@ impl<'a> Lines<'a> {
         Lines {
             lines: text.lines().enumerate().peekable(),
             last: 0,
+            left: text.lines().filter(|l| is_data(l)).count(),
         }
     }
 
@@ -289,9 +300,9 @@ impl<'a> Lines<'a> {
     fn next_data(&mut self, what: &str) -> Result<(usize, &'a str), ModelError> {
         for (i, line) in self.lines.by_ref() {
             self.last = i + 1;
-            let t = line.trim();
-            if !t.is_empty() && !t.starts_with('#') {
-                return Ok((i + 1, t));
+            if is_data(line) {
+                self.left -= 1;
+                return Ok((i + 1, line.trim()));
             }
         }
         Err(ModelError::Bundler {
@@ -351,6 +362,10 @@ fn finite3(v: &[f32], line: usize, what: &str) -> Result<Vec3, ModelError> {
 /// camera `f k1 k2`, three rows of `R` and `t`, then per point its position, colour and view
 /// list `n  cam key x y …`. Blank lines and `#` comments are skipped. Errors name the 1-based
 /// line. A header naming another version is rejected.
+///
+/// Every count is checked against what the text can hold before anything is allocated for
+/// it: the camera and point counts against the data lines left (5 a camera, 3 a point), a
+/// view count against the numbers on its line (4 a view); an error names the count.
 pub fn parse_bundle_out(text: &str) -> Result<Bundle, ModelError> {
     if let Some(first) = text.lines().next() {
         let f = first.trim();
@@ -365,9 +380,32 @@ pub fn parse_bundle_out(text: &str) -> Result<Bundle, ModelError> {
         }
     }
     let mut r = Lines::new(text);
-    let (_, counts) = r.numbers::<u64>(2, "<num_cameras> <num_points>")?;
-    let (nc, np) = (counts[0] as usize, counts[1] as usize);
-    let mut cameras = Vec::with_capacity(nc.min(1 << 16));
+    let (line, counts) = r.numbers::<u64>(2, "<num_cameras> <num_points>")?;
+    // Each camera takes 5 data lines and each point 3: counts the rest of the text cannot
+    // hold are refused here, before anything is allocated for them.
+    let (nc, np) = (counts[0], counts[1]);
+    let (need_c, need_p) = (nc.saturating_mul(5), np.saturating_mul(3));
+    let left = r.left as u64;
+    if need_c.saturating_add(need_p) > left {
+        let field = if need_c > left {
+            "num_cameras"
+        } else if need_p > left {
+            "num_points"
+        } else {
+            "num_cameras + num_points"
+        };
+        return Err(ModelError::Bundler {
+            line,
+            reason: format!(
+                "{field}: {nc} cameras and {np} points need {} more lines (5 a camera, 3 a \
+                 point), the file has {left}",
+                need_c.saturating_add(need_p)
+            ),
+        });
+    }
+    // Both within the data lines, so within usize.
+    let (nc, np) = (nc as usize, np as usize);
+    let mut cameras = Vec::with_capacity(nc);
     for c in 0..nc {
         let (line, fk) = r.numbers::<f32>(3, &format!("camera {c}: f k1 k2"))?;
         if !fk.iter().all(|v| v.is_finite()) {
@@ -402,7 +440,7 @@ pub fn parse_bundle_out(text: &str) -> Result<Bundle, ModelError> {
         }
         cameras.push(cam);
     }
-    let mut points = Vec::with_capacity(np.min(1 << 20));
+    let mut points = Vec::with_capacity(np);
     for p in 0..np {
         let (line, v) = r.numbers::<f32>(3, &format!("point {p}: position"))?;
         let position = finite3(&v, line, "point position")?;
@@ -416,13 +454,14 @@ pub fn parse_bundle_out(text: &str) -> Result<Bundle, ModelError> {
                     line,
                     reason: format!("point {p}: view list must start with the view count"),
                 })?;
-        if toks.len() != 1 + 4 * n {
+        // 4 numbers a view after the count: a count the line cannot hold is refused before
+        // anything is allocated for it (and before `1 + 4·n` could overflow).
+        let after = toks.len() - 1;
+        if n > after / 4 || after != 4 * n {
             return Err(ModelError::Bundler {
                 line,
                 reason: format!(
-                    "point {p}: {n} views need {} numbers, found {}",
-                    1 + 4 * n,
-                    toks.len()
+                    "point {p}: view count {n}: the line has {after} numbers after it, 4 a view"
                 ),
             });
         }
@@ -608,6 +647,67 @@ mod tests {
         assert!(parse_bundle_out("").is_err());
         assert_eq!(parse_bundle_out("0 0\n").unwrap(), Bundle::default());
         assert!(parse_bundle_out("0 0\n1 2 3\n").is_err());
+    }
+
+    /// A header claiming more cameras or points than the rest of the text can hold is an
+    /// error naming the count, at the header line, before anything is allocated for them (the
+    /// old parser reserved up to 64 Ki cameras and 1 Mi points first, then ran out of lines).
+    #[test]
+    fn bundler_counts_beyond_the_text_are_refused_at_the_header() {
+        let pad = |head: &str| {
+            let mut t = format!("# Bundle file v0.3\n{head}\n");
+            while t.len() < 100 {
+                t.push_str("# padding\n");
+            }
+            t
+        };
+        for (head, field) in [
+            ("4294967295 0", "num_cameras: 4294967295 cameras"),
+            (
+                "0 4294967295",
+                "num_points: 0 cameras and 4294967295 points",
+            ),
+            ("18446744073709551615 18446744073709551615", "num_cameras"),
+        ] {
+            let text = pad(head);
+            assert!(text.len() <= 110);
+            match parse_bundle_out(&text) {
+                Err(ModelError::Bundler { line: 2, reason }) => {
+                    assert!(reason.starts_with(field), "{head}: {reason}");
+                    assert!(reason.contains("the file has 0"), "{head}: {reason}");
+                }
+                other => panic!("{head}: expected an error at line 2, got {other:?}"),
+            }
+        }
+        // One camera and one point need 8 lines; 7 are there.
+        let short: String = BUNDLE
+            .replace("3 2", "1 1")
+            .lines()
+            .take(9)
+            .collect::<Vec<_>>()
+            .join("\n");
+        let e = parse_bundle_out(&short).unwrap_err().to_string();
+        assert!(
+            e.starts_with("bundle.out line 2: num_cameras + num_points"),
+            "{e}"
+        );
+    }
+
+    /// A view count whose `1 + 4·n` overflows is an error naming the point and the count (the
+    /// old parser overflowed, and in a release build then asked `Vec::with_capacity` for
+    /// 2^62 views).
+    #[test]
+    fn bundler_view_count_beyond_the_line_is_refused() {
+        for n in ["4611686018427387904", "18446744073709551615", "3"] {
+            let text = format!("0 1\n1 2 3\n255 0 0\n{n} 0 0 1.5 2.5\n");
+            match parse_bundle_out(&text) {
+                Err(ModelError::Bundler { line: 4, reason }) => assert_eq!(
+                    reason,
+                    format!("point 0: view count {n}: the line has 4 numbers after it, 4 a view")
+                ),
+                other => panic!("{n}: expected an error at line 4, got {other:?}"),
+            }
+        }
     }
 
     proptest! {
