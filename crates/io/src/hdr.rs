@@ -27,18 +27,33 @@ pub fn read_exr(path: &Path) -> Result<RgbPixels> {
 /// checked from the headers before any pixel is allocated; the offset tables must fit in
 /// the file.
 pub fn read_exr_with(path: &Path, limits: &Limits) -> Result<RgbPixels> {
+    let (file, len) = open_input(path, limits, Cap::FileBytes)?;
+    decode_exr(path, file, len, limits)
+}
+
+/// Decodes an OpenEXR file of `len` bytes from `input` as [`read_exr_with`] does (`path`
+/// names it in errors): the headers are read and checked, then `input` is rewound and
+/// decoded (the headers checked are those decoded).
+pub(crate) fn decode_exr<R: Read + Seek>(
+    path: &Path,
+    mut input: R,
+    len: u64,
+    limits: &Limits,
+) -> Result<RgbPixels> {
     let exr_err = |e: exr::error::Error| IoError::Exr {
         path: path.to_path_buf(),
         message: e.to_string(),
     };
-    let (file, len) = open_input(path, limits, Cap::FileBytes)?;
     let meta = guard(path, "OpenEXR", || {
-        exr::meta::MetaData::read_from_buffered(std::io::BufReader::new((&file).take(len)), false)
-            .map_err(exr_err)
+        exr::meta::MetaData::read_from_buffered(
+            std::io::BufReader::new((&mut input).take(len)),
+            false,
+        )
+        .map_err(exr_err)
     })?;
     check_exr_headers(path, &meta, len, limits)?;
-    // Decoded from the same open file the checks read.
-    (&file)
+    // Decoded from the same input the checks read.
+    input
         .seek(std::io::SeekFrom::Start(0))
         .map_err(|e| IoError::file(path, e))?;
     let image = guard(path, "OpenEXR", || {
@@ -59,7 +74,7 @@ pub fn read_exr_with(path: &Path, limits: &Limits) -> Result<RgbPixels> {
             )
             .first_valid_layer()
             .all_attributes()
-            .from_buffered(std::io::BufReader::new(file))
+            .from_buffered(std::io::BufReader::new(input))
             .map_err(exr_err)
     })?;
     let (w, h, px) = image.layer_data.channel_data.pixels;
@@ -184,7 +199,9 @@ pub fn read_radiance_hdr_with(path: &Path, limits: &Limits) -> Result<RgbPixels>
 /// Longest header line accepted in a Radiance header.
 const MAX_HEADER_LINE: usize = 64 << 10;
 
-fn decode_radiance_hdr<R: Read>(
+/// Decodes a Radiance file of `file_len` bytes streamed through `r` (`path` names it in
+/// errors), as [`read_radiance_hdr_with`] does.
+pub(crate) fn decode_radiance_hdr<R: Read>(
     path: &Path,
     r: &mut ByteReader<R>,
     file_len: u64,

@@ -54,7 +54,18 @@ pub fn read_ppm(path: &Path) -> Result<Rgb8Pixels> {
 /// [`Limits::max_alloc_bytes`] before the pixels are allocated.
 pub fn read_ppm_with(path: &Path, limits: &Limits) -> Result<Rgb8Pixels> {
     let (file, len) = open_input(path, limits, Cap::FileBytes)?;
-    let mut r = ByteReader::new(file.take(len));
+    decode_ppm(path, file.take(len), len, limits)
+}
+
+/// Decodes a PPM file of `len` bytes streamed from `input` (`path` names it in errors), as
+/// [`read_ppm_with`] does.
+pub(crate) fn decode_ppm(
+    path: &Path,
+    input: impl Read,
+    len: u64,
+    limits: &Limits,
+) -> Result<Rgb8Pixels> {
+    let mut r = ByteReader::new(input);
     let bad = |m: &str| IoError::invalid(path, format!("PPM: {m}"));
     let io = |e| IoError::file(path, e);
     let mut fields: Vec<String> = Vec::new();

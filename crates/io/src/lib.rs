@@ -13,6 +13,7 @@
 
 mod atomic;
 mod error;
+pub mod fuzzing;
 pub mod hdr;
 mod input;
 pub mod ldr;
