@@ -10,8 +10,13 @@ use crate::{IoError, Limits, Result};
 /// Opens an input file for reading: it must be a regular file (not a device, a pipe or a
 /// folder, which could be endless) of at most the `cap` limit. Returns the file and its
 /// length; read it through [`Read::take`] of that length so a file growing meanwhile is
-/// still bounded.
+/// still bounded. The kind of file is checked before it is opened too, since opening a
+/// named pipe blocks until something writes to it.
 pub(crate) fn open_input(path: &Path, limits: &Limits, cap: Cap) -> Result<(File, u64)> {
+    let kind = std::fs::metadata(path).map_err(|e| IoError::file(path, e))?;
+    if !kind.is_file() {
+        return Err(IoError::invalid(path, "not a regular file"));
+    }
     let file = File::open(path).map_err(|e| IoError::file(path, e))?;
     let meta = file.metadata().map_err(|e| IoError::file(path, e))?;
     if !meta.is_file() {
@@ -175,6 +180,36 @@ mod tests {
         if Path::new("/dev/zero").exists() {
             let e = read_input(Path::new("/dev/zero"), &l, Cap::FileBytes).unwrap_err();
             assert!(e.to_string().contains("not a regular file"), "{e}");
+        }
+    }
+
+    /// A named pipe is refused without being opened: opening one for reading blocks until a
+    /// writer comes, so the old check after opening never ran (a FIFO input hung forever).
+    #[test]
+    fn a_named_pipe_is_refused_without_blocking() {
+        let dir = tempfile::tempdir().unwrap();
+        let fifo = dir.path().join("in.exr");
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+        if !made.is_ok_and(|s| s.success()) {
+            eprintln!("no mkfifo here: skipped");
+            return;
+        }
+        let (tx, rx) = std::sync::mpsc::channel();
+        let path = fifo.clone();
+        std::thread::spawn(move || {
+            let r = open_input(&path, &Limits::default(), Cap::FileBytes).map(|_| ());
+            let _ = tx.send(r.map_err(|e| e.to_string()));
+        });
+        match rx.recv_timeout(std::time::Duration::from_secs(10)) {
+            Ok(r) => {
+                let e = r.unwrap_err();
+                assert!(e.contains("not a regular file"), "{e}");
+            }
+            Err(_) => {
+                // Unblock the reader so the test process can end, then fail.
+                let _ = std::fs::OpenOptions::new().write(true).open(&fifo);
+                panic!("opening a named pipe blocked");
+            }
         }
     }
 
