@@ -70,6 +70,10 @@ pub fn parse_metadata(data: &[u8]) {
     let _ = rmp_serde::from_slice::<crate::Metadata>(data);
 }
 
+/// The names of this crate's fuzz targets, as `fuzz/fuzz_targets/` and `fuzz/corpus/` name
+/// them (the other folders there are other crates' targets).
+pub const TARGETS: [&str; 4] = ["open_and_read", "write_read_write", "header", "metadata"];
+
 /// Runs the fuzz target called `name` on `data`; `false` for an unknown name.
 pub fn run_target(name: &str, data: &[u8]) -> bool {
     match name {

@@ -8,13 +8,13 @@ fn every_corpus_and_artifact_file_runs_without_panicking() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fuzz");
     let mut ran = 0;
     for area in ["corpus", "artifacts"] {
-        let Ok(targets) = std::fs::read_dir(root.join(area)) else {
-            continue;
-        };
-        for t in targets {
-            let t = t.unwrap();
-            let name = t.file_name().into_string().unwrap();
-            for f in std::fs::read_dir(t.path()).unwrap() {
+        // This crate's targets only: the other folders are other crates' targets, replayed
+        // by their tests (sslf-io's checks that every folder belongs to one).
+        for name in sslf_container::fuzzing::TARGETS {
+            let Ok(files) = std::fs::read_dir(root.join(area).join(name)) else {
+                continue;
+            };
+            for f in files {
                 let path = f.unwrap().path();
                 if path
                     .file_name()
@@ -24,7 +24,7 @@ fn every_corpus_and_artifact_file_runs_without_panicking() {
                 }
                 let data = std::fs::read(&path).unwrap();
                 assert!(
-                    sslf_container::fuzzing::run_target(&name, &data),
+                    sslf_container::fuzzing::run_target(name, &data),
                     "no fuzz target {name}"
                 );
                 ran += 1;

@@ -6,12 +6,15 @@
 //! must never panic, hang or allocate beyond those limits; errors are fine. The image
 //! decoders and the `bundle.out` parser are given the bytes in memory. The readers that
 //! take a path (meshes, the scene file, sidecars) are given them as a file in a fresh
-//! temporary folder, beside small valid files the input may name — a material library
-//! `a.mtl`, meshes `a.obj` and `t.gltf` with its buffer `t.bin`, images `held_00.exr` and
-//! `held_00.hdr` — so that a whole read, companion files included, is fuzzed.
+//! temporary folder, beside the small valid files its kind of input may name (a material
+//! library `a.mtl` beside an OBJ file, the buffer `t.bin` beside a glTF file, the meshes
+//! `a.obj` and `t.gltf` with theirs beside a scene file, the images `held_00.exr` and
+//! `held_00.hdr` beside a sidecar), so that a whole read, companion files included, is
+//! fuzzed.
 
 use std::io::Cursor;
 use std::path::Path;
+use std::sync::OnceLock;
 
 use crate::mesh::UpAxis;
 use crate::{Limits, Result};
@@ -59,7 +62,7 @@ pub fn ppm(data: &[u8]) {
 /// `data` as an OBJ file beside the material library `a.mtl`, loaded as a +Y-up mesh
 /// ([`crate::mesh::load_mesh_with`]).
 pub fn obj(data: &[u8]) {
-    in_folder("fuzz.obj", data, |p| {
+    in_folder("fuzz.obj", data, &["a.mtl"], |p| {
         crate::mesh::load_mesh_with(p, UpAxis::Y, &fuzz_limits()).map(drop)
     });
 }
@@ -67,7 +70,7 @@ pub fn obj(data: &[u8]) {
 /// `data` as a glTF file (JSON, or binary when it starts with `glTF`) beside the buffer
 /// `t.bin` ([`crate::mesh::load_mesh_with`]).
 pub fn gltf(data: &[u8]) {
-    in_folder("fuzz.gltf", data, |p| {
+    in_folder("fuzz.gltf", data, &["t.bin"], |p| {
         crate::mesh::load_mesh_with(p, UpAxis::Y, &fuzz_limits()).map(drop)
     });
 }
@@ -76,7 +79,7 @@ pub fn gltf(data: &[u8]) {
 /// its geometry loaded ([`crate::scene::load_scene_file_with`],
 /// [`SceneFile::load_geometry_with`](crate::scene::SceneFile::load_geometry_with)).
 pub fn scene(data: &[u8]) {
-    in_folder("scene.json", data, |p| {
+    in_folder("scene.json", data, SCENE_COMPANIONS, |p| {
         let limits = fuzz_limits();
         let scene = crate::scene::load_scene_file_with(p, &limits)?;
         scene.load_geometry_with(p, &limits).map(drop)
@@ -86,10 +89,15 @@ pub fn scene(data: &[u8]) {
 /// `data` as the sidecar of an output folder holding `held_00.exr` and `held_00.hdr`, read
 /// with the images it lists ([`crate::sidecar::read_image_set_with`]).
 pub fn sidecar(data: &[u8]) {
-    in_folder(crate::sidecar::SIDECAR_FILE, data, |p| {
-        let dir = p.parent().unwrap_or(Path::new("."));
-        crate::sidecar::read_image_set_with(dir, &fuzz_limits()).map(drop)
-    });
+    in_folder(
+        crate::sidecar::SIDECAR_FILE,
+        data,
+        SIDECAR_COMPANIONS,
+        |p| {
+            let dir = p.parent().unwrap_or(Path::new("."));
+            crate::sidecar::read_image_set_with(dir, &fuzz_limits()).map(drop)
+        },
+    );
 }
 
 /// `data` as the text of a Bundler `bundle.out` file ([`sslf_model::pose::parse_bundle_out`];
@@ -128,6 +136,11 @@ pub fn run_target(name: &str, data: &[u8]) -> bool {
     true
 }
 
+/// The files beside a scene file: its meshes and theirs.
+const SCENE_COMPANIONS: &[&str] = &["a.obj", "a.mtl", "t.gltf", "t.bin"];
+/// The files beside a sidecar: its images.
+const SIDECAR_COMPANIONS: &[&str] = &["held_00.exr", "held_00.hdr"];
+
 /// A material library of the two groups of [`OBJ`].
 const MTL: &str = "newmtl floor\nKd 0.5 0.5 0.5\nnewmtl lamp\nKd 0 0 0\nKe 10 10 10\n";
 
@@ -153,24 +166,53 @@ fn gltf_bin() -> Vec<u8> {
         .collect()
 }
 
-/// Writes `data` as `name` in a fresh temporary folder beside the companion files, and runs
-/// `read` on its path; the folder is removed after. Errors are ignored (only panics, hangs
-/// and allocations beyond the limits are findings); so is a folder that cannot be made.
-fn in_folder(name: &str, data: &[u8], read: impl FnOnce(&Path) -> Result<()>) {
+/// The bytes of the companion file `name` (empty for a name that is none).
+fn companion(name: &str) -> Vec<u8> {
+    static IMAGES: OnceLock<(Vec<u8>, Vec<u8>)> = OnceLock::new();
+    let images = || {
+        IMAGES.get_or_init(|| {
+            // Encoded once, through this crate's writers.
+            let px = [[0.25f32, 0.5, 1.0], [2.0, 0.0, 0.125]];
+            let encode = |ext: &str| -> Option<Vec<u8>> {
+                let dir = tempfile::tempdir().ok()?;
+                let p = dir.path().join(format!("held_00.{ext}"));
+                match ext {
+                    "exr" => crate::hdr::write_exr(&p, 2, 1, &px).ok()?,
+                    _ => crate::hdr::write_radiance_hdr(&p, 2, 1, &px).ok()?,
+                }
+                std::fs::read(&p).ok()
+            };
+            (
+                encode("exr").unwrap_or_default(),
+                encode("hdr").unwrap_or_default(),
+            )
+        })
+    };
+    match name {
+        "a.mtl" => MTL.into(),
+        "a.obj" => OBJ.into(),
+        "t.gltf" => GLTF.into(),
+        "t.bin" => gltf_bin(),
+        "held_00.exr" => images().0.clone(),
+        "held_00.hdr" => images().1.clone(),
+        _ => Vec::new(),
+    }
+}
+
+/// Writes `data` as `name` in a fresh temporary folder beside the `companions` (names
+/// [`companion`] knows), and runs `read` on its path; the folder is removed after. Errors are
+/// ignored (only panics, hangs and allocations beyond the limits are findings); so is a
+/// folder that cannot be made.
+fn in_folder(name: &str, data: &[u8], companions: &[&str], read: impl FnOnce(&Path) -> Result<()>) {
     let Ok(dir) = tempfile::Builder::new().prefix("sslf-fuzz-").tempdir() else {
         return;
     };
     let d = dir.path();
-    let px = [[0.25f32, 0.5, 1.0], [2.0, 0.0, 0.125]];
-    let written = std::fs::write(d.join("a.mtl"), MTL)
-        .and_then(|()| std::fs::write(d.join("a.obj"), OBJ))
-        .and_then(|()| std::fs::write(d.join("t.gltf"), GLTF))
-        .and_then(|()| std::fs::write(d.join("t.bin"), gltf_bin()))
-        .and_then(|()| std::fs::write(d.join(name), data))
-        .is_ok()
-        && crate::hdr::write_exr(&d.join("held_00.exr"), 2, 1, &px).is_ok()
-        && crate::hdr::write_radiance_hdr(&d.join("held_00.hdr"), 2, 1, &px).is_ok();
-    if written {
+    let written = companions
+        .iter()
+        .try_for_each(|c| std::fs::write(d.join(c), companion(c)))
+        .and_then(|()| std::fs::write(d.join(name), data));
+    if written.is_ok() {
         let _ = read(&d.join(name));
     }
 }
@@ -188,7 +230,7 @@ mod tests {
             "materials":{"floor":{"albedo":[0.5,0.5,0.5]},
                          "lamp":{"albedo":[0,0,0],"emission":[10,10,10]}}}"#;
         let mut loaded = None;
-        in_folder("scene.json", scene, |p| {
+        in_folder("scene.json", scene, SCENE_COMPANIONS, |p| {
             let s = crate::scene::load_scene_file_with(p, &fuzz_limits())?;
             loaded = Some(s.load_geometry_with(p, &fuzz_limits())?);
             Ok(())
@@ -207,13 +249,18 @@ mod tests {
                 "missing_cone":0,"images":[{{"file":"{file}","position":[0,0,0],
                 "rotation":[1,0,0,0,1,0,0,0,1],"noise_rms":0,"mean":[0,0,0]}}]}}"#
             );
-            in_folder(crate::sidecar::SIDECAR_FILE, sidecar.as_bytes(), |p| {
-                let (_, img) =
-                    crate::sidecar::read_image_set_with(p.parent().unwrap(), &fuzz_limits())?;
-                assert_eq!((img[0].width, img[0].height), (2, 1));
-                images += 1;
-                Ok(())
-            });
+            in_folder(
+                crate::sidecar::SIDECAR_FILE,
+                sidecar.as_bytes(),
+                SIDECAR_COMPANIONS,
+                |p| {
+                    let (_, img) =
+                        crate::sidecar::read_image_set_with(p.parent().unwrap(), &fuzz_limits())?;
+                    assert_eq!((img[0].width, img[0].height), (2, 1));
+                    images += 1;
+                    Ok(())
+                },
+            );
         }
         assert_eq!(images, 2);
     }
