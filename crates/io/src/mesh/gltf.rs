@@ -67,13 +67,44 @@ pub fn load_gltf_with(path: &Path, limits: &Limits) -> Result<MeshData> {
         used,
     )?;
     let gltf::Gltf { document, blob } = guard(path, "glTF", || {
-        gltf::Gltf::from_slice(&data).map_err(|e| gltf_err(e.to_string()))
+        // Validated after the accessor indices its validation trusts are checked.
+        let gltf::Gltf { document, blob } = gltf::Gltf::from_slice_without_validation(&data)
+            .map_err(|e| gltf_err(e.to_string()))?;
+        check_primitive_accessors(document.as_json()).map_err(gltf_err)?;
+        let document =
+            gltf::Document::from_json(document.into_json()).map_err(|e| gltf_err(e.to_string()))?;
+        let gltf = gltf::Gltf { document, blob };
+        Ok(gltf)
     })?;
     drop(data);
     let buffers = load_gltf_buffers(path, &document, blob, limits, &mut used)?;
     guard(path, "glTF", || {
         gltf_triangles(path, &document, &buffers, limits, used)
     })
+}
+
+/// Checks that every accessor a mesh primitive names (its attributes and indices) exists:
+/// `gltf-json`'s validation looks up the `POSITION` accessor unchecked, and panics on an
+/// index past the accessors.
+fn check_primitive_accessors(root: &gltf::json::Root) -> std::result::Result<(), String> {
+    let n = root.accessors.len();
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            let named = prim
+                .attributes
+                .values()
+                .map(|a| ("an attribute", a.value()))
+                .chain(prim.indices.iter().map(|a| ("indices", a.value())));
+            for (what, k) in named {
+                if k >= n {
+                    return Err(format!(
+                        "mesh {m} primitive {p}: {what} names accessor {k}, the file has {n}"
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The JSON chunk of a binary glTF file, after checking the header's lengths (which the
@@ -552,6 +583,33 @@ mod tests {
             count_json(br#"{"a":[1,{"b":"x"},[]],"c":{}}"#).unwrap(),
             (3, 6)
         );
+    }
+
+    /// A primitive naming an accessor the file does not have is an error naming it (the
+    /// `gltf` crate's validation panicked on it: a crash under the fuzzer, and before only
+    /// "decoder failed" through the guard).
+    #[test]
+    fn a_primitive_naming_a_missing_accessor_is_an_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.gltf");
+        for (json, named) in [
+            (
+                r#"{"asset":{"version":"2.0"},"meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}]}"#,
+                "an attribute names accessor 0, the file has 0",
+            ),
+            (
+                r#"{"asset":{"version":"2.0"},"meshes":[{"primitives":[{"attributes":{"POSITION":0},"indices":3}]}],
+                "accessors":[{"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}]}"#,
+                "indices names accessor 3, the file has 1",
+            ),
+        ] {
+            std::fs::write(&p, json).unwrap();
+            let e = load_gltf(&p).unwrap_err().to_string();
+            assert!(
+                e.ends_with(&format!("glTF: mesh 0 primitive 0: {named}")),
+                "{e}"
+            );
+        }
     }
 
     #[test]
