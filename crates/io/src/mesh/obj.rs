@@ -43,7 +43,15 @@ struct ObjCounts {
     models: u64,
     /// `mtllib` lines.
     mtllibs: u64,
+    /// Per kind of index of a face corner (position, texture coordinate, normal): the line
+    /// and value of the first relative (negative) index reaching before the first record,
+    /// and the largest positive index with its line.
+    before_first: [Option<(u64, i64)>; 3],
+    largest: [(u64, u64); 3],
 }
+
+/// The kinds of index of a face corner `v/vt/vn`, as the records they name are called.
+const CORNER_KINDS: [&str; 3] = ["v", "vt", "vn"];
 
 impl ObjCounts {
     /// Counts the records of an OBJ file without storing any, in one streaming pass
@@ -77,8 +85,14 @@ impl ObjCounts {
                 }
                 Some("vt") => c.texcoords += 1,
                 Some("vn") => c.normals += 1,
-                Some("f") | Some("l") => {
-                    let k = words.count() as u64;
+                Some(kind @ ("f" | "l")) => {
+                    let mut k = 0u64;
+                    for corner in words {
+                        k += 1;
+                        if kind == "f" {
+                            c.corner(corner, n);
+                        }
+                    }
                     c.faces += 1;
                     c.corners += k;
                     if k > 4 {
@@ -91,7 +105,56 @@ impl ObjCounts {
                 _ => {}
             }
         }
+        c.check_indices().map_err(|message| IoError::Obj {
+            path: path.to_path_buf(),
+            message,
+        })?;
         Ok(c)
+    }
+
+    /// Notes the indices of the face corner `corner` (`v`, `v/vt`, `v//vn`, `v/vt/vn`) on
+    /// line `n`: a relative one reaching before the first record, and the largest positive
+    /// one (an index that does not parse is left to the parser, which refuses it).
+    fn corner(&mut self, corner: &str, n: u64) {
+        let so_far = [self.positions, self.texcoords, self.normals];
+        for (k, part) in corner.split('/').enumerate().take(3) {
+            let Ok(x) = part.parse::<i64>() else {
+                continue;
+            };
+            if x < 0 && x.unsigned_abs() > so_far[k] && self.before_first[k].is_none() {
+                self.before_first[k] = Some((n, x));
+            }
+            if x > 0 && x as u64 > self.largest[k].0 {
+                self.largest[k] = (x as u64, n);
+            }
+        }
+    }
+
+    /// Checks the face indices noted by [`corner`](Self::corner) name records the file has,
+    /// for each kind of record it has (`tobj` reads no index of a kind the file has none
+    /// of). `tobj` turns a relative index reaching before the first record into one near
+    /// 2^64 and overflows multiplying it (a panic, or a wrong record in a build without
+    /// overflow checks), as it does a positive index near 2^63.
+    fn check_indices(&self) -> std::result::Result<(), String> {
+        let counts = [self.positions, self.texcoords, self.normals];
+        for (k, kind) in CORNER_KINDS.iter().enumerate() {
+            if counts[k] == 0 {
+                continue;
+            }
+            if let Some((line, x)) = self.before_first[k] {
+                return Err(format!(
+                    "line {line}: face {kind} index {x} reaches before the first {kind} line"
+                ));
+            }
+            let (largest, line) = self.largest[k];
+            if largest > counts[k] {
+                return Err(format!(
+                    "line {line}: face {kind} index {largest}, the file has {} {kind} lines",
+                    counts[k]
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// Bytes `tobj` and the conversion to [`MeshData`] may hold at once for these records:
@@ -237,6 +300,44 @@ pub fn load_obj_with(path: &Path, limits: &Limits) -> Result<MeshData> {
 mod tests {
     use crate::mesh::{UpAxis, load_mesh};
     use glam::Vec3;
+
+    /// Face indices naming records the file does not have are errors naming the line, found
+    /// by the counting pass: `tobj` overflowed on a relative index reaching before the first
+    /// record and on a positive one near 2^63 (found by the obj fuzz target).
+    #[test]
+    fn face_indices_past_the_records_are_errors_naming_the_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.obj");
+        let head = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvn 0 0 1\n";
+        for (faces, message) in [
+            (
+                "f 1/-35 2/1 3/1\n",
+                "line 7: face vt index -35 reaches before the first vt line",
+            ),
+            (
+                "f 1//1 2//7000000000000000000 3//1\n",
+                "line 7: face vn index 7000000000000000000, the file has 1 vn lines",
+            ),
+            (
+                "f 1 2 3\nf 1 2 -4\n",
+                "line 8: face v index -4 reaches before the first v line",
+            ),
+            (
+                "f 1 2 3\nf 1 2 4\n",
+                "line 8: face v index 4, the file has 3 v lines",
+            ),
+        ] {
+            std::fs::write(&p, format!("{head}{faces}")).unwrap();
+            let e = load_mesh(&p, UpAxis::Z).unwrap_err().to_string();
+            assert!(e.ends_with(&format!("OBJ: {message}")), "{faces}: {e}");
+        }
+        // Relative indices within the records, and indices of a kind the file has none of
+        // (which tobj ignores), load.
+        std::fs::write(&p, format!("{head}f -3/-2 -2/-1 -1/-1\nf 1//1 2//-1 3//1\n")).unwrap();
+        assert!(load_mesh(&p, UpAxis::Z).is_ok());
+        std::fs::write(&p, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/5/-9 2/5/-9 3/5/-9\n").unwrap();
+        assert_eq!(load_mesh(&p, UpAxis::Z).unwrap().triangles.len(), 1);
+    }
 
     #[test]
     fn obj_groups_by_object_name_and_fans_quads() {
