@@ -35,9 +35,18 @@ pub fn fuzz_limits() -> Limits {
     }
 }
 
+/// The length of an input given in memory, `None` when it is over
+/// [`Limits::max_file_bytes`] (which the readers of files refuse before reading).
+fn in_memory(data: &[u8], limits: &Limits) -> Option<u64> {
+    let len = data.len() as u64;
+    (len <= limits.max_file_bytes).then_some(len)
+}
+
 /// `data` as an OpenEXR file ([`crate::hdr::read_exr_with`]).
 pub fn exr(data: &[u8]) {
-    let len = data.len() as u64;
+    let Some(len) = in_memory(data, &fuzz_limits()) else {
+        return;
+    };
     let _ = crate::hdr::decode_exr(
         Path::new("fuzz.exr"),
         Cursor::new(data),
@@ -48,14 +57,18 @@ pub fn exr(data: &[u8]) {
 
 /// `data` as a Radiance RGBE file ([`crate::hdr::read_radiance_hdr_with`]).
 pub fn radiance_hdr(data: &[u8]) {
+    let Some(len) = in_memory(data, &fuzz_limits()) else {
+        return;
+    };
     let mut r = crate::input::ByteReader::new(data);
-    let len = data.len() as u64;
     let _ = crate::hdr::decode_radiance_hdr(Path::new("fuzz.hdr"), &mut r, len, &fuzz_limits());
 }
 
 /// `data` as a binary PPM file ([`crate::ldr::read_ppm_with`]).
 pub fn ppm(data: &[u8]) {
-    let len = data.len() as u64;
+    let Some(len) = in_memory(data, &fuzz_limits()) else {
+        return;
+    };
     let _ = crate::ldr::decode_ppm(Path::new("fuzz.ppm"), data, len, &fuzz_limits());
 }
 
