@@ -1,407 +1,16 @@
-//! Triangle meshes from OBJ (through `tobj`) and glTF 2.0 (through `gltf`), as plain vectors
-//! in the +Z-up world frame of conventions.md §1.
-//!
-//! Each triangle carries a *group*: the name its material is looked up by in the scene file.
-//! For OBJ the group is the `usemtl` material name when the MTL library loads, else the
-//! `o`/`g` object name; for glTF it is the primitive's material name (or `material<N>`, or
-//! `default` without one).
+//! glTF 2.0 loading (`.gltf` with its buffers, or `.glb`): the GLB header, the JSON's size
+//! and object count, every buffer and accessor checked against the file and the limits
+//! before the `gltf` crate reads them, and the node hierarchy walked as disjoint trees.
 
-use std::cell::RefCell;
-use std::collections::{HashMap, HashSet};
-use std::io::{Read, Seek};
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use glam::{Mat4, Vec3};
-use serde::{Deserialize, Serialize};
 
-use crate::input::{ByteReader, guard, open_input, read_all};
+use super::{MeshData, group_in};
+use crate::input::{guard, open_input, read_all};
 use crate::limits::Cap;
 use crate::{IoError, Limits, Result};
-
-/// The up axis of a mesh file. Version-1 scenes are +Z up; a +Y-up file is rotated by +90°
-/// about +X, so that file +Y becomes world +Z and file +Z becomes world −Y (a rotation:
-/// handedness and winding are kept).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
-pub enum UpAxis {
-    /// +Z up: used as is.
-    #[default]
-    #[serde(rename = "+z")]
-    Z,
-    /// +Y up (glTF, many OBJ exports).
-    #[serde(rename = "+y")]
-    Y,
-}
-
-impl UpAxis {
-    /// Maps a point or direction of a file with this up axis into the +Z-up frame.
-    pub fn to_z_up(self, p: Vec3) -> Vec3 {
-        match self {
-            UpAxis::Z => p,
-            UpAxis::Y => Vec3::new(p.x, -p.z, p.y),
-        }
-    }
-}
-
-/// A triangle soup with a group (material key) per triangle.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct MeshData {
-    /// Vertex positions (world frame after [`load_mesh`]'s up-axis rotation).
-    pub positions: Vec<Vec3>,
-    /// Vertex indices of each triangle, counter-clockwise seen from the front.
-    pub triangles: Vec<[u32; 3]>,
-    /// Index into `groups` for each triangle.
-    pub triangle_groups: Vec<u32>,
-    /// Group (material) names.
-    pub groups: Vec<String>,
-}
-
-impl MeshData {
-    /// Index of the group named `name`, adding it if new.
-    pub fn group_index(&mut self, name: &str) -> u32 {
-        if let Some(k) = self.groups.iter().position(|g| g == name) {
-            return k as u32;
-        }
-        self.groups.push(name.to_string());
-        (self.groups.len() - 1) as u32
-    }
-
-    /// Appends `other`, re-indexing its vertices and merging groups by name.
-    pub fn append(&mut self, other: &MeshData) {
-        let mut index = group_map(&self.groups);
-        self.append_with(other, &mut index);
-    }
-
-    /// [`append`](Self::append) with `index` mapping each of `self.groups` to its index, kept
-    /// up to date (so appending many meshes does not search the group list each time).
-    pub(crate) fn append_with(&mut self, other: &MeshData, index: &mut HashMap<String, u32>) {
-        let base = self.positions.len() as u32;
-        self.positions.extend_from_slice(&other.positions);
-        let remap: Vec<u32> = other
-            .groups
-            .iter()
-            .map(|g| group_in(self, index, g))
-            .collect();
-        self.triangles.reserve(other.triangles.len());
-        self.triangle_groups.reserve(other.triangles.len());
-        for (t, &g) in other.triangles.iter().zip(&other.triangle_groups) {
-            self.triangles.push([t[0] + base, t[1] + base, t[2] + base]);
-            self.triangle_groups.push(remap[g as usize]);
-        }
-    }
-
-    /// Bytes the vectors of a mesh of `vertices` and `triangles` take, with room for their
-    /// growth (at most twice the length).
-    pub(crate) fn bytes_for(vertices: u64, triangles: u64) -> u64 {
-        2 * (vertices.saturating_mul(12) + triangles.saturating_mul(16))
-    }
-
-    /// Applies `p ↦ m · p` to every position (a similarity or any affine map; a map with a
-    /// negative determinant flips each triangle's winding back so fronts stay fronts).
-    pub fn transform(&mut self, m: Mat4) {
-        for p in &mut self.positions {
-            *p = m.transform_point3(*p);
-        }
-        if m.determinant() < 0.0 {
-            for t in &mut self.triangles {
-                t.swap(1, 2);
-            }
-        }
-    }
-
-    /// Checks indices are in range and positions finite, naming `path` in the error.
-    pub fn validate(&self, path: &Path) -> Result<()> {
-        let n = self.positions.len() as u32;
-        if let Some(t) = self.triangles.iter().find(|t| t.iter().any(|&i| i >= n)) {
-            return Err(IoError::invalid(
-                path,
-                format!("triangle {t:?} indexes past {n} vertices"),
-            ));
-        }
-        if self.positions.iter().any(|p| !p.is_finite()) {
-            return Err(IoError::invalid(path, "non-finite vertex position"));
-        }
-        if self.triangle_groups.len() != self.triangles.len()
-            || self
-                .triangle_groups
-                .iter()
-                .any(|&g| g as usize >= self.groups.len())
-        {
-            return Err(IoError::invalid(path, "bad triangle groups"));
-        }
-        Ok(())
-    }
-}
-
-/// Index of each group name of `groups`.
-pub(crate) fn group_map(groups: &[String]) -> HashMap<String, u32> {
-    groups
-        .iter()
-        .enumerate()
-        .map(|(k, g)| (g.clone(), k as u32))
-        .collect()
-}
-
-/// [`MeshData::group_index`] through `index` (the map of `mesh.groups`), in constant time.
-fn group_in(mesh: &mut MeshData, index: &mut HashMap<String, u32>, name: &str) -> u32 {
-    if let Some(&k) = index.get(name) {
-        return k;
-    }
-    let k = mesh.groups.len() as u32;
-    mesh.groups.push(name.to_string());
-    index.insert(name.to_string(), k);
-    k
-}
-
-/// Loads an OBJ (`.obj`) or glTF (`.gltf`, `.glb`) file, chosen by extension, and rotates it
-/// from `up` into +Z up. glTF is +Y up by definition: pass [`UpAxis::Y`] for it. Within
-/// [`Limits::default()`]; see [`load_mesh_with`].
-pub fn load_mesh(path: &Path, up: UpAxis) -> Result<MeshData> {
-    load_mesh_with(path, up, &Limits::default())
-}
-
-/// [`load_mesh`] within `limits` ([`load_obj_with`], [`load_gltf_with`]).
-pub fn load_mesh_with(path: &Path, up: UpAxis, limits: &Limits) -> Result<MeshData> {
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase)
-        .unwrap_or_default();
-    let mut mesh = match ext.as_str() {
-        "obj" => load_obj_with(path, limits)?,
-        "gltf" | "glb" => load_gltf_with(path, limits)?,
-        _ => {
-            return Err(IoError::invalid(
-                path,
-                "unknown mesh format (expected .obj, .gltf or .glb)",
-            ));
-        }
-    };
-    for p in &mut mesh.positions {
-        *p = up.to_z_up(*p);
-    }
-    mesh.validate(path)?;
-    Ok(mesh)
-}
-
-/// Loads an OBJ file as it is (no axis change); polygons are triangulated as fans. Within
-/// [`Limits::default()`]; see [`load_obj_with`].
-pub fn load_obj(path: &Path) -> Result<MeshData> {
-    load_obj_with(path, &Limits::default())
-}
-
-/// Longest OBJ line accepted (a face of tens of thousands of corners).
-const OBJ_MAX_LINE: usize = 1 << 20;
-
-/// What a pass over an OBJ file counts before it is parsed.
-#[derive(Debug, Default)]
-struct ObjCounts {
-    /// `v` lines, and those with an RGB colour.
-    positions: u64,
-    colors: u64,
-    /// `vt` and `vn` lines.
-    texcoords: u64,
-    normals: u64,
-    /// `f` and `l` lines and their corners.
-    faces: u64,
-    corners: u64,
-    /// Corners of faces of more than four (stored apart by the parser).
-    polygon_corners: u64,
-    /// Triangles after fan triangulation (`l` lines of three or more points are
-    /// triangulated too by `tobj`).
-    triangles: u64,
-    /// `o`, `g` and `usemtl` lines: each may start a new model.
-    models: u64,
-    /// `mtllib` lines.
-    mtllibs: u64,
-}
-
-impl ObjCounts {
-    /// Counts the records of an OBJ file without storing any, in one streaming pass
-    /// (lines split as `tobj` splits them).
-    fn scan(path: &Path, input: impl Read) -> Result<ObjCounts> {
-        let mut r = ByteReader::new(input);
-        let mut c = ObjCounts::default();
-        let mut line = Vec::new();
-        let mut n = 0u64;
-        while r
-            .read_line(&mut line, OBJ_MAX_LINE)
-            .map_err(|e| IoError::Obj {
-                path: path.to_path_buf(),
-                message: format!("line {}: {e}", n + 1),
-            })?
-        {
-            n += 1;
-            let Ok(text) = std::str::from_utf8(&line) else {
-                return Err(IoError::Obj {
-                    path: path.to_path_buf(),
-                    message: format!("line {n} is not UTF-8"),
-                });
-            };
-            let mut words = text.split_whitespace();
-            match words.next() {
-                Some("v") => {
-                    c.positions += 1;
-                    if words.count() >= 6 {
-                        c.colors += 1;
-                    }
-                }
-                Some("vt") => c.texcoords += 1,
-                Some("vn") => c.normals += 1,
-                Some("f") | Some("l") => {
-                    let k = words.count() as u64;
-                    c.faces += 1;
-                    c.corners += k;
-                    if k > 4 {
-                        c.polygon_corners += k;
-                    }
-                    c.triangles += k.saturating_sub(2);
-                }
-                Some("o") | Some("g") | Some("usemtl") => c.models += 1,
-                Some("mtllib") => c.mtllibs += 1,
-                _ => {}
-            }
-        }
-        Ok(c)
-    }
-
-    /// Bytes `tobj` and the conversion to [`MeshData`] may hold at once for these records:
-    /// while parsing, the attribute arrays, the face list (104 bytes a face, 24 a corner of
-    /// a polygon) and the models' index arrays and per-vertex maps; then the models and the
-    /// result. Every vector is counted with room for its growth (twice its length), so this
-    /// bounds the peak: about 400 bytes a triangle for a smooth mesh, where 190 are measured.
-    fn bytes(&self) -> u64 {
-        let m = self.models + 1;
-        let t = self.triangles;
-        // A model's distinct vertices are at most its corners and at most the records.
-        let distinct = |records: u64| (3 * t).min(records.saturating_mul(m));
-        let attributes =
-            12 * self.positions + 12 * self.colors + 8 * self.texcoords + 12 * self.normals;
-        let faces = 104 * self.faces + 24 * self.polygon_corners;
-        let models = 36 * t
-            + (12 + 40) * distinct(self.positions)
-            + (8 + 40) * distinct(self.texcoords)
-            + (12 + 40) * distinct(self.normals);
-        let parsing = 2 * (attributes + faces + models);
-        let converting = 2 * models + MeshData::bytes_for(distinct(self.positions), t);
-        parsing.max(converting)
-    }
-}
-
-/// Bytes `tobj` may allocate per byte of an `.mtl` library (a material record of a few
-/// bytes becomes a structure of hundreds).
-const MTL_BYTES_PER_BYTE: u64 = 64;
-
-/// [`load_obj`] within `limits`. A first streaming pass counts the file's vertices,
-/// faces and triangles (after fan triangulation); they are checked against
-/// [`Limits::max_vertices`], [`Limits::max_triangles`], [`Limits::max_count`] (`mtllib`
-/// lines) and the parse's estimated memory against [`Limits::max_alloc_bytes`] before the
-/// parser runs. A material library is loaded once however often it is named, only if it is
-/// a regular file (else it is skipped, as a missing one is), and must be within
-/// [`Limits::max_text_bytes`] and the budget left.
-pub fn load_obj_with(path: &Path, limits: &Limits) -> Result<MeshData> {
-    let obj_err = |message: String| IoError::Obj {
-        path: path.to_path_buf(),
-        message,
-    };
-    let (file, len) = open_input(path, limits, Cap::FileBytes)?;
-    let counts = ObjCounts::scan(path, (&file).take(len))?;
-    limits.check(path, Cap::Vertices, "v lines", counts.positions)?;
-    limits.check(
-        path,
-        Cap::Triangles,
-        "triangles of the f lines (polygons as fans)",
-        counts.triangles,
-    )?;
-    limits.check(path, Cap::Count, "mtllib lines", counts.mtllibs)?;
-    let parse_bytes = counts.bytes();
-    limits.check(
-        path,
-        Cap::AllocBytes,
-        format_args!(
-            "parsing {} vertices, {} faces and {} triangles",
-            counts.positions, counts.faces, counts.triangles
-        ),
-        parse_bytes,
-    )?;
-    // Material libraries: each file read once (within the budget left), its error kept.
-    let mtl_error: RefCell<Option<IoError>> = RefCell::new(None);
-    let mtl_seen: RefCell<HashSet<PathBuf>> = RefCell::new(HashSet::new());
-    let mtl_bytes = RefCell::new(0u64);
-    let load_mtl = |name: &Path| -> tobj::MTLLoadResult {
-        let full = match path.parent() {
-            Some(parent) => parent.join(name),
-            None => name.to_path_buf(),
-        };
-        if mtl_error.borrow().is_some() || !mtl_seen.borrow_mut().insert(full.clone()) {
-            return Ok(Default::default());
-        }
-        let left = limits.less(0, 0, parse_bytes.saturating_add(*mtl_bytes.borrow()));
-        let read = open_input(&full, &left, Cap::TextBytes).and_then(|(f, n)| {
-            let parsed = n.saturating_mul(MTL_BYTES_PER_BYTE);
-            left.check(&full, Cap::AllocBytes, "material library (parsed)", parsed)?;
-            *mtl_bytes.borrow_mut() += parsed;
-            read_all(&full, f, n)
-        });
-        match read {
-            Ok(data) => tobj::load_mtl_buf(&mut &data[..]),
-            Err(e @ IoError::Limit { .. }) => {
-                *mtl_error.borrow_mut() = Some(e);
-                Err(tobj::LoadError::OpenFileFailed)
-            }
-            // A library that is missing, unreadable or not a regular file (a device, which
-            // tobj's own loader would read without end) is skipped, as tobj skips a
-            // missing one: the groups fall back to object names.
-            Err(_) => Err(tobj::LoadError::OpenFileFailed),
-        }
-    };
-    let opts = tobj::LoadOptions {
-        triangulate: true,
-        single_index: false,
-        ignore_points: true,
-        ignore_lines: true,
-    };
-    (&file)
-        .seek(std::io::SeekFrom::Start(0))
-        .map_err(|e| IoError::file(path, e))?;
-    let mut reader = std::io::BufReader::new((&file).take(len));
-    let parsed = guard(path, "OBJ", || {
-        tobj::load_obj_buf(&mut reader, &opts, load_mtl).map_err(|e| obj_err(e.to_string()))
-    });
-    if let Some(e) = mtl_error.into_inner() {
-        return Err(e);
-    }
-    let (models, materials) = parsed?;
-    let materials = materials.unwrap_or_default();
-    let mut out = MeshData::default();
-    let mut index = HashMap::new();
-    for model in &models {
-        let m = &model.mesh;
-        if m.positions.len() % 3 != 0 || m.indices.len() % 3 != 0 {
-            return Err(obj_err(format!(
-                "object {:?}: malformed arrays",
-                model.name
-            )));
-        }
-        let name = m
-            .material_id
-            .and_then(|k| materials.get(k))
-            .map(|mat| mat.name.as_str())
-            .unwrap_or(&model.name);
-        let g = group_in(&mut out, &mut index, name);
-        let base = out.positions.len() as u32;
-        out.positions.extend(
-            m.positions
-                .chunks_exact(3)
-                .map(|c| Vec3::new(c[0], c[1], c[2])),
-        );
-        for t in m.indices.chunks_exact(3) {
-            out.triangles.push([t[0] + base, t[1] + base, t[2] + base]);
-            out.triangle_groups.push(g);
-        }
-    }
-    out.validate(path)?;
-    Ok(out)
-}
 
 /// Loads the triangles of a glTF 2.0 file (`.gltf` with its buffers, or `.glb`) as it is
 /// (still +Y up), with node transforms of the default scene applied (all meshes untransformed
@@ -458,13 +67,44 @@ pub fn load_gltf_with(path: &Path, limits: &Limits) -> Result<MeshData> {
         used,
     )?;
     let gltf::Gltf { document, blob } = guard(path, "glTF", || {
-        gltf::Gltf::from_slice(&data).map_err(|e| gltf_err(e.to_string()))
+        // Validated after the accessor indices its validation trusts are checked.
+        let gltf::Gltf { document, blob } = gltf::Gltf::from_slice_without_validation(&data)
+            .map_err(|e| gltf_err(e.to_string()))?;
+        check_primitive_accessors(document.as_json()).map_err(gltf_err)?;
+        let document =
+            gltf::Document::from_json(document.into_json()).map_err(|e| gltf_err(e.to_string()))?;
+        let gltf = gltf::Gltf { document, blob };
+        Ok(gltf)
     })?;
     drop(data);
     let buffers = load_gltf_buffers(path, &document, blob, limits, &mut used)?;
     guard(path, "glTF", || {
         gltf_triangles(path, &document, &buffers, limits, used)
     })
+}
+
+/// Checks that every accessor a mesh primitive names (its attributes and indices) exists:
+/// `gltf-json`'s validation looks up the `POSITION` accessor unchecked, and panics on an
+/// index past the accessors.
+fn check_primitive_accessors(root: &gltf::json::Root) -> std::result::Result<(), String> {
+    let n = root.accessors.len();
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            let named = prim
+                .attributes
+                .values()
+                .map(|a| ("an attribute", a.value()))
+                .chain(prim.indices.iter().map(|a| ("indices", a.value())));
+            for (what, k) in named {
+                if k >= n {
+                    return Err(format!(
+                        "mesh {m} primitive {p}: {what} names accessor {k}, the file has {n}"
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The JSON chunk of a binary glTF file, after checking the header's lengths (which the
@@ -885,52 +525,10 @@ fn gltf_triangles(
     Ok(out)
 }
 
-impl MeshData {
-    /// The triangles as an `sslf_model` mesh (vertex normals computed from the geometry).
-    pub fn to_model_mesh(&self) -> sslf_model::Mesh {
-        let mut m = sslf_model::Mesh {
-            positions: self.positions.clone(),
-            normals: Vec::new(),
-            triangles: self.triangles.clone(),
-        };
-        m.compute_vertex_normals();
-        m
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn obj_groups_by_object_name_and_fans_quads() {
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("a.obj");
-        std::fs::write(
-            &p,
-            "o floor\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\no lamp\nv 0 0 1\nv 0 1 1\nv 1 0 1\nf 5 6 7\n",
-        )
-        .unwrap();
-        let m = load_mesh(&p, UpAxis::Z).unwrap();
-        assert_eq!(m.groups, vec!["floor", "lamp"]);
-        assert_eq!(m.triangles.len(), 3);
-        assert_eq!(m.triangle_groups, vec![0, 0, 1]);
-        assert_eq!(
-            m.positions[m.triangles[2][0] as usize],
-            Vec3::new(0.0, 0.0, 1.0)
-        );
-    }
-
-    #[test]
-    fn y_up_rotation_maps_y_to_z_and_keeps_handedness() {
-        let r = |v| UpAxis::Y.to_z_up(v);
-        assert_eq!(r(Vec3::Y), Vec3::Z);
-        assert_eq!(r(Vec3::Z), -Vec3::Y);
-        assert_eq!(r(Vec3::X), Vec3::X);
-        // A rotation keeps the cross product: r(a) × r(b) = r(a × b).
-        let (a, b) = (Vec3::new(1.0, 2.0, 3.0), Vec3::new(-2.0, 0.5, 1.0));
-        assert!((r(a).cross(r(b)) - r(a.cross(b))).length() < 1e-6);
-    }
+    use crate::mesh::{UpAxis, load_mesh};
 
     #[test]
     fn gltf_triangle_with_node_translation_is_rotated_to_z_up() {
@@ -960,16 +558,6 @@ mod tests {
     }
 
     #[test]
-    fn bad_files_are_errors() {
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("a.obj");
-        std::fs::write(&p, "v 0 0 0\nf 1 2 3\n").unwrap();
-        assert!(load_mesh(&p, UpAxis::Z).is_err());
-        assert!(load_mesh(&dir.path().join("missing.obj"), UpAxis::Z).is_err());
-        assert!(load_mesh(&dir.path().join("a.stl"), UpAxis::Z).is_err());
-    }
-
-    #[test]
     fn gltf_document_structures_fit_the_per_object_estimate() {
         use gltf::json;
         let sizes = [
@@ -995,6 +583,33 @@ mod tests {
             count_json(br#"{"a":[1,{"b":"x"},[]],"c":{}}"#).unwrap(),
             (3, 6)
         );
+    }
+
+    /// A primitive naming an accessor the file does not have is an error naming it (the
+    /// `gltf` crate's validation panicked on it: a crash under the fuzzer, and before only
+    /// "decoder failed" through the guard).
+    #[test]
+    fn a_primitive_naming_a_missing_accessor_is_an_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.gltf");
+        for (json, named) in [
+            (
+                r#"{"asset":{"version":"2.0"},"meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}]}"#,
+                "an attribute names accessor 0, the file has 0",
+            ),
+            (
+                r#"{"asset":{"version":"2.0"},"meshes":[{"primitives":[{"attributes":{"POSITION":0},"indices":3}]}],
+                "accessors":[{"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}]}"#,
+                "indices names accessor 3, the file has 1",
+            ),
+        ] {
+            std::fs::write(&p, json).unwrap();
+            let e = load_gltf(&p).unwrap_err().to_string();
+            assert!(
+                e.ends_with(&format!("glTF: mesh 0 primitive 0: {named}")),
+                "{e}"
+            );
+        }
     }
 
     #[test]
