@@ -333,7 +333,11 @@ mod tests {
         }
         // Relative indices within the records, and indices of a kind the file has none of
         // (which tobj ignores), load.
-        std::fs::write(&p, format!("{head}f -3/-2 -2/-1 -1/-1\nf 1//1 2//-1 3//1\n")).unwrap();
+        std::fs::write(
+            &p,
+            format!("{head}f -3/-2 -2/-1 -1/-1\nf 1//1 2//-1 3//1\n"),
+        )
+        .unwrap();
         assert!(load_mesh(&p, UpAxis::Z).is_ok());
         std::fs::write(&p, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/5/-9 2/5/-9 3/5/-9\n").unwrap();
         assert_eq!(load_mesh(&p, UpAxis::Z).unwrap().triangles.len(), 1);
