@@ -127,39 +127,17 @@ pub fn convert(
     }
 }
 
-/// Fails before any work when `out` cannot be written: its folder missing or not a folder,
-/// `out` itself a folder, or the folder refusing a new file (a conversion can take minutes;
-/// its output path should not fail at the end).
+/// Fails before any work when `out` cannot be written (a conversion can take minutes; its
+/// output path should not fail at the end): `sslf_container::FileWriter::check_target`.
 fn check_output(out: &Path) -> Result<(), ConvertError> {
-    let fail = |message: String| ConvertError::Output {
+    sslf_container::FileWriter::check_target(out).map_err(|e| ConvertError::Output {
         path: out.to_path_buf(),
-        message,
-    };
-    if out.is_dir() {
-        return Err(fail("is a folder".into()));
-    }
-    let dir = match out.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    if !dir.is_dir() {
-        return Err(fail(format!("its folder {} does not exist", dir.display())));
-    }
-    let probe = dir.join(format!(".sslf-write-test-{}", std::process::id()));
-    match std::fs::OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(&probe)
-    {
-        Ok(_) => {
-            let _ = std::fs::remove_file(&probe);
-            Ok(())
-        }
-        Err(e) => Err(fail(format!(
-            "cannot create a file in {}: {e}",
-            dir.display()
-        ))),
-    }
+        message: match e {
+            // The path is named by the variant already.
+            sslf_container::ContainerError::Io { source, .. } => source.to_string(),
+            other => other.to_string(),
+        },
+    })
 }
 
 struct Clock<'a> {

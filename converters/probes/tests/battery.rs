@@ -92,7 +92,7 @@ fn held_out_check(name: &str, out: &Path, reference: &Path, max_distance: f32, b
     let settings = sslf_reader::CheckSettings {
         resolve: sslf_reader::ResolveSettings::new(4, max_distance),
         spp: 64,
-        edge_spp: sslf_reader::check::DEFAULT_EDGE_SPP,
+        edge_spp: sslf_reader::panorama::DEFAULT_EDGE_SPP,
         seed: 0,
         out_dir: None,
     };

@@ -440,21 +440,38 @@ impl FileWriter {
     /// Starts writing the container that will appear at `path`.
     pub fn create(path: impl AsRef<Path>, options: WriteOptions) -> Result<FileWriter> {
         let target = path.as_ref().to_path_buf();
-        let dir = match target.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
-        let tmp = tempfile::Builder::new()
-            .prefix(".sslf-partial-")
-            .tempfile_in(&dir)
-            .map_err(|e| ContainerError::io(&dir, e))?;
-        let (file, temp) = tmp.into_parts();
+        let (file, temp) = partial_file(&target)?.into_parts();
         let inner = ContainerWriter::new(BufWriter::new(file), options, &target)?;
         Ok(FileWriter {
             inner,
             temp,
             target,
         })
+    }
+
+    /// Checks, before any work, that [`FileWriter::create`] at `path` would succeed: `path`
+    /// is not a folder, its folder exists and takes a new file (the temporary file `create`
+    /// would write, made and removed at once). A long conversion calls this first, so that a
+    /// bad output path fails at the start rather than at the end.
+    pub fn check_target(path: impl AsRef<Path>) -> Result<()> {
+        let target = path.as_ref();
+        if target.is_dir() {
+            return Err(ContainerError::io(
+                target,
+                std::io::Error::new(std::io::ErrorKind::IsADirectory, "is a folder"),
+            ));
+        }
+        let dir = target_dir(target);
+        if !dir.is_dir() {
+            return Err(ContainerError::io(
+                target,
+                std::io::Error::new(
+                    std::io::ErrorKind::NotFound,
+                    format!("its folder {} does not exist", dir.display()),
+                ),
+            ));
+        }
+        partial_file(target).map(drop)
     }
 
     /// The streaming writer, to add sections.
@@ -491,4 +508,22 @@ impl FileWriter {
         }
         Ok(())
     }
+}
+
+/// The folder a file at `target` is written in (`.` for a bare name).
+fn target_dir(target: &Path) -> PathBuf {
+    match target.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+/// A new temporary file beside `target`, removed when dropped: where [`FileWriter`] writes
+/// before it renames into place.
+fn partial_file(target: &Path) -> Result<tempfile::NamedTempFile> {
+    let dir = target_dir(target);
+    tempfile::Builder::new()
+        .prefix(".sslf-partial-")
+        .tempfile_in(&dir)
+        .map_err(|e| ContainerError::io(&dir, e))
 }

@@ -293,14 +293,7 @@ fn write_seed_corpus() {
     let gltf = doc(one_node, file_buffer);
     seed("gltf", "buffer-file", gltf.as_bytes());
     damaged("gltf", "buffer-file", gltf.as_bytes());
-    const ALPHABET: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let b64: String = bin
-        .chunks(3)
-        .flat_map(|c| {
-            let n = (c[0] as u32) << 16 | (c[1] as u32) << 8 | c[2] as u32;
-            (0..4).map(move |k| ALPHABET[(n >> (18 - 6 * k) & 63) as usize] as char)
-        })
-        .collect();
+    let b64 = base64(&bin);
     let data_buffer =
         format!(r#"{{"uri":"data:application/octet-stream;base64,{b64}","byteLength":36}}"#);
     seed("gltf", "data-uri", doc(one_node, &data_buffer).as_bytes());
@@ -340,13 +333,7 @@ fn write_seed_corpus() {
     let mut buf = bin.clone();
     buf.extend_from_slice(&[0, 0, 1, 0, 2, 0, 0, 0, 1, 0, 0, 0]);
     buf.extend([0.0f32, 0.0, 1.0].iter().flat_map(|v| v.to_le_bytes()));
-    let b64: String = buf
-        .chunks(3)
-        .flat_map(|c| {
-            let n = (c[0] as u32) << 16 | (c[1] as u32) << 8 | c[2] as u32;
-            (0..4).map(move |k| ALPHABET[(n >> (18 - 6 * k) & 63) as usize] as char)
-        })
-        .collect();
+    let b64 = base64(&buf);
     let sparse = format!(
         r#"{{"asset":{{"version":"2.0"}},
   "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1}}]}}],
@@ -481,4 +468,18 @@ fn write_seed_corpus() {
         b"0 1\n1 2 3\n255 0 0\n4611686018427387904\n",
     );
     seed("bundle_out", "other-version", b"# Bundle file v0.2\n0 0\n");
+}
+
+/// Standard base64 of `bytes`, whose length is a multiple of 3 (no padding needed): the
+/// data URIs of the glTF seeds.
+fn base64(bytes: &[u8]) -> String {
+    const ALPHABET: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    assert_eq!(bytes.len() % 3, 0, "{} bytes", bytes.len());
+    bytes
+        .chunks(3)
+        .flat_map(|c| {
+            let n = (c[0] as u32) << 16 | (c[1] as u32) << 8 | c[2] as u32;
+            (0..4).map(move |k| ALPHABET[(n >> (18 - 6 * k) & 63) as usize] as char)
+        })
+        .collect()
 }

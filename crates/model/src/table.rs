@@ -812,12 +812,13 @@ pub fn light_point_samples(
         if crate::projection::in_missing_cone(dp, probe.missing_cone) {
             continue;
         }
-        let Some(c) = proj.dir_to_image(dp, w, h) else {
+        let (Some(c), Some((ci, cj))) = (proj.dir_to_image(dp, w, h), proj.dir_to_pixel(dp, w, h))
+        else {
             continue;
         };
-        // Whether the ray along probe-frame direction `d` first meets a light source's front
-        // (`None` in the missing cone).
-        let light_along = |d: Vec3| -> Option<bool> {
+        // The light-source front the ray along probe-frame direction `d` meets first:
+        // `None` in the missing cone, `Some(None)` when it meets none.
+        let light_hit = |d: Vec3| -> Option<Option<crate::raycast::Hit>> {
             if crate::projection::in_missing_cone(d, probe.missing_cone) {
                 return None;
             }
@@ -825,36 +826,30 @@ pub fn light_point_samples(
             Some(
                 caster
                     .closest_hit(pos, wd, f32::INFINITY)
-                    .is_some_and(|hit| {
-                        is_light(hit.triangle) && hit.geometric_normal.dot(wd) < 0.0
-                    }),
+                    .filter(|hit| is_light(hit.triangle) && hit.geometric_normal.dot(wd) < 0.0),
             )
         };
-        // The same through image point (x, y).
-        let on_light =
-            |x: f32, yy: f32| -> Option<bool> { light_along(proj.image_to_dir(x, yy, w, h)?) };
+        // Whether the ray through image point (x, y) meets a light source's front.
+        let on_light = |x: f32, yy: f32| -> Option<bool> {
+            light_hit(proj.image_to_dir(x, yy, w, h)?).map(|hit| hit.is_some())
+        };
         // Pixel (i, j)'s footprint: the share on light-source fronts, whether all of it lies
         // on light `own` (`same_light` with that triangle), and the light triangle met
         // nearest `point`; `None` without a valid sub-ray.
         let share = |i: u32, j: u32, own: Option<u32>| -> Option<(f32, bool, Option<u32>)> {
             let (mut lit, mut valid, mut on_own) = (0u32, 0u32, 0u32);
             let mut nearest: Option<(f32, u32)> = None;
-            for d in proj.sub_pixel_dirs(i, j, w, h, SAMPLE_SUB) {
-                if crate::projection::in_missing_cone(d, probe.missing_cone) {
-                    continue;
-                }
+            for hit in proj
+                .sub_pixel_dirs(i, j, w, h, SAMPLE_SUB)
+                .filter_map(light_hit)
+            {
                 valid += 1;
-                let wd = probe.pose.dir_to_world(d);
-                if let Some(hit) = caster.closest_hit(pos, wd, f32::INFINITY)
-                    && is_light(hit.triangle)
-                    && hit.geometric_normal.dot(wd) < 0.0
-                {
-                    lit += 1;
-                    on_own += u32::from(own.is_some_and(|t| same_light(t, hit.triangle)));
-                    let d2 = hit.point.distance_squared(point);
-                    if nearest.is_none_or(|(n, _)| d2 < n) {
-                        nearest = Some((d2, hit.triangle));
-                    }
+                let Some(hit) = hit else { continue };
+                lit += 1;
+                on_own += u32::from(own.is_some_and(|t| same_light(t, hit.triangle)));
+                let d2 = hit.point.distance_squared(point);
+                if nearest.is_none_or(|(n, _)| d2 < n) {
+                    nearest = Some((d2, hit.triangle));
                 }
             }
             (valid > 0).then(|| {
@@ -865,33 +860,36 @@ pub fn light_point_samples(
                 )
             })
         };
-        let (ci, cj) = (
-            (c.x.floor().max(0.0) as u32).min(w - 1),
-            (c.y.floor().max(0.0) as u32).min(h - 1),
-        );
-        // The pixel the point falls in, or the nearest of its neighbours that lies wholly on
-        // the point's own light: a clean reading of the light a pixel away beats an unmixed
-        // one (and `same_light` keeps lights of different radiance side by side apart).
-        // The point's own light: the light triangle its pixel meets nearest to it.
+        // The pixel the point falls in; its own light is the light triangle that pixel meets
+        // nearest to the point. When the pixel is not wholly on a light, the nearest of its
+        // neighbours that lies wholly on the point's own light instead: a clean reading of the
+        // light a pixel away beats an unmixed one (and `same_light` keeps lights of different
+        // radiance side by side apart).
         let Some((f0, _, own)) = share(ci, cj, None) else {
             continue;
         };
         let mut pick = (ci, cj, f0);
         if f0 < 1.0 {
-            let mut best = f32::INFINITY;
-            for dj in -1i64..=1 {
-                for di in -1i64..=1 {
-                    let (x, y) = (ci as i64 + di, cj as i64 + dj);
-                    if (di, dj) == (0, 0) || x < 0 || y < 0 || x >= w as i64 || y >= h as i64 {
-                        continue;
-                    }
-                    let (x, y) = (x as u32, y as u32);
+            let mut around: Vec<(f32, u32, u32)> = (-1i64..=1)
+                .flat_map(|dj| (-1i64..=1).map(move |di| (ci as i64 + di, cj as i64 + dj)))
+                .filter(|&(x, y)| {
+                    (x, y) != (ci as i64, cj as i64)
+                        && (0..w as i64).contains(&x)
+                        && (0..h as i64).contains(&y)
+                })
+                .map(|(x, y)| {
                     let d2 = (x as f32 + 0.5 - c.x).powi(2) + (y as f32 + 0.5 - c.y).powi(2);
-                    if d2 < best && share(x, y, own).is_some_and(|(_, on_own, _)| on_own) {
-                        best = d2;
-                        pick = (x, y, 1.0);
-                    }
-                }
+                    (d2, x as u32, y as u32)
+                })
+                .collect();
+            // Nearest first (stable: ties keep row order), so the first clean one is taken
+            // and the farther ones are never cast.
+            around.sort_by(|a, b| a.0.total_cmp(&b.0));
+            if let Some(&(_, x, y)) = around
+                .iter()
+                .find(|&&(_, x, y)| share(x, y, own).is_some_and(|(_, on_own, _)| on_own))
+            {
+                pick = (x, y, 1.0);
             }
         }
         let (i, j, f) = pick;

@@ -29,7 +29,7 @@ use sslf_model::{HdrImage, Pose};
 use crate::Progress;
 use crate::error::{ReaderError, Result};
 use crate::output::{create_dir, write_image_pair, write_png_grey};
-use crate::panorama::{PanoramaRequest, RenderedPanorama, render_panorama};
+use crate::panorama::{DEFAULT_EDGE_SPP, PanoramaRequest, RenderedPanorama, render_panorama};
 use crate::radiance::ResolveSettings;
 use crate::scene::{LightFieldScene, ReaderPlan};
 use crate::tonemap::{ToneMap, srgb8};
@@ -48,12 +48,6 @@ pub struct CheckSettings {
     /// Folder for renders, references and error maps (EXR + PNG); none written without it.
     pub out_dir: Option<PathBuf>,
 }
-
-/// Rays per pixel across a light's edge in a check: 16 × 16 strata, so that a lamp a hundred
-/// times brighter than the ceiling beside it takes its share of an edge pixel to about 1 %
-/// of its radiance (a share's stratified error is about one stratum row of the edge, 1/256
-/// of the pixel per stratum it crosses), below the converged references' noise.
-pub const DEFAULT_EDGE_SPP: u32 = 256;
 
 impl Default for CheckSettings {
     fn default() -> Self {

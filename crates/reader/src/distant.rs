@@ -338,25 +338,24 @@ impl DistantMap {
             let k = (j * w + (ci + di).rem_euclid(w)) as usize;
             self.seen[k].then_some(k)
         };
-        // The nearest ring holding a seen cell, then every seen cell out to GAP_BLEND rings
-        // beyond it, weighted by the inverse squared ring distance: one cell alone is one
-        // noisy solve of the map, and the sky beside a gap is what the gap most likely holds.
-        let r0 = (1..=ring as i64).find(|&r| {
-            (-r..=r).any(|dj| {
-                (-r..=r).any(|di| di.abs().max(dj.abs()) == r && seen_at(di, dj).is_some())
-            })
-        })?;
-        let r1 = r0 + GAP_BLEND;
+        // The seen cells on Chebyshev ring r around the gap's cell.
+        let ring_cells = |r: i64| {
+            (-r..=r)
+                .flat_map(move |dj| (-r..=r).map(move |di| (di, dj)))
+                .filter(move |&(di, dj)| di.abs().max(dj.abs()) == r)
+                .filter_map(move |(di, dj)| seen_at(di, dj).map(|k| (di, dj, k)))
+        };
+        // The nearest ring holding a seen cell and GAP_BLEND rings beyond it (the rings inside
+        // it hold none), weighted by inverse squared cell distance: one cell alone is one noisy
+        // solve of the map, and the sky beside a gap is what the gap most likely holds.
+        let r0 = (1..=ring as i64).find(|&r| ring_cells(r).next().is_some())?;
         let (mut acc, mut wsum) = ([0.0f64; 3], 0.0f64);
-        for dj in -r1..=r1 {
-            for di in -r1..=r1 {
-                let Some(k) = seen_at(di, dj) else { continue };
-                let wt = 1.0 / (di * di + dj * dj) as f64;
-                for (a, v) in acc.iter_mut().zip(self.radiance[k]) {
-                    *a += wt * v as f64;
-                }
-                wsum += wt;
+        for (di, dj, k) in (r0..=r0 + GAP_BLEND).flat_map(ring_cells) {
+            let wt = 1.0 / (di * di + dj * dj) as f64;
+            for (a, v) in acc.iter_mut().zip(self.radiance[k]) {
+                *a += wt * v as f64;
             }
+            wsum += wt;
         }
         (wsum > 0.0).then(|| acc.map(|a| (a / wsum) as f32))
     }

@@ -258,13 +258,13 @@ impl<'a> Resolver<'a> {
     }
 
     /// Probe `info`'s pixel in world direction `d`, of value `y`, with the light sources' share
-    /// taken out: 4 × 4 rays through the pixel find the share `f` on light-source fronts and
-    /// their radiance from the tables (mean `L` over those rays), and the surface beside them
-    /// reads `(y − f·L) / (1 − f)`. When the light holds more than three quarters of the pixel
-    /// (too little of the surface is left to read) or `y < f·L` (tables and probe disagree),
-    /// the mean of its clean neighbours instead; `None` without one. The same unmixing as the
-    /// converter's tables (`sslf_model::light_point_samples`, [`UNMIX_SUB`] rays a side), the
-    /// other way round.
+    /// taken out: [`UNMIX_SUB`]² rays through the pixel find the share `f` on light-source
+    /// fronts and their radiance from the tables (mean `L` over those rays), and the surface
+    /// beside them reads `(y − f·L) / (1 − f)`. When the light holds more than three quarters
+    /// of the pixel (too little of the surface is left to read) or `y < f·L` (tables and probe
+    /// disagree), the mean of its clean neighbours instead; `None` without one. The converter's
+    /// unmixing (`sslf_model::light_point_samples`) the other way round, with fewer rays: this
+    /// one runs per lookup, the converter's once per table sample.
     ///
     /// [`UNMIX_SUB`]: sslf_model::table::UNMIX_SUB
     fn unmix_lights(

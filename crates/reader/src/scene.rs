@@ -97,6 +97,11 @@ pub fn is_convex(positions: &[Vec3], triangles: &[[u32; 3]]) -> bool {
     plane_sides(positions, triangles).0
 }
 
+/// The error for part `what` of the light field that could not be read (`cause`).
+fn unreadable(what: &str, cause: &str) -> ReaderError {
+    ReaderError::Missing(format!("{what}: {cause}"))
+}
+
 /// A `.sslf` light field ready for rendering. `Sync`: one instance serves all threads.
 pub struct LightFieldScene {
     lf: LightField,
@@ -275,7 +280,7 @@ impl LightFieldScene {
             .ok_or_else(|| ReaderError::Invalid(format!("no probe {i}")))?;
         slot.get_or_init(|| self.lf.probe_image(i as usize).map_err(|e| e.to_string()))
             .as_ref()
-            .map_err(|e| ReaderError::Missing(format!("probe {i}: {e}")))
+            .map_err(|e| unreadable(&format!("probe {i}"), e))
     }
 
     /// Light through the mesh's openings as a map of world directions, solved on first use
@@ -288,7 +293,7 @@ impl LightFieldScene {
             })
             .as_ref()
             .map(Option::as_ref)
-            .map_err(|e| ReaderError::Missing(format!("distant light: {e}")))
+            .map_err(|e| unreadable("distant light", e))
     }
 
     /// The first probe image, or the distant-light map, that could not be read so far: a
@@ -298,11 +303,11 @@ impl LightFieldScene {
     pub fn read_failure(&self) -> Result<()> {
         for (i, slot) in self.images.iter().enumerate() {
             if let Some(Err(e)) = slot.get() {
-                return Err(ReaderError::Missing(format!("probe {i}: {e}")));
+                return Err(unreadable(&format!("probe {i}"), e));
             }
         }
         if let Some(Err(e)) = self.distant.get() {
-            return Err(ReaderError::Missing(format!("distant light: {e}")));
+            return Err(unreadable("distant light", e));
         }
         Ok(())
     }

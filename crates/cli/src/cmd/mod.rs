@@ -45,7 +45,7 @@ pub struct RenderOptions {
     /// samples found both the light and something else): rendered again with this many, so
     /// that a light far brighter than the room takes its true share [default: 256; at most
     /// --spp turns it off].
-    #[arg(long, default_value_t = sslf_reader::check::DEFAULT_EDGE_SPP)]
+    #[arg(long, default_value_t = sslf_reader::panorama::DEFAULT_EDGE_SPP)]
     pub edge_spp: u32,
     /// Seed of the random streams (same seed, same bytes).
     #[arg(long, default_value_t = 0)]
