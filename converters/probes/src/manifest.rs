@@ -366,9 +366,10 @@ pub struct Parameters {
     /// coarse emitter mesh lies on the light's rim, where a probe pixel mixes light and
     /// background; the default 0.5 reads inside the light.
     pub sample_inset: f32,
-    /// Take the background out of probe pixels that see a light source's edge (default
-    /// true; requires `occlusion`): see `sslf_model::light_point_samples`. False reads each
-    /// probe by a plain bilinear lookup, as the paper.
+    /// Read a light point's sample from a pixel wholly on its light, or else the light's
+    /// radiance solved from all the probe pixels across its edge (default true; requires
+    /// `occlusion`): see `sslf_model::light_read`. False reads each probe by a plain bilinear
+    /// lookup, as the paper.
     pub unmix_edges: bool,
     /// Store radiance as half floats (default false).
     pub half: bool,

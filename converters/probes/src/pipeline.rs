@@ -26,9 +26,14 @@ use glam::Vec3;
 use rayon::prelude::*;
 use sslf_container::{Color, Coordinates, Metadata, Provenance, Reconstruction, WriteOptions};
 use sslf_model::emission::{EmissionParams, EmissionTest, EmissionVerdict, ProbeFrame};
-use sslf_model::lights::{count_threshold, extract_light_triangles, light_source_vertices};
-use sslf_model::table::{RadianceTable, light_point_samples, mean_axis, vertex_samples};
-use sslf_model::{HdrImage, LightFieldWriter, ProbeInfo, ProbeView, RayCaster};
+use sslf_model::lights::{
+    count_threshold, extract_light_triangles, light_source_vertices, split_light_seams,
+};
+use sslf_model::table::{RadianceTable, mean_axis, vertex_samples};
+use sslf_model::{
+    HdrImage, LightFieldWriter, LightGroups, LightReader, ProbeInfo, ProbeLights, ProbeView,
+    RayCaster,
+};
 
 use crate::Progress;
 use crate::error::ConvertError;
@@ -335,7 +340,8 @@ fn emission_test(
 }
 
 /// How far apart (relative) the energy test's radiance of two light triangles may be for
-/// them to count as one light when a vertex's samples are read (`light_point_samples`): a
+/// them to count as one light (`sslf_model::LightGroups`, whose radiance a probe's pixels
+/// across its edge are solved for, and `split_light_seams`): a
 /// light split into triangles reads one radiance on all of them, to within its probes' noise
 /// (the battery's lamps: within 1 %), while lights side by side that differ, such as the
 /// battery's two-triangle panel (2 : 1), differ by far more than this.
@@ -352,16 +358,13 @@ fn measured_radiance(triangles: usize, tests: &[EmissionVerdict]) -> Vec<Option<
     out
 }
 
-/// Whether light triangles `a` and `b` are one light of one radiance: the same triangle, or
-/// both measured by the energy test within [`SAME_LIGHT_TOLERANCE`] of each other (without a
-/// measurement, only the same triangle).
-fn same_light(measured: &[Option<f32>], a: u32, b: u32) -> bool {
-    if a == b {
-        return true;
-    }
+/// Whether light triangles `a` and `b` are lights of different radiance: both measured by the
+/// energy test and not within [`SAME_LIGHT_TOLERANCE`] of each other (without measurements,
+/// as from the hit-count rules, lights are not told apart).
+fn different_lights(measured: &[Option<f32>], a: u32, b: u32) -> bool {
     let get = |t: u32| measured.get(t as usize).copied().flatten();
     match (get(a), get(b)) {
-        (Some(x), Some(y)) => (x - y).abs() <= SAME_LIGHT_TOLERANCE * x.max(y),
+        (Some(x), Some(y)) => a != b && (x - y).abs() > SAME_LIGHT_TOLERANCE * x.max(y),
         _ => false,
     }
 }
@@ -527,9 +530,16 @@ fn convert_in_pool(
             "no light source found: no bright pixel of any probe hit the mesh".into(),
         ));
     }
+    // Lights of different radiance that share vertices get a vertex each (the mesh stored
+    // is this one; triangle numbers, and so the ray caster, are unchanged).
+    let measured = measured_radiance(mesh.triangles.len(), &light_tests);
+    let (mesh, seam_vertices) = split_light_seams(mesh, &light_triangles, |a, b| {
+        different_lights(&measured, a, b)
+    });
+    let mesh = &mesh;
     let light_vertices = light_source_vertices(&mesh.triangles, &light_triangles);
     progress(Progress::Message(&format!(
-        "{} light-source triangles, {} vertices",
+        "{} light-source triangles, {} vertices ({seam_vertices} added where lights of different radiance meet)",
         light_triangles.len(),
         light_vertices.len()
     )));
@@ -546,21 +556,42 @@ fn convert_in_pool(
     for &t in &light_triangles {
         light_flag[t as usize] = true;
     }
-    let is_light = |t: u32| light_flag[t as usize];
-    let measured = measured_radiance(mesh.triangles.len(), &light_tests);
-    let same_light = |a: u32, b: u32| same_light(&measured, a, b);
+    // One light per run of touching light triangles the energy test cannot tell apart.
+    let groups = LightGroups::new(mesh, &light_triangles, |a, b| {
+        !different_lights(&measured, a, b)
+    });
+    let reader = LightReader {
+        mesh,
+        caster: &caster,
+        groups: &groups,
+    };
     for chunk in table_probes.chunks(batch) {
         let images = load_batch(probes, chunk, &masks, &curves, &params)?;
-        for ((img, _), &i) in images.iter().zip(chunk) {
-            let p = &probes[i];
-            let v = [view(p, img)];
+        let views: Vec<ProbeView<'_>> = images
+            .iter()
+            .zip(chunk)
+            .map(|((img, _), &i)| view(&probes[i], img))
+            .collect();
+        let read_lights = occl.is_some() && params.unmix_edges;
+        let lights: Vec<ProbeLights> = views
+            .par_iter()
+            .map(|v| {
+                if read_lights {
+                    reader.probe_lights(v)
+                } else {
+                    ProbeLights::default()
+                }
+            })
+            .collect();
+        for (v, lights) in views.iter().zip(&lights) {
             let per_vertex: Vec<(Vec<Vec3>, Vec<[f32; 3]>)> = vpos
                 .par_iter()
-                .map(|&x| match occl {
-                    Some(c) if params.unmix_edges => {
-                        light_point_samples(x, &v, c, &is_light, &same_light)
+                .map(|&x| {
+                    if read_lights {
+                        reader.point_sample(x, v, lights).into_iter().unzip()
+                    } else {
+                        vertex_samples(x, std::slice::from_ref(v), occl)
                     }
-                    _ => vertex_samples(x, &v, occl),
                 })
                 .collect();
             for (acc, (d, r)) in samples.iter_mut().zip(per_vertex) {
@@ -692,7 +723,7 @@ fn convert_in_pool(
         probes: probes.len(),
         bracketed_probes: bracketed,
         dropped_duplicates: capture.dropped_duplicates.clone(),
-        mesh_vertices: mesh.positions.len(),
+        mesh_vertices: capture.mesh.mesh.positions.len(),
         mesh_triangles: mesh.triangles.len(),
         dropped_degenerate: capture.mesh.dropped_degenerate,
         light_triangles_original: light_triangles

@@ -78,12 +78,11 @@ fn score(name: &str) -> Score {
 const OTHER_EXCESS_16SPP: f32 = 0.12;
 
 /// Bound on the whole image's error in excess of the noise floor, mean over a scene's
-/// held-out views, lights included: issue 10 asks 5 %; measured 0.039 (dense), 0.043 (night
-/// room), 0.072 (open box), 0.054 (Mitsuba's open box), 0.157 (panel: a two-triangle light of
-/// two radiances that vertex tables blend across the diagonal) and 0.180 (three lamps: the
-/// bright lamp's tables a few per cent off in some directions, 200 times the room's mean) when
-/// it was set. A regression guard at 0.25 until every scene meets the 5 %.
-const MEAN_EXCESS: f32 = 0.25;
+/// held-out views, lights included: issue 10 asks 5 %; measured 0.036 (dense), 0.042 (night
+/// room), 0.070 (open box), 0.049 (Mitsuba's open box), 0.051 (panel) and 0.103 (three lamps:
+/// the bright lamp, 200 times the room's mean and 2 probe pixels wide, its samples within
+/// ±7 %) when it was set. A regression guard at 0.15 until every scene meets the 5 %.
+const MEAN_EXCESS: f32 = 0.15;
 
 /// Renders the container `out` at the held-out positions of `reference` (converged
 /// references committed beside the scene) at 64 spp, prints the table and checks every

@@ -13,8 +13,8 @@ use sslf_convert_probes::merge::{ResponseCurve, merge_bracket, recover_response}
 use sslf_convert_probes::validate::load_mesh;
 use sslf_convert_probes::{ConvertOptions, convert};
 use sslf_io::mesh::UpAxis;
-use sslf_model::table::light_point_samples;
 use sslf_model::{LightField, Pose, ProbeView, Projection, RadianceTable, RayCaster};
+use sslf_model::{LightGroups, LightReader};
 
 /// Triangles of emitting materials (the lamp) in the mesh file, by triangle index.
 fn emitter_triangles() -> Vec<bool> {
@@ -110,6 +110,12 @@ fn tables_reproduce_their_input_samples() {
     let light: Vec<u32> = (0..mesh.triangles.len() as u32)
         .filter(|t| c.summary.light_triangles.contains(t))
         .collect();
+    let groups = LightGroups::new(&mesh, &light, |_, _| true);
+    let reader = LightReader {
+        mesh: &mesh,
+        caster: &caster,
+        groups: &groups,
+    };
     for (&v, table) in &tables {
         // The sample point, as the converter chooses it (largest incident light triangle).
         let t = light
@@ -125,8 +131,7 @@ fn tables_reproduce_their_input_samples() {
         let [a, b, cc] = mesh.triangle_positions(t).unwrap();
         let p = mesh.positions[v as usize];
         let x = p + inset * ((a + b + cc) / 3.0 - p);
-        let is_light = |t: u32| light.contains(&t);
-        let (dirs, rad) = light_point_samples(x, &views, &caster, &is_light, &|_, _| true);
+        let (dirs, rad) = reader.point_samples(x, &views);
         let top = table
             .data()
             .radiance

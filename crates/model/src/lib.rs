@@ -9,6 +9,8 @@
 //! - [`table`]: angular radiance tables (Sec. 3.1.3; conventions.md §5);
 //! - [`kdtree`] and [`idw`]: the probe index (conventions.md §6) and indirect light (Eq. 6);
 //! - [`lights`]: light-source extraction (Sec. 3.1.1), Otsu on log luminance;
+//! - [`light_read`]: a light source's radiance read out of the probes for its tables
+//!   (Sec. 3.1.2), pixels across its edge solved together;
 //! - [`emission`]: the energy test that tells emitters from lit surfaces (`πL/E` from the
 //!   probes);
 //! - [`store`]: the light field stored in and loaded from a `.sslf` container, through the
@@ -22,6 +24,7 @@ pub mod error;
 pub mod idw;
 pub mod image;
 pub mod kdtree;
+pub mod light_read;
 pub mod lights;
 pub mod mesh;
 pub mod pose;
@@ -35,12 +38,11 @@ pub use error::ModelError;
 pub use idw::{IdwQuery, IdwSample, idw_estimate, idw_weights};
 pub use image::HdrImage;
 pub use kdtree::{KdTree, KdTreeView, Neighbor};
+pub use light_read::{LightGroups, LightReader, ProbeLights};
 pub use lights::{LightExtraction, ProbeView, extract_light_triangles, light_source_vertices};
 pub use mesh::Mesh;
 pub use pose::{Pose, stage_positions};
 pub use projection::{Projection, from_spherical, sample_bilinear, sample_world, spherical_angles};
 pub use raycast::{Hit, RayCaster};
 pub use store::{LightField, LightFieldWriter, ProbeInfo, ProbeStream};
-pub use table::{
-    RadianceTable, TableData, interpolate_over_triangle, light_point_samples, vertex_samples,
-};
+pub use table::{RadianceTable, TableData, interpolate_over_triangle, vertex_samples};

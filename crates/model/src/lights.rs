@@ -186,6 +186,66 @@ pub fn light_source_vertices(triangles: &[[u32; 3]], light_triangles: &[u32]) ->
     v
 }
 
+/// `mesh` with the vertices that light sources of different radiance share split, one copy
+/// for each light about the vertex, so that each light's triangles interpolate only its own
+/// vertex tables (Sec. 3.1.3). A panel of two triangles at radiances 2 : 1 otherwise blends
+/// the bright triangle's corner tables into the dim one across their shared edge (a third of
+/// the dim triangle's light wrong). Around each vertex, light triangles `a` and `b` are one
+/// light when `different(a, b)` is false, directly or through others about the vertex; the
+/// first light keeps the vertex, each other gets a copy (same position and normal). Triangle
+/// numbers do not change, so a ray caster over `mesh` serves the result. Returns the mesh and
+/// how many vertices were added.
+pub fn split_light_seams(
+    mesh: &crate::mesh::Mesh,
+    light_triangles: &[u32],
+    different: impl Fn(u32, u32) -> bool,
+) -> (crate::mesh::Mesh, usize) {
+    let mut out = mesh.clone();
+    let mut about: std::collections::BTreeMap<u32, Vec<u32>> = std::collections::BTreeMap::new();
+    for &t in light_triangles {
+        for &v in mesh.triangles.get(t as usize).into_iter().flatten() {
+            about.entry(v).or_default().push(t);
+        }
+    }
+    let mut added = 0;
+    for (v, tris) in about {
+        // Lights about `v`: each triangle joins the first group holding one it is not
+        // different from, merging the groups it bridges.
+        let mut groups: Vec<Vec<u32>> = Vec::new();
+        for &t in &tris {
+            let (mut joined, rest): (Vec<Vec<u32>>, Vec<Vec<u32>>) = groups
+                .into_iter()
+                .partition(|g| g.iter().any(|&u| !different(t, u)));
+            let mut merged: Vec<u32> = joined.drain(..).flatten().collect();
+            merged.push(t);
+            groups = rest;
+            groups.push(merged);
+        }
+        if groups.len() < 2 {
+            continue;
+        }
+        // The group holding the lowest triangle number keeps `v`, for a result independent of
+        // merge order.
+        groups.sort_by_key(|g| g.iter().copied().min());
+        for g in &groups[1..] {
+            let copy = out.positions.len() as u32;
+            out.positions.push(mesh.positions[v as usize]);
+            if let Some(&n) = mesh.normals.get(v as usize) {
+                out.normals.push(n);
+            }
+            for &t in g {
+                for slot in out.triangles[t as usize].iter_mut() {
+                    if *slot == v {
+                        *slot = copy;
+                    }
+                }
+            }
+            added += 1;
+        }
+    }
+    (out, added)
+}
+
 /// Light-source extraction over all probes (Sec. 3.1.1 steps 1–4): bright pixels (Otsu on log
 /// luminance per probe) are cast from the probe centre along their pixel-centre direction;
 /// hits are counted per triangle; triangles with fewer hits than Otsu's threshold on the
@@ -273,6 +333,41 @@ mod tests {
     use super::*;
     use crate::raycast::tests::box_room;
     use proptest::prelude::*;
+
+    /// A panel of two triangles sharing an edge, plus a wall triangle on the same vertex:
+    /// told apart, the second light gets its own copies of the shared edge's two vertices
+    /// and the wall keeps the originals; one light, nothing changes.
+    #[test]
+    fn lights_of_different_radiance_get_their_own_vertices() {
+        let mesh = crate::mesh::Mesh {
+            positions: vec![
+                Vec3::new(0.0, 0.0, 0.0),
+                Vec3::new(1.0, 0.0, 0.0),
+                Vec3::new(1.0, 1.0, 0.0),
+                Vec3::new(0.0, 1.0, 0.0),
+                Vec3::new(0.0, 0.0, -1.0),
+            ],
+            normals: vec![Vec3::Z; 5],
+            triangles: vec![[0, 1, 2], [0, 2, 3], [0, 4, 1]],
+        };
+        let (same, added) = split_light_seams(&mesh, &[0, 1], |_, _| false);
+        assert_eq!((added, &same), (0, &mesh));
+        let (split, added) = split_light_seams(&mesh, &[0, 1], |a, b| a != b);
+        assert_eq!(added, 2);
+        assert_eq!(split.positions.len(), 7);
+        assert_eq!(split.normals.len(), 7);
+        assert_eq!(split.triangles[0], [0, 1, 2]);
+        assert_eq!(split.triangles[2], [0, 4, 1]);
+        let t1 = split.triangles[1];
+        assert!(t1[0] >= 5 && t1[1] >= 5 && t1[2] == 3, "{t1:?}");
+        for (k, &v) in t1.iter().enumerate() {
+            assert_eq!(
+                split.positions[v as usize],
+                mesh.positions[mesh.triangles[1][k] as usize]
+            );
+        }
+        assert_eq!(light_source_vertices(&split.triangles, &[0, 1]).len(), 6);
+    }
 
     fn image_from(values: &[f32], width: u32) -> HdrImage {
         let height = values.len() as u32 / width;

@@ -263,10 +263,10 @@ impl<'a> Resolver<'a> {
     /// beside them reads `(y − f·L) / (1 − f)`. When the light holds more than three quarters
     /// of the pixel (too little of the surface is left to read) or `y < f·L` (tables and probe
     /// disagree), the mean of its clean neighbours instead; `None` without one. The converter's
-    /// unmixing (`sslf_model::light_point_samples`) the other way round, with fewer rays: this
+    /// reading of a light (`sslf_model::light_read`) the other way round, with fewer rays: this
     /// one runs per lookup, the converter's once per table sample.
     ///
-    /// [`UNMIX_SUB`]: sslf_model::table::UNMIX_SUB
+    /// [`UNMIX_SUB`]: sslf_model::light_read::UNMIX_SUB
     fn unmix_lights(
         &self,
         probe: u32,
@@ -283,7 +283,7 @@ impl<'a> Resolver<'a> {
         let mut sum = [0.0f64; 3];
         for dp in info
             .projection
-            .sub_pixel_dirs(i, j, w, h, sslf_model::table::UNMIX_SUB)
+            .sub_pixel_dirs(i, j, w, h, sslf_model::light_read::UNMIX_SUB)
         {
             let wd = info.pose.dir_to_world(dp);
             valid += 1;
@@ -310,7 +310,7 @@ impl<'a> Resolver<'a> {
         // light sends (tables and probes disagree): read the clean neighbours instead.
         if f > 0.75 || rest.iter().any(|r| *r < 0.0) {
             let img = self.scene.probe_image(probe).ok()?;
-            return img.neighbour_mean(i, j, |x, yy| !self.scene.pixel_is_mixed(probe, x, yy));
+            return img.neighbour_mean(i, j, |x, yy| !self.scene.pixel_holds_light(probe, x, yy));
         }
         Some(rest.map(|r| (r / (1.0 - f)) as f32))
     }
@@ -387,7 +387,8 @@ impl<'a> Resolver<'a> {
         let tree = scene.tree()?;
         let want = if self.visibility { s.candidates } else { s.k };
         tree.knn(viewer, want, s.max_distance, &mut scratch.neighbors);
-        let select = |list: &[Neighbor], kept: &mut Vec<Neighbor>, clean: bool| {
+        // `tier` 2: pixels with no light in or beside them; 1: no light in them; 0: any.
+        let select = |list: &[Neighbor], kept: &mut Vec<Neighbor>, tier: u8| {
             kept.clear();
             for n in list {
                 if kept.len() >= s.k {
@@ -403,11 +404,14 @@ impl<'a> Resolver<'a> {
                 if sslf_model::projection::in_missing_cone(d, info.missing_cone) {
                     continue;
                 }
-                if clean
+                if tier > 0
                     && info
                         .projection
                         .dir_to_pixel(d, info.width, info.height)
-                        .is_some_and(|(i, j)| scene.pixel_is_mixed(n.probe, i, j))
+                        .is_some_and(|(i, j)| match tier {
+                            1 => scene.pixel_holds_light(n.probe, i, j),
+                            _ => scene.pixel_is_mixed(n.probe, i, j),
+                        })
                 {
                     continue;
                 }
@@ -416,23 +420,28 @@ impl<'a> Resolver<'a> {
                 }
             }
         };
-        select(&scratch.neighbors, &mut scratch.kept, clean);
-        if scratch.kept.is_empty() && scratch.neighbors.len() == want {
-            // None of the nearest candidates sees the point: widen to every probe within d.
-            tree.within(viewer, s.max_distance, &mut scratch.neighbors);
-            select(&scratch.neighbors, &mut scratch.kept, clean);
+        // The nearest candidates, else every probe within d when none of them qualifies.
+        let gather = |scratch: &mut Scratch, tier: u8| {
+            tree.knn(viewer, want, s.max_distance, &mut scratch.neighbors);
+            select(&scratch.neighbors, &mut scratch.kept, tier);
+            if scratch.kept.is_empty() && scratch.neighbors.len() == want {
+                tree.within(viewer, s.max_distance, &mut scratch.neighbors);
+                select(&scratch.neighbors, &mut scratch.kept, tier);
+            }
+        };
+        let tiers: &[u8] = if clean { &[2, 1] } else { &[0] };
+        for &tier in tiers {
+            gather(scratch, tier);
+            if !scratch.kept.is_empty() {
+                break;
+            }
         }
         let mut unmix = false;
         if scratch.kept.is_empty() && clean {
-            // Every probe that sees the point sees it in a mixed pixel: use those, with the
-            // light sources' share taken out.
+            // Every probe that sees the point sees it in a pixel holding light: use those,
+            // with the light sources' share taken out.
             unmix = true;
-            tree.knn(viewer, want, s.max_distance, &mut scratch.neighbors);
-            select(&scratch.neighbors, &mut scratch.kept, false);
-            if scratch.kept.is_empty() && scratch.neighbors.len() == want {
-                tree.within(viewer, s.max_distance, &mut scratch.neighbors);
-                select(&scratch.neighbors, &mut scratch.kept, false);
-            }
+            gather(scratch, 0);
         }
         // At most two rounds: the second without the probes that could not answer.
         for _ in 0..2 {

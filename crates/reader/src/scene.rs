@@ -15,6 +15,11 @@ use sslf_model::{
 use crate::distant::{DistantMap, DistantSettings};
 use crate::error::{ReaderError, Result};
 
+/// [`LightFieldScene::light_in_pixel`]'s test with 20 rays.
+const FOOTPRINT_COARSE: u8 = 0;
+/// [`LightFieldScene::light_in_pixel`]'s test with `SAMPLE_SUB`² + 4 rays.
+const FOOTPRINT_FINE: u8 = 1;
+
 /// Which effects a render uses, and why (one line per decision), like the simulator's plan.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ReaderPlan {
@@ -121,7 +126,8 @@ pub struct LightFieldScene {
     tree: KdTree,
     convex_inside: bool,
     distant: OnceLock<std::result::Result<Option<DistantMap>, String>>,
-    /// Per probe, per pixel: 0 not yet known, 1 clean, 2 mixed ([`Self::pixel_is_mixed`]).
+    /// Per probe, per pixel: what [`Self::light_in_pixel`]'s two tests found, two bits each
+    /// (known, found light).
     mixed: Vec<OnceLock<Vec<AtomicU8>>>,
 }
 
@@ -208,13 +214,59 @@ impl LightFieldScene {
         })
     }
 
-    /// Whether pixel `(i, j)` of probe `probe` mixes light from elsewhere into what its centre
-    /// sees: one of 4 × 4 rays through it or its corners leaves the mesh (sky, sun) or meets
-    /// the front of a light-source triangle. Such a pixel, read for a surface beside a lamp or
-    /// a window, would count the lamp or the sun again (a halo a pixel wide). Measured with 20
-    /// rays the first time a pixel is asked about, then kept (one byte per pixel of the probes
-    /// used).
+    /// Whether pixel `(i, j)` of probe `probe` may mix light from elsewhere into what its
+    /// centre sees: it or one of its 8 neighbours holds light ([`Self::pixel_holds_light`]).
+    /// Such a pixel, read for a surface beside a lamp or a window, would count the lamp or the
+    /// sun again (a halo a pixel wide). The neighbours count because rays only sample a
+    /// footprint: a lamp 400 times brighter than the ceiling beside it doubles a pixel it
+    /// covers 0.25 % of, and a renderer whose pixel filter is wider than the pixel (Mitsuba's
+    /// Gaussian) spreads a lamp into the pixels beside it.
     pub fn pixel_is_mixed(&self, probe: u32, i: u32, j: u32) -> bool {
+        self.pixel_holds_light(probe, i, j) || self.beside_light(probe, i, j)
+    }
+
+    /// Whether pixel `(i, j)` of probe `probe` holds light from a light source or an opening:
+    /// one of 4 × 4 rays through it or its corners leaves the mesh (sky, sun) or meets the
+    /// front of a light-source triangle; for a pixel beside one that does, one of
+    /// [`SAMPLE_SUB`]² rays (a sliver of a lamp 1/32 of a pixel wide is found). Measured the
+    /// first time a pixel is asked about, then kept (one byte per pixel of the probes used).
+    ///
+    /// [`SAMPLE_SUB`]: sslf_model::light_read::SAMPLE_SUB
+    pub fn pixel_holds_light(&self, probe: u32, i: u32, j: u32) -> bool {
+        self.light_in_pixel(probe, i, j, FOOTPRINT_COARSE)
+            || (self.beside_light(probe, i, j) && self.light_in_pixel(probe, i, j, FOOTPRINT_FINE))
+    }
+
+    /// Whether one of the 8 neighbours of pixel `(i, j)` (wrapping round a lat-long image)
+    /// holds light by the coarse test.
+    fn beside_light(&self, probe: u32, i: u32, j: u32) -> bool {
+        let Some(info) = self.probes.get(probe as usize) else {
+            return false;
+        };
+        let (w, h) = (i64::from(info.width), i64::from(info.height));
+        let wrap = info.projection == sslf_model::projection::Projection::LatLong;
+        (-1i64..=1).any(|dj| {
+            (-1i64..=1).any(|di| {
+                let (mut x, y) = (i64::from(i) + di, i64::from(j) + dj);
+                if wrap {
+                    x = x.rem_euclid(w);
+                }
+                (di, dj) != (0, 0)
+                    && (0..w).contains(&x)
+                    && (0..h).contains(&y)
+                    && self.light_in_pixel(probe, x as u32, y as u32, FOOTPRINT_COARSE)
+            })
+        })
+    }
+
+    /// Whether a ray of footprint test `test` ([`FOOTPRINT_COARSE`]: the 4 × 4 sub-pixel grid
+    /// `Resolver`'s unmixing measures with, so a pixel it would find light in is never called
+    /// clean, and the corners; [`FOOTPRINT_FINE`]: [`SAMPLE_SUB`]² rays and the corners)
+    /// through pixel `(i, j)` of probe `probe` leaves the mesh or meets a light source's front.
+    /// Each test's answer is kept in two bits of the pixel's byte.
+    ///
+    /// [`SAMPLE_SUB`]: sslf_model::light_read::SAMPLE_SUB
+    fn light_in_pixel(&self, probe: u32, i: u32, j: u32, test: u8) -> bool {
         let Some(info) = self.probes.get(probe as usize) else {
             return false;
         };
@@ -228,20 +280,23 @@ impl LightFieldScene {
                 .collect()
         });
         let cell = &cells[(j * w + i) as usize];
-        match cell.load(Ordering::Relaxed) {
-            1 => return false,
-            2 => return true,
-            _ => {}
+        let (known, lit) = (1u8 << (2 * test), 2u8 << (2 * test));
+        let state = cell.load(Ordering::Relaxed);
+        if state & known != 0 {
+            return state & lit != 0;
         }
         let pos = info.pose.position;
-        // The corners and the sub-pixel grid `Resolver`'s unmixing measures with, so a pixel it
-        // would find light in is never called clean.
         let proj = info.projection;
-        let grid = proj.sub_pixel_dirs(i, j, w, h, sslf_model::table::UNMIX_SUB);
+        let sub = if test == FOOTPRINT_COARSE {
+            sslf_model::light_read::UNMIX_SUB
+        } else {
+            sslf_model::light_read::SAMPLE_SUB
+        };
+        let grid = proj.sub_pixel_dirs(i, j, w, h, sub);
         let corners = sslf_model::projection::PIXEL_SPOTS[1..]
             .iter()
             .filter_map(|&(a, b)| proj.image_to_dir(i as f32 + a, j as f32 + b, w, h));
-        let mixed = grid.chain(corners).any(|d| {
+        let found = grid.chain(corners).any(|d| {
             let wd = info.pose.dir_to_world(d);
             match self.caster.closest_hit(pos, wd, f32::INFINITY) {
                 None => true,
@@ -251,8 +306,8 @@ impl LightFieldScene {
                 }
             }
         });
-        cell.store(if mixed { 2 } else { 1 }, Ordering::Relaxed);
-        mixed
+        cell.fetch_or(known | if found { lit } else { 0 }, Ordering::Relaxed);
+        found
     }
 
     /// The light field underneath (its container's read statistics show what was decoded).

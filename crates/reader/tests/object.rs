@@ -108,7 +108,7 @@ fn virtual_object_agrees_with_ground_truth_direct_and_indirect() {
     );
     assert!(darkening > 0.0 && darkening < 0.25, "{darkening}");
     // Direct: the lamp's radiance comes from its vertex tables, the border vertices' probe
-    // pixels unmixed of the ceiling behind (`light_point_samples`; plain lookups read about
+    // pixels' light solved apart from the ceiling behind (`LightReader`; plain lookups read about
     // −17 % here). Stated bound 5 %: the truth's noise over the interior pixels (its
     // noise_rms is 6 % of the mean per pixel), ours, and the tables' angular interpolation.
     assert!(bd.abs() < 0.05, "direct bias {bd}");

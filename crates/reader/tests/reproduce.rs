@@ -8,14 +8,15 @@ use sslf_container::{Container, FileWriter, WriteOptions};
 use sslf_model::image::luminance;
 use sslf_reader::{LightFieldScene, PanoramaRequest, no_progress, render_panorama};
 
-/// 12 probes of the daylight room (sun, sky, lamp split `lamp_grid`²), 64 × 32, 4 spp, 2
-/// reflections.
+/// 12 probes of the daylight room (sun, sky, lamp split `lamp_grid`²), 64 × 32, `spp`
+/// samples per pixel, 2 reflections.
 fn capture(
     dir: &std::path::Path,
     lamp_grid: u32,
+    spp: u32,
 ) -> (std::path::PathBuf, Vec<(Vec3, sslf_model::HdrImage)>) {
     let scene = common::room(true, lamp_grid);
-    let s = common::settings(4, 2);
+    let s = common::settings(spp, 2);
     let pos = common::grid(
         Vec3::new(0.3, 0.3, 0.3),
         Vec3::new(3.7, 2.7, 2.0),
@@ -34,7 +35,7 @@ fn capture(
 #[test]
 fn round_trip_through_copy_gives_identical_bytes_and_reads_lazily() {
     let dir = tempfile::tempdir().unwrap();
-    let (path, probes) = capture(dir.path(), 1);
+    let (path, probes) = capture(dir.path(), 1, 4);
     let mut req = PanoramaRequest::lat_long(Vec3::new(2.0, 1.4, 1.1), 48, 24);
     req.spp = 4;
     req.seed = 3;
@@ -79,11 +80,17 @@ fn round_trip_through_copy_gives_identical_bytes_and_reads_lazily() {
 }
 
 const LAMP_GRID: u32 = 6;
+/// The own-position test's probes: the lamp's tables hold its radiance solved over every
+/// pixel across its edge, not each probe's own noisy edge pixels, so the probe compared with
+/// must be clean enough to show a few per cent around the lamp (at 4 spp its summed edge
+/// pixels are ±10 % about a far probe's small lamp; the worst measured: 13 % at 4 spp,
+/// 5.1 % at 16, 3.0 % at 64, 3.5 % at 128).
+const OWN_POSITION_SPP: u32 = 64;
 
 #[test]
 fn a_probe_rerendered_at_its_own_position_reproduces_it() {
     let dir = tempfile::tempdir().unwrap();
-    let (path, probes) = capture(dir.path(), LAMP_GRID);
+    let (path, probes) = capture(dir.path(), LAMP_GRID, OWN_POSITION_SPP);
     let lf = LightFieldScene::open(&path).unwrap();
     let (mut worst_other, mut worst_light) = (0.0f64, 0.0f64);
     let (mut light_px, mut rim_px) = (0, 0);
@@ -152,15 +159,16 @@ fn a_probe_rerendered_at_its_own_position_reproduces_it() {
     assert!(worst_other < 1e-4, "{worst_other}");
     // On the lamp the radiance comes from the vertex tables, interpolated over the triangle
     // (the lamp is split 6 × 6 so that it has interior vertices), the border vertices' probe
-    // pixels unmixed of the ceiling (`light_point_samples`), so the lamp itself is right. The
+    // pixels' light solved apart from the ceiling (`LightReader`), so the lamp itself is right. The
     // ceiling next to it is read from probe pixels that hold no lamp light
     // (`LightFieldScene::pixel_is_mixed`), or where every probe's pixel holds some, from those
     // pixels with the lamp's share taken out (`Resolver::unmix_lights`); before, the lamp's
     // edge pixels counted it again in a halo one probe pixel wide (+11 … +29 %). Measured now
-    // −1.0 … +5.4 %. Stated bound: 8 %, the measured worst with room for the 64-spp render's
-    // noise at the lamp's edge.
+    // −0.6 … +3.0 % (64-spp probes). Stated bound: 6 %, the measured worst with room for the
+    // noise of the probes' and the 64-spp render's edge pixels about the far probes' lamp,
+    // a few pixels wide.
     assert!(light_px > 0 && rim_px > 0);
-    assert!(worst_light < 0.08, "{worst_light}");
+    assert!(worst_light < 0.06, "{worst_light}");
 }
 
 /// Pixels across the lamp's edge, rendered again with `edge_spp` rays, against a brute-force
@@ -171,7 +179,7 @@ fn a_probe_rerendered_at_its_own_position_reproduces_it() {
 #[test]
 fn pixels_across_a_lamps_edge_are_rendered_with_the_edge_rays() {
     let dir = tempfile::tempdir().unwrap();
-    let (path, _) = capture(dir.path(), 1);
+    let (path, _) = capture(dir.path(), 1, 4);
     let lf = LightFieldScene::open(&path).unwrap();
     let mut req = PanoramaRequest::lat_long(Vec3::new(2.0, 1.4, 1.1), 48, 24);
     req.seed = 5;
@@ -226,7 +234,7 @@ fn pixels_across_a_lamps_edge_are_rendered_with_the_edge_rays() {
 #[test]
 fn a_damaged_probe_image_fails_the_render() {
     let dir = tempfile::tempdir().unwrap();
-    let (path, _) = capture(dir.path(), 1);
+    let (path, _) = capture(dir.path(), 1, 4);
     let c = Container::open(&path).unwrap();
     let pixels = c.section(sslf_container::kinds::PROBE_PIXELS).unwrap();
     let mid = (pixels.offset + pixels.stored_len / 2) as usize;

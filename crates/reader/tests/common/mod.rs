@@ -1,6 +1,6 @@
 //! Small test captures: the sample room rendered by the simulator at low resolution, and a
 //! `.sslf` container built from it with `LightFieldWriter` (mesh, emitter-triangle tables from
-//! `light_point_samples` + `build_mean_axis`, probes, kd-tree), until the probe converter lands.
+//! `LightReader::point_samples` + `build_mean_axis`, probes, kd-tree), until the probe converter lands.
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
@@ -9,7 +9,9 @@ use glam::Vec3;
 use sslf_container::{Metadata, WriteOptions};
 use sslf_model::lights::ProbeView;
 use sslf_model::projection::Projection;
-use sslf_model::{HdrImage, LightFieldWriter, Pose, ProbeInfo, RadianceTable, light_point_samples};
+use sslf_model::{
+    HdrImage, LightFieldWriter, LightGroups, LightReader, Pose, ProbeInfo, RadianceTable,
+};
 use sslf_sim::camera::ProbeCamera;
 use sslf_sim::render::{Rendered, key_of, render};
 use sslf_sim::scene::{EnvLight, SunLight};
@@ -134,15 +136,14 @@ pub fn write_container(path: &Path, scene: &Scene, probes: &[(Vec3, HdrImage)]) 
         .collect();
     let verts = sslf_model::light_source_vertices(&mesh.triangles, &scene.emitters.triangles);
     let mut tables: Vec<(u32, RadianceTable)> = Vec::new();
+    let groups = LightGroups::new(mesh, &scene.emitters.triangles, |_, _| true);
+    let reader = LightReader {
+        mesh,
+        caster: &scene.caster,
+        groups: &groups,
+    };
     for v in verts {
-        let is_light = |t: u32| light[t as usize];
-        let (d, r) = light_point_samples(
-            mesh.positions[v as usize],
-            &views,
-            &scene.caster,
-            &is_light,
-            &|_, _| true,
-        );
+        let (d, r) = reader.point_samples(mesh.positions[v as usize], &views);
         if let Ok(t) = RadianceTable::build_mean_axis(&d, &r) {
             tables.push((v, t));
         }
