@@ -78,8 +78,8 @@ fn score(name: &str) -> Score {
 const OTHER_EXCESS_16SPP: f32 = 0.12;
 
 /// Bound on the whole image's error in excess of the noise floor, mean over a scene's
-/// held-out views, lights included: issue 10 asks 5 %; measured 0.036 (dense), 0.042 (night
-/// room), 0.070 (open box), 0.049 (Mitsuba's open box), 0.051 (panel) and 0.103 (three lamps:
+/// held-out views, lights included: issue 10 asks 5 %; measured 0.025 (dense), 0.025 (night
+/// room), 0.041 (open box), 0.026 (Mitsuba's open box), 0.044 (panel) and 0.102 (three lamps:
 /// the bright lamp, 200 times the room's mean and 2 probe pixels wide, its samples within
 /// ±7 %) when it was set. A regression guard at 0.15 until every scene meets the 5 %.
 const MEAN_EXCESS: f32 = 0.15;

@@ -107,8 +107,10 @@ pub struct CheckReport {
     pub probes_decoded: usize,
     /// Probes in the file.
     pub probes_total: usize,
-    /// Rays per pixel across a light's edge.
+    /// Rays per pixel across a light source's edge.
     pub edge_spp: u32,
+    /// Rays per pixel across only an opening's edge.
+    pub opening_edge_spp: u32,
     /// Files written (with `out_dir`).
     pub written: Vec<PathBuf>,
 }
@@ -194,8 +196,9 @@ impl CheckReport {
             f(self.mean_excess_box4()),
         ));
         s.push_str(&format!(
-            "pixels across a light's edge, rendered at {} rays: {}\n",
+            "pixels across a light's edge, rendered again at {} rays ({} across only an opening's): {}\n",
             self.edge_spp,
+            self.opening_edge_spp,
             self.images.iter().map(|i| i.edge_pixels).sum::<usize>()
         ));
         s.push_str(&format!(
@@ -516,6 +519,7 @@ pub fn check_scene(
         probes_decoded: scene.decoded_probes(),
         probes_total: scene.probes.len(),
         edge_spp: settings.edge_spp,
+        opening_edge_spp: crate::panorama::opening_edge_spp(settings.spp, settings.edge_spp),
         written,
     })
 }

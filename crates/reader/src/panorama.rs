@@ -108,12 +108,24 @@ pub struct RenderedPanorama {
     pub plan: ReaderPlan,
 }
 
-/// Rays per pixel across a light's edge in a check and a render by default
-/// ([`PanoramaRequest::edge_spp`]): 16 × 16 strata, so that a lamp a hundred times brighter
+/// Rays per pixel across a light-source triangle's edge in a check and a render by default
+/// ([`PanoramaRequest::edge_spp`]): 32 × 32 strata, so that a lamp hundreds of times brighter
 /// than the ceiling beside it takes its share of an edge pixel to within a stratum row of the
-/// edge (1/256 of the pixel per stratum it crosses). Measured by `reproduce.rs`'s edge test:
-/// RMS 0.0020 of the lamp's luminance against 256 rays everywhere (4 plain rays: 0.0189).
-pub const DEFAULT_EDGE_SPP: u32 = 256;
+/// edge (1/1024 of the pixel per stratum it crosses); at 256 rays the share's error alone was
+/// 4 % of a battery lamp's edge pixel. Measured by `reproduce.rs`'s edge test against 256 rays
+/// everywhere. Pixels across only an opening's edge get [`OPENING_EDGE_SHARE`] times fewer.
+pub const DEFAULT_EDGE_SPP: u32 = 1024;
+
+/// How many times fewer rays than `edge_spp` a pixel across only an opening's edge (a window
+/// frame against the sky) gets: the sample room has ten times as many of those as of lamp
+/// edges, and 1024 rays in each doubled its check's time for 0.0005 of its held-out error.
+pub const OPENING_EDGE_SHARE: u32 = 4;
+
+/// Rays for a pixel across only an opening's edge, given `spp` and `edge_spp`
+/// ([`OPENING_EDGE_SHARE`]; more than `spp`, so the pixel is still rendered again).
+pub fn opening_edge_spp(spp: u32, edge_spp: u32) -> u32 {
+    (edge_spp / OPENING_EDGE_SHARE).max(spp.saturating_add(1))
+}
 
 /// How far (in cells of the distant-light map, 0.7° each at its default size) a leaving ray
 /// that no probe answers looks for a seen cell: 32 cells, about 22°, the width of the gaps a
@@ -244,15 +256,17 @@ pub fn render_panorama(
     // with `edge_spp` rays on streams independent of the first.
     let mut refined = 0;
     if req.edge_spp > req.spp {
-        let edge: Vec<u32> = edge_pixels(&pixels, w, h);
+        let edge: Vec<(u32, bool)> = edge_pixels(&pixels, w, h);
         refined = edge.len();
+        let opening_spp = opening_edge_spp(req.spp, req.edge_spp);
         let again: Vec<(u32, Estimate)> = edge
             .par_iter()
-            .map_init(Scratch::default, |scratch, &k| {
+            .map_init(Scratch::default, |scratch, &(k, lamp)| {
                 let (i, j) = (k % w, k / w);
                 // An edge pixel is a valid one: its centre ray exists.
                 let centre = ray(i as f32 + 0.5, j as f32 + 0.5)?;
-                Some((k, estimate(i, j, centre, req.edge_spp, req.spp, scratch)))
+                let n = if lamp { req.edge_spp } else { opening_spp };
+                Some((k, estimate(i, j, centre, n, req.spp, scratch)))
             })
             .flatten()
             .collect();
@@ -297,10 +311,12 @@ struct Estimate {
 
 /// Pixels across a light's edge: whose rays found both a light (light-source triangle or
 /// opening) and something else, or that border (8-neighbourhood) a pixel that differs from
-/// them in finding a light at all.
-fn edge_pixels(pixels: &[Option<(Estimate, RaySource)>], w: u32, h: u32) -> Vec<u32> {
+/// them in finding a light at all; each with whether it or a neighbour found a light-source
+/// triangle (else only openings).
+fn edge_pixels(pixels: &[Option<(Estimate, RaySource)>], w: u32, h: u32) -> Vec<(u32, bool)> {
     let bright = source_bit(RaySource::LightSource) | source_bit(RaySource::Leaving);
-    let lit = |k: usize| pixels[k].map(|p| p.0.sources & bright != 0);
+    let lamp_bit = source_bit(RaySource::LightSource);
+    let sources = |k: usize| pixels[k].map(|p| p.0.sources);
     let mut out = Vec::new();
     for j in 0..h as i64 {
         for i in 0..w as i64 {
@@ -308,16 +324,21 @@ fn edge_pixels(pixels: &[Option<(Estimate, RaySource)>], w: u32, h: u32) -> Vec<
             let Some((est, _)) = pixels[k] else { continue };
             let mixed = est.sources & bright != 0 && est.sources & !bright != 0;
             let own = est.sources & bright != 0;
-            let borders = (-1..=1i64).any(|dj| {
-                (-1..=1i64).any(|di| {
+            let (mut borders, mut lamp) = (false, est.sources & lamp_bit != 0);
+            for dj in -1..=1i64 {
+                for di in -1..=1i64 {
                     let (x, y) = (i + di, j + dj);
-                    (0..w as i64).contains(&x)
-                        && (0..h as i64).contains(&y)
-                        && lit((y * w as i64 + x) as usize).is_some_and(|l| l != own)
-                })
-            });
+                    if !((0..w as i64).contains(&x) && (0..h as i64).contains(&y)) {
+                        continue;
+                    }
+                    if let Some(s) = sources((y * w as i64 + x) as usize) {
+                        borders |= (s & bright != 0) != own;
+                        lamp |= s & lamp_bit != 0;
+                    }
+                }
+            }
             if mixed || borders {
-                out.push(k as u32);
+                out.push((k as u32, lamp));
             }
         }
     }

@@ -257,14 +257,18 @@ impl<'a> Resolver<'a> {
         }
     }
 
-    /// Probe `info`'s pixel in world direction `d`, of value `y`, with the light sources' share
-    /// taken out: [`UNMIX_SUB`]² rays through the pixel find the share `f` on light-source
-    /// fronts and their radiance from the tables (mean `L` over those rays), and the surface
-    /// beside them reads `(y − f·L) / (1 − f)`. When the light holds more than three quarters
-    /// of the pixel (too little of the surface is left to read) or `y < f·L` (tables and probe
-    /// disagree), the mean of its clean neighbours instead; `None` without one. The converter's
-    /// reading of a light (`sslf_model::light_read`) the other way round, with fewer rays: this
-    /// one runs per lookup, the converter's once per table sample.
+    /// What probe `info`'s pixel in world direction `d`, of value `y`, shows of the surface
+    /// beside the light sources in it: when the pixel holds light
+    /// ([`LightFieldScene::pixel_holds_light`]), the mean of its neighbours that hold none (the
+    /// surface a pixel away, as this probe sees it). Only without such a neighbour is the
+    /// pixel unmixed: [`UNMIX_SUB`]² rays find the share `f` on light-source fronts and their
+    /// radiance from the tables (mean `L` over those rays), and the surface reads
+    /// `(y − f·L) / (1 − f)`; `None` when the light holds more than three quarters of the pixel
+    /// or `y < f·L` (tables and probe disagree). Unmixing divides the pixel's noise by
+    /// `1 − f`: a 16-spp probe's pixel a tenth on a lamp 400 times brighter than the ceiling
+    /// beside it reads the ceiling tens of times off, where the neighbours are a pixel away
+    /// but clean. The converter's reading of a light (`sslf_model::light_read`) is the other
+    /// way round.
     ///
     /// [`UNMIX_SUB`]: sslf_model::light_read::UNMIX_SUB
     fn unmix_lights(
@@ -278,6 +282,14 @@ impl<'a> Resolver<'a> {
         let (i, j) = info
             .projection
             .dir_to_pixel(info.pose.dir_to_probe(d), w, h)?;
+        if self.scene.pixel_holds_light(probe, i, j) {
+            let img = self.scene.probe_image(probe).ok()?;
+            if let Some(v) =
+                img.neighbour_mean(i, j, |x, yy| !self.scene.pixel_holds_light(probe, x, yy))
+            {
+                return Some(v);
+            }
+        }
         let pos = info.pose.position;
         let (mut lit, mut valid) = (0u32, 0u32);
         let mut sum = [0.0f64; 3];
@@ -307,10 +319,9 @@ impl<'a> Resolver<'a> {
         let f = lit as f64 / valid as f64;
         let rest: [f64; 3] = std::array::from_fn(|c| y[c] as f64 - sum[c] / valid as f64);
         // Too little surface left in the pixel, or a pixel holding less than the tables say the
-        // light sends (tables and probes disagree): read the clean neighbours instead.
+        // light sends (tables and probes disagree).
         if f > 0.75 || rest.iter().any(|r| *r < 0.0) {
-            let img = self.scene.probe_image(probe).ok()?;
-            return img.neighbour_mean(i, j, |x, yy| !self.scene.pixel_holds_light(probe, x, yy));
+            return None;
         }
         Some(rest.map(|r| (r / (1.0 - f)) as f32))
     }

@@ -41,10 +41,10 @@ pub struct RenderOptions {
     /// Samples per pixel.
     #[arg(long, default_value_t = 4)]
     pub spp: u32,
-    /// Samples per pixel for a pixel across the edge of a lamp or an opening (its first
-    /// samples found both the light and something else): rendered again with this many, so
-    /// that a light far brighter than the room takes its true share [default: 256; at most
-    /// --spp turns it off].
+    /// Samples per pixel for a pixel across the edge of a lamp (its first samples found both
+    /// the light and something else): rendered again with this many, so that a light far
+    /// brighter than the room takes its true share; a pixel across only an opening's edge
+    /// gets a quarter as many [at most --spp turns it off].
     #[arg(long, default_value_t = sslf_reader::panorama::DEFAULT_EDGE_SPP)]
     pub edge_spp: u32,
     /// Seed of the random streams (same seed, same bytes).
