@@ -26,6 +26,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 use sslf_container::{Color, Coordinates, Metadata, Provenance, Reconstruction, WriteOptions};
 use sslf_model::emission::{EmissionParams, EmissionTest, EmissionVerdict, ProbeFrame};
+use sslf_model::light_read::{LightSample, smooth_solved};
 use sslf_model::lights::{
     count_threshold, extract_light_triangles, light_source_vertices, split_light_seams,
 };
@@ -550,7 +551,7 @@ fn convert_in_pool(
     let stride = params.table_probe_stride as usize;
     let table_probes: Vec<usize> = (0..probes.len()).step_by(stride).collect();
     let vpos = sample_points(mesh, &light_triangles, &light_vertices, params.sample_inset);
-    let mut samples: Vec<(Vec<Vec3>, Vec<[f32; 3]>)> = vec![(Vec::new(), Vec::new()); vpos.len()];
+    let mut samples: Vec<Vec<LightSample>> = vec![Vec::new(); vpos.len()];
     let occl = params.occlusion.then_some(&caster);
     let mut light_flag = vec![false; mesh.triangles.len()];
     for &t in &light_triangles {
@@ -584,19 +585,26 @@ fn convert_in_pool(
             })
             .collect();
         for (v, lights) in views.iter().zip(&lights) {
-            let per_vertex: Vec<(Vec<Vec3>, Vec<[f32; 3]>)> = vpos
+            let per_vertex: Vec<Vec<LightSample>> = vpos
                 .par_iter()
                 .map(|&x| {
                     if read_lights {
-                        reader.point_sample(x, v, lights).into_iter().unzip()
+                        reader.point_sample(x, v, lights).into_iter().collect()
                     } else {
-                        vertex_samples(x, std::slice::from_ref(v), occl)
+                        let (d, r) = vertex_samples(x, std::slice::from_ref(v), occl);
+                        d.into_iter()
+                            .zip(r)
+                            .map(|(direction, radiance)| LightSample {
+                                direction,
+                                radiance,
+                                exact: true,
+                            })
+                            .collect()
                     }
                 })
                 .collect();
-            for (acc, (d, r)) in samples.iter_mut().zip(per_vertex) {
-                acc.0.extend(d);
-                acc.1.extend(r);
+            for (acc, got) in samples.iter_mut().zip(per_vertex) {
+                acc.extend(got);
             }
         }
         progress(Progress::Item {
@@ -614,6 +622,14 @@ fn convert_in_pool(
             .unwrap_or_else(|| mean_axis(dirs)),
         TableAxis::Mean => mean_axis(dirs),
     };
+    // Solved samples smoothed over their neighbours' directions, then split for the tables.
+    let samples: Vec<(Vec<Vec3>, Vec<[f32; 3]>)> = samples
+        .into_par_iter()
+        .map(|mut s| {
+            smooth_solved(&mut s);
+            s.into_iter().map(|s| (s.direction, s.radiance)).unzip()
+        })
+        .collect();
     let built: Vec<Option<RadianceTable>> = samples
         .par_iter()
         .enumerate()

@@ -77,12 +77,16 @@ fn score(name: &str) -> Score {
 /// 5 %, which cleaner probes are needed to meet (measured 0.027 … 0.078 when it was set).
 const OTHER_EXCESS_16SPP: f32 = 0.12;
 
-/// Bound on the whole image's error in excess of the noise floor, mean over a scene's
-/// held-out views, lights included: issue 10 asks 5 %; measured 0.025 (dense), 0.025 (night
-/// room), 0.041 (open box), 0.026 (Mitsuba's open box), 0.044 (panel) and 0.102 (three lamps:
-/// the bright lamp, 200 times the room's mean and 2 probe pixels wide, its samples within
-/// ±7 %) when it was set. A regression guard at 0.15 until every scene meets the 5 %.
-const MEAN_EXCESS: f32 = 0.15;
+/// Issue 10's bounds on the whole image's error in excess of the noise floor, lights
+/// included: the mean over a scene's held-out views, the worst view, and the mean after a
+/// 4 × 4 box filter. Measured when they were set (mean / worst / 4 × 4): dense 0.025 / 0.041 /
+/// 0.011, night room 0.025 / 0.042 / 0.009, open box 0.041 / 0.057 / 0.016, Mitsuba's open
+/// box 0.026 / 0.036 / 0.009, panel 0.044 / 0.054 / 0.016, three lamps 0.047 / 0.063 / 0.017.
+const MEAN_EXCESS: f32 = 0.05;
+/// See [`MEAN_EXCESS`].
+const WORST_EXCESS: f32 = 0.10;
+/// See [`MEAN_EXCESS`].
+const MEAN_EXCESS_BOX4: f32 = 0.03;
 
 /// Renders the container `out` at the held-out positions of `reference` (converged
 /// references committed beside the scene) at 64 spp, prints the table and checks every
@@ -106,6 +110,11 @@ fn held_out_check(name: &str, out: &Path, reference: &Path, max_distance: f32, b
         "{name}: mean excess {}",
         report.mean_excess()
     );
+    assert!(
+        report.mean_excess_box4() <= MEAN_EXCESS_BOX4,
+        "{name}: mean 4 × 4 excess {}",
+        report.mean_excess_box4()
+    );
     for i in &report.images {
         let excess = sslf_reader::check::excess_over(i.rel_rmse_other, i.noise_floor);
         println!(
@@ -113,6 +122,12 @@ fn held_out_check(name: &str, out: &Path, reference: &Path, max_distance: f32, b
             i.file
         );
         assert!(excess <= bound, "{name} {}: {excess}", i.file);
+        assert!(
+            i.excess <= WORST_EXCESS,
+            "{name} {}: excess {}",
+            i.file,
+            i.excess
+        );
     }
 }
 

@@ -366,7 +366,7 @@ impl LightReader<'_> {
         point: Vec3,
         probe: &ProbeView<'_>,
         lights: &ProbeLights,
-    ) -> Option<(Vec3, [f32; 3])> {
+    ) -> Option<LightSample> {
         let pos = probe.pose.position;
         let v = pos - point;
         if !v.is_finite() || v == Vec3::ZERO || self.caster.segment_occluded(pos, point) {
@@ -407,7 +407,7 @@ impl LightReader<'_> {
             Some(y.map(|x| if x.is_finite() { x.max(0.0) } else { 0.0 }))
         };
         if wholly_own(ci, cj) {
-            return Some((v, read(ci, cj)?));
+            return Some(LightSample::new(v, read(ci, cj)?, true));
         }
         let mut around: Vec<(f32, u32, u32)> = (-1i64..=1)
             .flat_map(|dj| (-1i64..=1).map(move |di| (ci as i64 + di, cj as i64 + dj)))
@@ -425,23 +425,101 @@ impl LightReader<'_> {
         // the farther ones are never cast.
         around.sort_by(|a, b| a.0.total_cmp(&b.0));
         if let Some(&(_, x, y)) = around.iter().find(|&&(_, x, y)| wholly_own(x, y)) {
-            return Some((v, read(x, y)?));
+            return Some(LightSample::new(v, read(x, y)?, true));
         }
-        Some((v, lights.radiance.get(own as usize).copied().flatten()?))
+        let solved = lights.radiance.get(own as usize).copied().flatten()?;
+        Some(LightSample::new(v, solved, false))
     }
 
     /// The samples of `point` over `probes` ([`Self::point_sample`]), each probe's lights
-    /// solved on the way: for a caller with the probes at hand (the converter solves each
-    /// probe's lights once for all points).
+    /// solved on the way, the solved ones smoothed ([`smooth_solved`]): the table input the
+    /// converter builds (which solves each probe's lights once for all points), for a caller
+    /// with the probes at hand.
     pub fn point_samples(
         &self,
         point: Vec3,
         probes: &[ProbeView<'_>],
     ) -> (Vec<Vec3>, Vec<[f32; 3]>) {
-        probes
+        let mut samples: Vec<LightSample> = probes
             .iter()
             .filter_map(|p| self.point_sample(point, p, &self.probe_lights(p)))
+            .collect();
+        smooth_solved(&mut samples);
+        samples
+            .into_iter()
+            .map(|s| (s.direction, s.radiance))
             .unzip()
+    }
+}
+
+/// One probe's sample of a light point: the direction from the point towards the probe (not
+/// normalized), the radiance sent that way, and whether it was read from a pixel wholly on
+/// the light (`exact`: an emitter seen directly carries no noise) or solved from the pixels
+/// across the light's edge.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LightSample {
+    /// From the point towards the probe.
+    pub direction: Vec3,
+    /// Radiance towards the probe.
+    pub radiance: [f32; 3],
+    /// Read from a pixel wholly on the light.
+    pub exact: bool,
+}
+
+impl LightSample {
+    fn new(direction: Vec3, radiance: [f32; 3], exact: bool) -> Self {
+        LightSample {
+            direction,
+            radiance,
+            exact,
+        }
+    }
+}
+
+/// Half-width of the angular kernel of [`smooth_solved`], radians (12°).
+pub const SMOOTH_ANGLE: f32 = 12.0 * std::f32::consts::PI / 180.0;
+
+/// Replaces each solved (not exact) sample's radiance by the mean of the samples of the same
+/// point within [`SMOOTH_ANGLE`] of its direction, weighted `(1 − (a / SMOOTH_ANGLE)²)²` by
+/// angle `a`. A solved sample keeps the noise of the light's edge pixels in one probe (±7 %
+/// for a lamp two pixels wide); its neighbours along a stage line see the light from a few
+/// degrees away, with independent noise, and a light's radiance changes little over 12°. The
+/// table's directions beyond the probes' take the hull's values, so the grazing samples'
+/// noise would otherwise reach every view beyond them. Exact samples are left as they are.
+pub fn smooth_solved(samples: &mut [LightSample]) {
+    let dirs: Vec<Option<Vec3>> = samples
+        .iter()
+        .map(|s| s.direction.try_normalize())
+        .collect();
+    let cos_max = SMOOTH_ANGLE.cos();
+    let out: Vec<[f32; 3]> = (0..samples.len())
+        .map(|i| {
+            let (Some(di), false) = (dirs[i], samples[i].exact) else {
+                return samples[i].radiance;
+            };
+            let (mut sum, mut wsum) = ([0.0f64; 3], 0.0f64);
+            for (s, dj) in samples.iter().zip(&dirs) {
+                let Some(dj) = dj else { continue };
+                let c = di.dot(*dj).clamp(-1.0, 1.0);
+                if c < cos_max {
+                    continue;
+                }
+                let a = c.acos() / SMOOTH_ANGLE;
+                let w = f64::from((1.0 - a * a).powi(2));
+                for (acc, r) in sum.iter_mut().zip(s.radiance) {
+                    *acc += w * f64::from(r);
+                }
+                wsum += w;
+            }
+            if wsum > 0.0 {
+                sum.map(|x| (x / wsum) as f32)
+            } else {
+                samples[i].radiance
+            }
+        })
+        .collect();
+    for (s, r) in samples.iter_mut().zip(out) {
+        s.radiance = r;
     }
 }
 
@@ -682,6 +760,27 @@ mod tests {
         // over four seeds of the sample positions).
         assert!((hi / 12.0 - 1.0).abs() < 0.05, "{got:?}");
         assert!((lo / 6.0 - 1.0).abs() < 0.05, "{got:?}");
+    }
+
+    /// A solved sample takes the kernel mean of the samples within 12° (itself included);
+    /// an exact sample is untouched, and a solved one with no neighbour keeps its value.
+    #[test]
+    fn solved_samples_are_smoothed_over_their_neighbours_only() {
+        let at = |deg: f32| {
+            let a = deg.to_radians();
+            Vec3::new(a.sin(), 0.0, a.cos()) * 2.0
+        };
+        let mut s = vec![
+            LightSample::new(at(0.0), [10.0; 3], false),
+            LightSample::new(at(6.0), [12.0; 3], true),
+            LightSample::new(at(40.0), [100.0; 3], false),
+        ];
+        smooth_solved(&mut s);
+        // Weights 1 (itself) and (1 − 0.25)² = 0.5625 for the sample 6° away.
+        let want = (10.0 + 0.5625 * 12.0) / 1.5625;
+        assert!((s[0].radiance[0] - want).abs() < 1e-3, "{:?}", s[0]);
+        assert_eq!(s[1].radiance, [12.0; 3]);
+        assert_eq!(s[2].radiance, [100.0; 3]);
     }
 
     /// Light triangles that touch are one light unless told apart; a triangle elsewhere is
