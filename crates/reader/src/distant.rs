@@ -270,6 +270,44 @@ impl DistantMap {
         self.cells.len()
     }
 
+    /// The centre directions of the seen cells whose luminance is above `contrast` times the
+    /// median seen cell's and that lie within 4 cells of the brightest, brightest first, at
+    /// most `max` (a compact bright source: the sun).
+    /// None where the median cell is black (an opening onto black: a few noisy cells would
+    /// otherwise stand out of nothing).
+    pub fn bright_cells(&self, contrast: f32, max: usize) -> Vec<Vec3> {
+        let mut lum: Vec<(f32, u32)> = self
+            .cells
+            .iter()
+            .map(|&c| (luminance(self.radiance[c as usize]), c))
+            .filter(|(l, _)| l.is_finite())
+            .collect();
+        lum.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let Some(&(median, _)) = lum.get(lum.len() / 2) else {
+            return Vec::new();
+        };
+        if median <= 0.0 {
+            return Vec::new();
+        }
+        let dir = |c: u32| Projection::LatLong.pixel_dir(c % self.w, c / self.w, self.w, self.h);
+        let bright: Vec<Vec3> = lum
+            .iter()
+            .take_while(|(l, _)| *l > contrast * median)
+            .take(max)
+            .filter_map(|&(_, c)| dir(c))
+            .collect();
+        // One disc: the brightest cell and those within `cluster` radians of it (a cell the
+        // map's solve left bright elsewhere is not a second sun).
+        let cluster = 4.0 * std::f32::consts::PI / self.h.max(1) as f32;
+        match bright.first() {
+            Some(&top) => bright
+                .into_iter()
+                .filter(|d| d.angle_between(top) <= cluster)
+                .collect(),
+            None => Vec::new(),
+        }
+    }
+
     /// Of the map's light whose cell centres lie within `radius` radians of `d` and satisfy
     /// `inside` (a probe pixel's footprint), the share along directions `open` says are open;
     /// `None` where that part of the map holds no light. This is how a viewer that sees out

@@ -7,6 +7,7 @@
 //! - [`radiance`]: radiance along a ray — light-source triangles from their vertex tables
 //!   (Sec. 3.1.3), everything else by the paper's indirect resampling (Sec. 3.2, Fig. 11,
 //!   Eq. 6) from the probes nearest the viewer that see the hit point;
+//! - [`distant`] and [`sun`]: the light arriving through openings, and where its sun falls;
 //! - [`panorama`]: lat-long or angular-map panoramas at any point;
 //! - [`object`]: a virtual Lambertian mesh lit by the light field (Fig. 13–14): direct,
 //!   indirect, both, and composited over the room;
@@ -24,6 +25,7 @@ pub mod output;
 pub mod panorama;
 pub mod radiance;
 pub mod scene;
+pub mod sun;
 pub mod tonemap;
 
 pub use check::{CheckReport, CheckSettings, ImageScore, ObjectScore, check, object_score};

@@ -132,6 +132,11 @@ pub fn opening_edge_spp(spp: u32, edge_spp: u32) -> u32 {
 /// capture on stage lines leaves in a window's sky.
 const GAP_CELLS: u32 = 32;
 
+/// The `Estimate::sources` bit of a surface point the sun falls on ([`crate::sun`]).
+const SUNLIT_BIT: u8 = 16;
+/// The `Estimate::sources` bit of a surface point in the sun's shadow.
+const SHADOWED_BIT: u8 = 32;
+
 /// One bit per ray source, to record which answered a pixel's rays.
 fn source_bit(s: RaySource) -> u8 {
     match s {
@@ -201,7 +206,12 @@ pub fn render_panorama(
                     r.source = RaySource::Leaving;
                 }
             }
-            est.sources |= source_bit(r.source);
+            est.sources |= source_bit(r.source)
+                | match r.sunlit {
+                    Some(true) => SUNLIT_BIT,
+                    Some(false) => SHADOWED_BIT,
+                    None => 0,
+                };
             if s == 0 {
                 est.first = r.source;
             }
@@ -310,9 +320,10 @@ struct Estimate {
 }
 
 /// Pixels across a light's edge: whose rays found both a light (light-source triangle or
-/// opening) and something else, or that border (8-neighbourhood) a pixel that differs from
-/// them in finding a light at all; each with whether it or a neighbour found a light-source
-/// triangle (else only openings).
+/// opening) and something else, or surface the sun falls on and surface in its shadow, or
+/// that border (8-neighbourhood) a pixel that differs from them in finding a light at all or
+/// sunlit surface; each with whether it or a neighbour found a light-source triangle (else
+/// only openings or the sun's patches).
 fn edge_pixels(pixels: &[Option<(Estimate, RaySource)>], w: u32, h: u32) -> Vec<(u32, bool)> {
     let bright = source_bit(RaySource::LightSource) | source_bit(RaySource::Leaving);
     let lamp_bit = source_bit(RaySource::LightSource);
@@ -322,7 +333,10 @@ fn edge_pixels(pixels: &[Option<(Estimate, RaySource)>], w: u32, h: u32) -> Vec<
         for i in 0..w as i64 {
             let k = (j * w as i64 + i) as usize;
             let Some((est, _)) = pixels[k] else { continue };
-            let mixed = est.sources & bright != 0 && est.sources & !bright != 0;
+            let sun = |s: u8| s & SUNLIT_BIT != 0;
+            let mixed = est.sources & bright != 0
+                && est.sources & !bright & !(SUNLIT_BIT | SHADOWED_BIT) != 0
+                || (sun(est.sources) && est.sources & SHADOWED_BIT != 0);
             let own = est.sources & bright != 0;
             let (mut borders, mut lamp) = (false, est.sources & lamp_bit != 0);
             for dj in -1..=1i64 {
@@ -332,7 +346,7 @@ fn edge_pixels(pixels: &[Option<(Estimate, RaySource)>], w: u32, h: u32) -> Vec<
                         continue;
                     }
                     if let Some(s) = sources((y * w as i64 + x) as usize) {
-                        borders |= (s & bright != 0) != own;
+                        borders |= (s & bright != 0) != own || sun(s) != sun(est.sources);
                         lamp |= s & lamp_bit != 0;
                     }
                 }

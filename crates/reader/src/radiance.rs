@@ -21,6 +21,7 @@ use sslf_model::projection::sample_world;
 use sslf_model::{Hit, interpolate_over_triangle};
 
 use crate::scene::{LightFieldScene, ReaderPlan};
+use crate::sun::{Sun, SunState};
 
 /// How a probe image is read in a direction.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -52,8 +53,10 @@ pub struct ResolveSettings {
     /// depend on where it is seen from.
     pub beyond_d: bool,
     /// Scale a leaving ray's probe pixel by the share of its light the viewer sees out
-    /// through, located within the pixel by the distant-light map (`Resolver::open_share`).
-    /// Building the map reads every probe once; off, a render reads only the probes it uses.
+    /// through, located within the pixel by the distant-light map (`Resolver::open_share`),
+    /// and read a surface point from probe pixels that agree with it about the map's sun
+    /// (`crate::sun`). Building the map reads every probe once; off, a render reads only the
+    /// probes it uses.
     pub distant_share: bool,
 }
 
@@ -132,6 +135,9 @@ pub struct Resolved {
     pub radiance: Option<[f32; 3]>,
     /// Where it came from.
     pub source: RaySource,
+    /// For a surface point, whether the light field's sun falls on it (`None`: no sun, or
+    /// not a surface point).
+    pub sunlit: Option<bool>,
 }
 
 /// Reusable buffers of one thread.
@@ -142,6 +148,19 @@ pub struct Scratch {
     weights: Vec<IdwSample>,
 }
 
+/// Which probe pixels a lookup prefers ([`Resolver::resample_probes`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Clean {
+    /// Any (a leaving ray: the probe's pixel is the light itself).
+    Any,
+    /// A surface point's: pixels without light in or beside them first; with `sunlit`, first
+    /// of all those whose footprint agrees with the point about the sun.
+    Surface {
+        /// Whether the sun falls on the point (`None`: the light field has no sun).
+        sunlit: Option<bool>,
+    },
+}
+
 /// Resolves rays against a light field (see the module doc). Cheap to build; `Sync`.
 #[derive(Clone, Copy, Debug)]
 pub struct Resolver<'a> {
@@ -150,6 +169,8 @@ pub struct Resolver<'a> {
     lights: bool,
     visibility: bool,
     zero: f32,
+    /// The sun surface points are matched against (`ResolveSettings::distant_share`).
+    sun: Option<&'a Sun>,
 }
 
 impl<'a> Resolver<'a> {
@@ -161,6 +182,11 @@ impl<'a> Resolver<'a> {
             lights: plan.light_sources,
             visibility: plan.probe_visibility,
             zero: ZERO_DISTANCE_RELATIVE * scene.caster.scene_extent(),
+            sun: if settings.distant_share && plan.probes {
+                scene.sun()
+            } else {
+                None
+            },
         }
     }
 
@@ -195,13 +221,20 @@ impl<'a> Resolver<'a> {
                     sees_out,
                     |_| dir,
                     self.settings.max_distance,
-                    false,
+                    Clean::Any,
                     scratch,
                 )
                 // Distant light does not depend on where it is seen from: without a probe
                 // within d that sees out this way, take the nearest ones beyond d that do.
                 .or_else(|| {
-                    self.resample_probes(viewer, sees_out, |_| dir, f32::INFINITY, false, scratch)
+                    self.resample_probes(
+                        viewer,
+                        sees_out,
+                        |_| dir,
+                        f32::INFINITY,
+                        Clean::Any,
+                        scratch,
+                    )
                 })
                 .map(|v| {
                     let share = if self.settings.distant_share {
@@ -218,6 +251,7 @@ impl<'a> Resolver<'a> {
                 } else {
                     RaySource::None
                 },
+                sunlit: None,
             };
         };
         let t = h.triangle as usize;
@@ -229,12 +263,14 @@ impl<'a> Resolver<'a> {
                 return Resolved {
                     radiance: Some([0.0; 3]),
                     source: RaySource::LightSource,
+                    sunlit: None,
                 };
             }
             if let Some(v) = self.light_radiance(h.triangle, h.barycentric, -dir) {
                 return Resolved {
                     radiance: Some(v),
                     source: RaySource::LightSource,
+                    sunlit: None,
                 };
             }
         }
@@ -243,9 +279,17 @@ impl<'a> Resolver<'a> {
         let sees = |q: Vec3| !caster.segment_occluded(q, p);
         let toward = |q: Vec3| (p - q).try_normalize().unwrap_or(dir);
         let d = self.settings.max_distance;
-        let mut r = self.resample_probes(viewer, sees, toward, d, true, scratch);
+        // Whether the sun falls on the point (its normal turned towards the viewer).
+        let facing = if h.geometric_normal.dot(dir) < 0.0 {
+            h.geometric_normal
+        } else {
+            -h.geometric_normal
+        };
+        let sunlit = self.sun.map(|sun| sun.lit(caster, p, facing));
+        let clean = Clean::Surface { sunlit };
+        let mut r = self.resample_probes(viewer, sees, toward, d, clean, scratch);
         if r.is_none() && self.settings.beyond_d {
-            r = self.resample_probes(viewer, sees, toward, f32::INFINITY, true, scratch);
+            r = self.resample_probes(viewer, sees, toward, f32::INFINITY, clean, scratch);
         }
         Resolved {
             radiance: r,
@@ -254,6 +298,7 @@ impl<'a> Resolver<'a> {
             } else {
                 RaySource::None
             },
+            sunlit,
         }
     }
 
@@ -383,7 +428,7 @@ impl<'a> Resolver<'a> {
         sees: impl Fn(Vec3) -> bool,
         dir_of: impl Fn(Vec3) -> Vec3,
         max_distance: f32,
-        clean: bool,
+        clean: Clean,
         scratch: &mut Scratch,
     ) -> Option<[f32; 3]> {
         let s = ResolveSettings {
@@ -398,41 +443,52 @@ impl<'a> Resolver<'a> {
         let tree = scene.tree()?;
         let want = if self.visibility { s.candidates } else { s.k };
         tree.knn(viewer, want, s.max_distance, &mut scratch.neighbors);
-        // `tier` 2: pixels with no light in or beside them; 1: no light in them; 0: any.
-        let select = |list: &[Neighbor], kept: &mut Vec<Neighbor>, tier: u8| {
-            kept.clear();
-            for n in list {
-                if kept.len() >= s.k {
-                    break;
-                }
-                let Some(info) = scene.probes.get(n.probe as usize) else {
-                    continue;
-                };
-                let pos = info.pose.position;
-                // A probe whose missing cone holds the direction cannot answer: skip it here
-                // rather than after it took a place among the k.
-                let d = info.pose.dir_to_probe(dir_of(pos));
-                if sslf_model::projection::in_missing_cone(d, info.missing_cone) {
-                    continue;
-                }
-                if tier > 0
-                    && info
-                        .projection
-                        .dir_to_pixel(d, info.width, info.height)
-                        .is_some_and(|(i, j)| match tier {
+        // `tier` 2: pixels with no light in or beside them; 1: no light in them; 0: any. With
+        // `sun`, only pixels whose whole footprint agrees with the point about the sun.
+        let select =
+            |list: &[Neighbor], kept: &mut Vec<Neighbor>, (tier, sun): (u8, Option<bool>)| {
+                kept.clear();
+                for n in list {
+                    if kept.len() >= s.k {
+                        break;
+                    }
+                    let Some(info) = scene.probes.get(n.probe as usize) else {
+                        continue;
+                    };
+                    let pos = info.pose.position;
+                    // A probe whose missing cone holds the direction cannot answer: skip it here
+                    // rather than after it took a place among the k.
+                    let d = info.pose.dir_to_probe(dir_of(pos));
+                    if sslf_model::projection::in_missing_cone(d, info.missing_cone) {
+                        continue;
+                    }
+                    let pixel = info.projection.dir_to_pixel(d, info.width, info.height);
+                    if tier > 0
+                        && pixel.is_some_and(|(i, j)| match tier {
                             1 => scene.pixel_holds_light(n.probe, i, j),
                             _ => scene.pixel_is_mixed(n.probe, i, j),
                         })
-                {
-                    continue;
+                    {
+                        continue;
+                    }
+                    // A probe at the viewer sees through the viewer's own footprint: its pixel
+                    // is the answer whatever the sun does across it.
+                    let at_viewer = n.dist2 <= self.zero * self.zero;
+                    if let (Some(lit), Some((i, j)), Some(sunmap), false) =
+                        (sun, pixel, self.sun, at_viewer)
+                    {
+                        let want = if lit { SunState::Lit } else { SunState::Shadow };
+                        if sunmap.pixel_state(scene, n.probe, i, j) != Some(want) {
+                            continue;
+                        }
+                    }
+                    if !self.visibility || sees(pos) {
+                        kept.push(*n);
+                    }
                 }
-                if !self.visibility || sees(pos) {
-                    kept.push(*n);
-                }
-            }
-        };
+            };
         // The nearest candidates, else every probe within d when none of them qualifies.
-        let gather = |scratch: &mut Scratch, tier: u8| {
+        let gather = |scratch: &mut Scratch, tier: (u8, Option<bool>)| {
             tree.knn(viewer, want, s.max_distance, &mut scratch.neighbors);
             select(&scratch.neighbors, &mut scratch.kept, tier);
             if scratch.kept.is_empty() && scratch.neighbors.len() == want {
@@ -440,19 +496,29 @@ impl<'a> Resolver<'a> {
                 select(&scratch.neighbors, &mut scratch.kept, tier);
             }
         };
-        let tiers: &[u8] = if clean { &[2, 1] } else { &[0] };
+        let tiers: &[(u8, Option<bool>)] = match clean {
+            Clean::Any => &[(0, None)],
+            Clean::Surface { sunlit: None } => &[(2, None), (1, None)],
+            Clean::Surface { sunlit: Some(true) } => {
+                &[(2, Some(true)), (1, Some(true)), (2, None), (1, None)]
+            }
+            Clean::Surface {
+                sunlit: Some(false),
+            } => &[(2, Some(false)), (1, Some(false)), (2, None), (1, None)],
+        };
         for &tier in tiers {
             gather(scratch, tier);
             if !scratch.kept.is_empty() {
                 break;
             }
         }
+        let clean = matches!(clean, Clean::Surface { .. });
         let mut unmix = false;
         if scratch.kept.is_empty() && clean {
             // Every probe that sees the point sees it in a pixel holding light: use those,
             // with the light sources' share taken out.
             unmix = true;
-            gather(scratch, 0);
+            gather(scratch, (0, None));
         }
         // At most two rounds: the second without the probes that could not answer.
         for _ in 0..2 {

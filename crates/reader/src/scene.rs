@@ -129,6 +129,8 @@ pub struct LightFieldScene {
     /// Per probe, per pixel: what [`Self::light_in_pixel`]'s two tests found, two bits each
     /// (known, found light).
     mixed: Vec<OnceLock<Vec<AtomicU8>>>,
+    /// The distant-light map's sun, found on first use.
+    sun: OnceLock<Option<crate::sun::Sun>>,
 }
 
 impl std::fmt::Debug for LightFieldScene {
@@ -211,6 +213,7 @@ impl LightFieldScene {
             convex_inside,
             distant: OnceLock::new(),
             mixed,
+            sun: OnceLock::new(),
         })
     }
 
@@ -336,6 +339,17 @@ impl LightFieldScene {
         slot.get_or_init(|| self.lf.probe_image(i as usize).map_err(|e| e.to_string()))
             .as_ref()
             .map_err(|e| unreadable(&format!("probe {i}"), e))
+    }
+
+    /// The distant-light map's sun ([`crate::sun::Sun`]): `None` without a map (a closed
+    /// room, or one that cannot be built) or without a cell that stands out.
+    pub fn sun(&self) -> Option<&crate::sun::Sun> {
+        self.sun
+            .get_or_init(|| {
+                let map = self.distant_map().ok().flatten()?;
+                crate::sun::Sun::from_map(map, self.probes.len())
+            })
+            .as_ref()
     }
 
     /// Light through the mesh's openings as a map of world directions, solved on first use

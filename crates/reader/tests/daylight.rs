@@ -76,6 +76,50 @@ fn daylight_direct_light_and_the_bunny() {
     }
     println!("direct radiance of a floor square (luminance):\n{lines}");
 
+    // (c) The sun the reader finds in the distant-light map: towards the simulator's sun, and
+    // sunlit where the simulator's sun reaches the floor. The map cannot place the sun closer
+    // than the probes' pixels (2.8° here): its cells within one probe pixel of the true sun.
+    // Over a 5 cm grid of the floor, the points whose shadow ray towards the true sun and the
+    // reader's test (any of those cells) disagree lie along the patch's edge, the cells'
+    // spread moving it a few centimetres at the 3 m from the window's frame to the floor.
+    // Measured 23 of 4584 points (0.5 %; 287 sunlit). Stated bound: 2 % of the floor's
+    // points, four times that, for the cells' spread on another capture's noise.
+    let sun = lf.sun().expect("the sample room's sun");
+    let true_sun = scene.sun.as_ref().unwrap().dir;
+    let probe_pixel = 180.0 / (PW / 2) as f32;
+    assert!(
+        sun.directions()
+            .iter()
+            .all(|d| d.angle_between(true_sun).to_degrees() < probe_pixel),
+        "{:?} against {true_sun:?}",
+        sun.directions()
+    );
+    let (mut disagree, mut lit, mut n) = (0, 0, 0);
+    for i in 0..80 {
+        for j in 0..60 {
+            let p = Vec3::new(0.025 + 0.05 * i as f32, 0.025 + 0.05 * j as f32, 0.0);
+            let Some(hit) = lf.caster.closest_hit(p + Vec3::Z, -Vec3::Z, 2.0) else {
+                continue;
+            };
+            if hit.point.z > 1e-3 {
+                continue; // under the table
+            }
+            let truth = !lf
+                .caster
+                .occluded(hit.point + 1e-4 * Vec3::Z, true_sun, f32::INFINITY);
+            let ours = sun.lit(&lf.caster, hit.point, Vec3::Z);
+            disagree += usize::from(truth != ours);
+            lit += usize::from(truth);
+            n += 1;
+        }
+    }
+    println!(
+        "sun: {} cells; floor points {n}, sunlit {lit}, the reader disagrees on {disagree}",
+        sun.directions().len()
+    );
+    assert!(lit > n / 50, "the sun patch: {lit} of {n}");
+    assert!((disagree as f64) < 0.02 * n as f64, "{disagree} of {n}");
+
     // (b) The bunny in daylight, 96 × 72 at 64 spp, against the simulator (3 reflections).
     let bunny = common::bunny();
     let truth = common::object_truth(&scene, &bunny, 64, 3);

@@ -1,0 +1,149 @@
+//! Where a compact distant light (the sun) falls: a surface point is sunlit when a ray from it
+//! towards one of the distant-light map's sun cells leaves the mesh.
+//!
+//! A sunlit patch on the floor has an edge as sharp as a lamp's, hundreds of times brighter
+//! on one side. A probe pixel whose footprint on the floor straddles it holds a blend, and
+//! read for a point just outside the patch (or just inside) it puts the edge a probe pixel
+//! off. So a surface point is read, where it can be, from probe pixels whose whole footprint
+//! agrees with it: all sunlit for a sunlit point, all in shadow for a shadowed one
+//! (`Resolver`'s selection, `crate::radiance`).
+
+use std::sync::OnceLock;
+use std::sync::atomic::{AtomicU8, Ordering};
+
+use glam::Vec3;
+use sslf_model::RayCaster;
+
+use crate::distant::DistantMap;
+use crate::scene::LightFieldScene;
+
+/// A map cell is part of the sun when its luminance is this many times the median of the
+/// seen cells': the sample's sun is about 10⁵ times its sky, a sky's brightest part a few
+/// times its median.
+pub const SUN_CONTRAST: f32 = 100.0;
+/// Most sun cells kept (the brightest): a sun spans a few cells of the 512 × 256 map.
+pub const MAX_SUN_CELLS: usize = 16;
+/// Sub-rays per side through a probe pixel to find whether its footprint is all sunlit, all
+/// in shadow, or both.
+const FOOTPRINT_SUB: u32 = 4;
+/// How far along its normal a surface point is moved before its ray towards the sun, scene
+/// units (a metre-scale room: 0.1 mm), so it does not meet its own triangle.
+const SURFACE_OFFSET: f32 = 1e-4;
+
+/// What a probe pixel's footprint holds of the sun's light.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SunState {
+    /// Every sub-ray's surface point is sunlit.
+    Lit,
+    /// None is.
+    Shadow,
+    /// Some are, some are not (or a sub-ray leaves the mesh or meets nothing usable).
+    Mixed,
+}
+
+impl SunState {
+    fn code(self) -> u8 {
+        match self {
+            SunState::Lit => 1,
+            SunState::Shadow => 2,
+            SunState::Mixed => 3,
+        }
+    }
+    fn from_code(c: u8) -> Option<Self> {
+        match c {
+            1 => Some(SunState::Lit),
+            2 => Some(SunState::Shadow),
+            3 => Some(SunState::Mixed),
+            _ => None,
+        }
+    }
+}
+
+/// The sun's directions and, per probe pixel asked about, its [`SunState`] (kept).
+#[derive(Debug)]
+pub struct Sun {
+    dirs: Vec<Vec3>,
+    pixels: Vec<OnceLock<Vec<AtomicU8>>>,
+}
+
+impl Sun {
+    /// The sun of `map` for a scene of `probes` probes; `None` when no cell stands out
+    /// [`SUN_CONTRAST`] times above the median.
+    pub fn from_map(map: &DistantMap, probes: usize) -> Option<Sun> {
+        let dirs = map.bright_cells(SUN_CONTRAST, MAX_SUN_CELLS);
+        (!dirs.is_empty()).then(|| Sun {
+            dirs,
+            pixels: (0..probes).map(|_| OnceLock::new()).collect(),
+        })
+    }
+
+    /// The sun cells' centre directions, brightest first.
+    pub fn directions(&self) -> &[Vec3] {
+        &self.dirs
+    }
+
+    /// Whether surface point `p` of unit normal `n` (facing the side it is seen from) is
+    /// sunlit: a ray towards a sun cell it faces leaves the mesh.
+    pub fn lit(&self, caster: &RayCaster, p: Vec3, n: Vec3) -> bool {
+        let origin = p + n * SURFACE_OFFSET;
+        self.dirs
+            .iter()
+            .any(|&s| n.dot(s) > 0.0 && !caster.occluded(origin, s, f32::INFINITY))
+    }
+
+    /// The sun state of the surface seen through pixel `(i, j)` of probe `probe`
+    /// ([`FOOTPRINT_SUB`]² sub-rays), measured the first time it is asked about; `None` for a
+    /// probe or pixel that does not exist.
+    pub fn pixel_state(
+        &self,
+        scene: &LightFieldScene,
+        probe: u32,
+        i: u32,
+        j: u32,
+    ) -> Option<SunState> {
+        let info = scene.probes.get(probe as usize)?;
+        let (w, h) = (info.width, info.height);
+        if i >= w || j >= h {
+            return None;
+        }
+        let cells = self.pixels.get(probe as usize)?.get_or_init(|| {
+            (0..w as usize * h as usize)
+                .map(|_| AtomicU8::new(0))
+                .collect()
+        });
+        let cell = &cells[(j * w + i) as usize];
+        if let Some(s) = SunState::from_code(cell.load(Ordering::Relaxed)) {
+            return Some(s);
+        }
+        let pos = info.pose.position;
+        let (mut lit, mut dark) = (false, false);
+        for d in info.projection.sub_pixel_dirs(i, j, w, h, FOOTPRINT_SUB) {
+            let wd = info.pose.dir_to_world(d);
+            match scene.caster.closest_hit(pos, wd, f32::INFINITY) {
+                Some(hit) => {
+                    let n = if hit.geometric_normal.dot(wd) < 0.0 {
+                        hit.geometric_normal
+                    } else {
+                        -hit.geometric_normal
+                    };
+                    if self.lit(&scene.caster, hit.point, n) {
+                        lit = true;
+                    } else {
+                        dark = true;
+                    }
+                }
+                None => {
+                    lit = true;
+                    dark = true;
+                }
+            }
+        }
+        let state = match (lit, dark) {
+            (true, false) => SunState::Lit,
+            (false, true) => SunState::Shadow,
+            _ => SunState::Mixed,
+        };
+        cell.store(state.code(), Ordering::Relaxed);
+        Some(state)
+    }
+}
