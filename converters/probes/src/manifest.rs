@@ -345,7 +345,7 @@ pub enum DuplicatePolicy {
 pub struct Parameters {
     /// Eq. 6's maximum IDW distance d, in `units` (default: a quarter of the mesh's diagonal).
     pub max_distance: Option<f32>,
-    /// Probes per IDW estimate, k (default 4).
+    /// Probes per IDW estimate, k (default 8).
     pub k: u32,
     /// Light-source selection rule (default `emission`).
     pub light_selection: LightSelection,
@@ -392,7 +392,7 @@ impl Default for Parameters {
     fn default() -> Self {
         Parameters {
             max_distance: None,
-            k: 4,
+            k: 8,
             light_selection: LightSelection::Emission,
             emitter_threshold: sslf_model::emission::EmissionParams::default().tau,
             visibility_rays: 16384,

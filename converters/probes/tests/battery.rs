@@ -60,13 +60,7 @@ fn score(name: &str) -> Score {
     let (score, summary) = score_capture(name, &dir, &manifest_path, &out);
     let reference = dir.join("reference/held-out/sidecar.json");
     if reference.is_file() {
-        held_out_check(
-            name,
-            &out,
-            &reference,
-            summary.max_distance,
-            OTHER_EXCESS_16SPP,
-        );
+        held_out_check(name, &out, &reference, &summary, OTHER_EXCESS_16SPP);
     }
     score
 }
@@ -79,9 +73,9 @@ const OTHER_EXCESS_16SPP: f32 = 0.12;
 
 /// Issue 10's bounds on the whole image's error in excess of the noise floor, lights
 /// included: the mean over a scene's held-out views, the worst view, and the mean after a
-/// 4 × 4 box filter. Measured when they were set (mean / worst / 4 × 4): dense 0.025 / 0.041 /
-/// 0.011, night room 0.025 / 0.042 / 0.009, open box 0.041 / 0.057 / 0.016, Mitsuba's open
-/// box 0.026 / 0.036 / 0.009, panel 0.044 / 0.054 / 0.016, three lamps 0.047 / 0.063 / 0.017.
+/// 4 × 4 box filter. Measured when they were set (mean / worst / 4 × 4): dense 0.024 / 0.041 /
+/// 0.011, night room 0.023 / 0.042 / 0.009, open box 0.039 / 0.053 / 0.015, Mitsuba's open
+/// box 0.026 / 0.036 / 0.009, panel 0.041 / 0.051 / 0.015, three lamps 0.043 / 0.060 / 0.015.
 const MEAN_EXCESS: f32 = 0.05;
 /// See [`MEAN_EXCESS`].
 const WORST_EXCESS: f32 = 0.10;
@@ -91,9 +85,10 @@ const MEAN_EXCESS_BOX4: f32 = 0.03;
 /// Renders the container `out` at the held-out positions of `reference` (converged
 /// references committed beside the scene) at 64 spp, prints the table and checks every
 /// image's error outside the light sources, in excess of the noise floor, against `bound`.
-fn held_out_check(name: &str, out: &Path, reference: &Path, max_distance: f32, bound: f32) {
+fn held_out_check(name: &str, out: &Path, reference: &Path, summary: &Summary, bound: f32) {
     let settings = sslf_reader::CheckSettings {
-        resolve: sslf_reader::ResolveSettings::new(4, max_distance),
+        // What the converter decided (the container's reconstruction metadata).
+        resolve: sslf_reader::ResolveSettings::new(summary.k as usize, summary.max_distance),
         spp: 64,
         edge_spp: sslf_reader::panorama::DEFAULT_EDGE_SPP,
         seed: 0,
@@ -304,7 +299,7 @@ fn open_box_rendered_by_mitsuba() {
         "mitsuba-open-box",
         &out,
         &judge.join("held-out/sidecar.json"),
-        summary.max_distance,
+        &summary,
         0.05,
     );
 }

@@ -272,7 +272,7 @@ fn converting_twice_gives_the_same_bytes() {
     // Mesh + 40 probe files (one probe is a bracket of 8 exposures instead of its EXR).
     assert_eq!(md.provenance.sources.len(), 1 + 39 + 8);
     assert_eq!(md.reconstruction.idw_max_distance, Some(1.5));
-    assert_eq!(md.reconstruction.idw_k, Some(4));
+    assert_eq!(md.reconstruction.idw_k, Some(8));
     assert_eq!(lf.probe_count().unwrap(), 40);
 }
 
