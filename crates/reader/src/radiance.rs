@@ -161,7 +161,8 @@ enum Clean {
     },
 }
 
-/// Resolves rays against a light field (see the module doc). Cheap to build; `Sync`.
+/// Resolves rays against a light field (see the module doc). Cheap to build once the scene
+/// has its distant-light map (the first resolver with `distant_share` builds it); `Sync`.
 #[derive(Clone, Copy, Debug)]
 pub struct Resolver<'a> {
     scene: &'a LightFieldScene,

@@ -22,6 +22,12 @@ use crate::mesh::Mesh;
 use crate::projection::{PIXEL_SPOTS, Projection, in_missing_cone};
 use crate::raycast::RayCaster;
 
+mod groups;
+mod smooth;
+
+pub use groups::LightGroups;
+pub use smooth::{LightSample, SMOOTH_ANGLE, smooth_solved};
+
 /// Sub-rays per pixel side with which the reader's unmixing measures a pixel's light share.
 pub const UNMIX_SUB: u32 = 4;
 /// Sub-rays per pixel side with which a pixel's shares on the lights are measured here: the
@@ -32,80 +38,6 @@ pub const SAMPLE_SUB: u32 = 16;
 /// [`LightReader::probe_lights`] to solve its radiance there: below a quarter of a pixel the
 /// light is a sliver whose value is mostly the background's error.
 pub const MIN_LIGHT_PIXELS: f64 = 0.25;
-
-/// Which light each light-source triangle belongs to: light triangles that touch (share a
-/// vertex position) and that `same` pairs are one light, of one radiance, directly or through
-/// others.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct LightGroups {
-    /// Per triangle of the mesh: its light, `u32::MAX` when it is not a light source.
-    of: Vec<u32>,
-    count: usize,
-}
-
-impl LightGroups {
-    /// Groups `light_triangles` of `mesh` (out-of-range numbers are skipped).
-    pub fn new(mesh: &Mesh, light_triangles: &[u32], same: impl Fn(u32, u32) -> bool) -> Self {
-        let n = mesh.triangles.len();
-        let mut parent: Vec<u32> = (0..n as u32).collect();
-        fn root(parent: &mut [u32], mut x: u32) -> u32 {
-            while parent[x as usize] != x {
-                let up = parent[parent[x as usize] as usize];
-                parent[x as usize] = up;
-                x = up;
-            }
-            x
-        }
-        let lights: Vec<u32> = light_triangles
-            .iter()
-            .copied()
-            .filter(|&t| (t as usize) < n)
-            .collect();
-        let mut at: BTreeMap<[u32; 3], Vec<u32>> = BTreeMap::new();
-        for &t in &lights {
-            for &v in &mesh.triangles[t as usize] {
-                if let Some(p) = mesh.positions.get(v as usize) {
-                    at.entry(p.to_array().map(f32::to_bits))
-                        .or_default()
-                        .push(t);
-                }
-            }
-        }
-        for tris in at.values() {
-            for (k, &a) in tris.iter().enumerate() {
-                for &b in &tris[k + 1..] {
-                    if same(a, b) {
-                        let (ra, rb) = (root(&mut parent, a), root(&mut parent, b));
-                        if ra != rb {
-                            parent[ra.max(rb) as usize] = ra.min(rb);
-                        }
-                    }
-                }
-            }
-        }
-        let mut of = vec![u32::MAX; n];
-        let mut number: BTreeMap<u32, u32> = BTreeMap::new();
-        for &t in &lights {
-            let r = root(&mut parent, t);
-            let next = number.len() as u32;
-            of[t as usize] = *number.entry(r).or_insert(next);
-        }
-        LightGroups {
-            of,
-            count: number.len(),
-        }
-    }
-
-    /// The light triangle `t` belongs to; `None` when it is not a light source.
-    pub fn group(&self, t: u32) -> Option<u32> {
-        self.of.get(t as usize).copied().filter(|&g| g != u32::MAX)
-    }
-
-    /// How many lights there are.
-    pub fn count(&self) -> usize {
-        self.count
-    }
-}
 
 /// What one probe shows of each light: its radiance solved from every pixel its footprint
 /// touches ([`LightReader::probe_lights`]), `None` where the probe does not see enough of it.
@@ -161,14 +93,8 @@ impl LightReader<'_> {
         // The angle a pixel spans, at its smallest (a lat-long pixel: π / h tall).
         let pixel_angle = std::f32::consts::PI / h.max(w / 2).max(1) as f32;
         let mut found = BTreeSet::new();
-        for (t, _) in self
-            .groups
-            .of
-            .iter()
-            .enumerate()
-            .filter(|(_, g)| **g != u32::MAX)
-        {
-            let Some([a, b, c]) = self.mesh.triangle_positions(t as u32) else {
+        for t in self.groups.light_triangles() {
+            let Some([a, b, c]) = self.mesh.triangle_positions(t) else {
                 continue;
             };
             let near = [a, b, c, (a + b + c) / 3.0]
@@ -260,7 +186,7 @@ impl LightReader<'_> {
     /// (the sky's share is not background), as are mixed pixels without background around.
     /// A light with less than [`MIN_LIGHT_PIXELS`] of footprint is `None`.
     pub fn probe_lights(&self, probe: &ProbeView<'_>) -> ProbeLights {
-        let n = self.groups.count;
+        let n = self.groups.count();
         let mut out = ProbeLights {
             radiance: vec![None; n],
         };
@@ -449,77 +375,6 @@ impl LightReader<'_> {
             .into_iter()
             .map(|s| (s.direction, s.radiance))
             .unzip()
-    }
-}
-
-/// One probe's sample of a light point: the direction from the point towards the probe (not
-/// normalized), the radiance sent that way, and whether it was read from a pixel wholly on
-/// the light (`exact`: an emitter seen directly carries no noise) or solved from the pixels
-/// across the light's edge.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct LightSample {
-    /// From the point towards the probe.
-    pub direction: Vec3,
-    /// Radiance towards the probe.
-    pub radiance: [f32; 3],
-    /// Read from a pixel wholly on the light.
-    pub exact: bool,
-}
-
-impl LightSample {
-    fn new(direction: Vec3, radiance: [f32; 3], exact: bool) -> Self {
-        LightSample {
-            direction,
-            radiance,
-            exact,
-        }
-    }
-}
-
-/// Half-width of the angular kernel of [`smooth_solved`], radians (12°).
-pub const SMOOTH_ANGLE: f32 = 12.0 * std::f32::consts::PI / 180.0;
-
-/// Replaces each solved (not exact) sample's radiance by the mean of the samples of the same
-/// point within [`SMOOTH_ANGLE`] of its direction, weighted `(1 − (a / SMOOTH_ANGLE)²)²` by
-/// angle `a`. A solved sample keeps the noise of the light's edge pixels in one probe (±7 %
-/// for a lamp two pixels wide); its neighbours along a stage line see the light from a few
-/// degrees away, with independent noise, and a light's radiance changes little over 12°. The
-/// table's directions beyond the probes' take the hull's values, so the grazing samples'
-/// noise would otherwise reach every view beyond them. Exact samples are left as they are.
-pub fn smooth_solved(samples: &mut [LightSample]) {
-    let dirs: Vec<Option<Vec3>> = samples
-        .iter()
-        .map(|s| s.direction.try_normalize())
-        .collect();
-    let cos_max = SMOOTH_ANGLE.cos();
-    let out: Vec<[f32; 3]> = (0..samples.len())
-        .map(|i| {
-            let (Some(di), false) = (dirs[i], samples[i].exact) else {
-                return samples[i].radiance;
-            };
-            let (mut sum, mut wsum) = ([0.0f64; 3], 0.0f64);
-            for (s, dj) in samples.iter().zip(&dirs) {
-                let Some(dj) = dj else { continue };
-                let c = di.dot(*dj).clamp(-1.0, 1.0);
-                if c < cos_max {
-                    continue;
-                }
-                let a = c.acos() / SMOOTH_ANGLE;
-                let w = f64::from((1.0 - a * a).powi(2));
-                for (acc, r) in sum.iter_mut().zip(s.radiance) {
-                    *acc += w * f64::from(r);
-                }
-                wsum += w;
-            }
-            if wsum > 0.0 {
-                sum.map(|x| (x / wsum) as f32)
-            } else {
-                samples[i].radiance
-            }
-        })
-        .collect();
-    for (s, r) in samples.iter_mut().zip(out) {
-        s.radiance = r;
     }
 }
 
@@ -760,57 +615,5 @@ mod tests {
         // over four seeds of the sample positions).
         assert!((hi / 12.0 - 1.0).abs() < 0.05, "{got:?}");
         assert!((lo / 6.0 - 1.0).abs() < 0.05, "{got:?}");
-    }
-
-    /// A solved sample takes the kernel mean of the samples within 12° (itself included);
-    /// an exact sample is untouched, and a solved one with no neighbour keeps its value.
-    #[test]
-    fn solved_samples_are_smoothed_over_their_neighbours_only() {
-        let at = |deg: f32| {
-            let a = deg.to_radians();
-            Vec3::new(a.sin(), 0.0, a.cos()) * 2.0
-        };
-        let mut s = vec![
-            LightSample::new(at(0.0), [10.0; 3], false),
-            LightSample::new(at(6.0), [12.0; 3], true),
-            LightSample::new(at(40.0), [100.0; 3], false),
-        ];
-        smooth_solved(&mut s);
-        // Weights 1 (itself) and (1 − 0.25)² = 0.5625 for the sample 6° away.
-        let want = (10.0 + 0.5625 * 12.0) / 1.5625;
-        assert!((s[0].radiance[0] - want).abs() < 1e-3, "{:?}", s[0]);
-        assert_eq!(s[1].radiance, [12.0; 3]);
-        assert_eq!(s[2].radiance, [100.0; 3]);
-    }
-
-    /// Light triangles that touch are one light unless told apart; a triangle elsewhere is
-    /// another.
-    #[test]
-    fn touching_light_triangles_are_grouped() {
-        let p = |x: f32, y: f32| Vec3::new(x, y, 0.0);
-        // Two triangles sharing an edge through distinct vertices (as an OBJ of two objects
-        // gives), and one far away.
-        let mesh = Mesh {
-            positions: vec![
-                p(0.0, 0.0),
-                p(1.0, 0.0),
-                p(1.0, 1.0),
-                p(0.0, 0.0),
-                p(1.0, 1.0),
-                p(0.0, 1.0),
-                p(5.0, 5.0),
-                p(6.0, 5.0),
-                p(6.0, 6.0),
-            ],
-            normals: Vec::new(),
-            triangles: vec![[0, 1, 2], [3, 4, 5], [6, 7, 8]],
-        };
-        let g = LightGroups::new(&mesh, &[0, 1, 2], |_, _| true);
-        assert_eq!(g.count(), 2);
-        assert_eq!(g.group(0), g.group(1));
-        assert_ne!(g.group(0), g.group(2));
-        let apart = LightGroups::new(&mesh, &[0, 1], |a, b| a == b);
-        assert_eq!(apart.count(), 2);
-        assert_eq!(apart.group(2), None);
     }
 }
