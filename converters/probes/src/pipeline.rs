@@ -566,6 +566,7 @@ fn convert_in_pool(
         caster: &caster,
         groups: &groups,
     };
+    let read_lights = occl.is_some() && params.unmix_edges;
     for chunk in table_probes.chunks(batch) {
         let images = load_batch(probes, chunk, &masks, &curves, &params)?;
         let views: Vec<ProbeView<'_>> = images
@@ -573,7 +574,6 @@ fn convert_in_pool(
             .zip(chunk)
             .map(|((img, _), &i)| view(&probes[i], img))
             .collect();
-        let read_lights = occl.is_some() && params.unmix_edges;
         let lights: Vec<ProbeLights> = views
             .par_iter()
             .map(|v| {

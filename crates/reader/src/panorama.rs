@@ -111,14 +111,15 @@ pub struct RenderedPanorama {
 /// Rays per pixel across a light-source triangle's edge in a check and a render by default
 /// ([`PanoramaRequest::edge_spp`]): 32 × 32 strata, so that a lamp hundreds of times brighter
 /// than the ceiling beside it takes its share of an edge pixel to within a stratum row of the
-/// edge (1/1024 of the pixel per stratum it crosses); at 256 rays the share's error alone was
-/// 4 % of a battery lamp's edge pixel. Measured by `reproduce.rs`'s edge test against 256 rays
-/// everywhere. Pixels across only an opening's edge get [`OPENING_EDGE_SHARE`] times fewer.
+/// edge (1/1024 of the pixel per stratum it crosses). The battery's open box
+/// (`sslf check --spp 64 --edge-spp N`): held-out error in excess of the floor 0.061 at 256,
+/// 0.041 at 1024. `reproduce.rs`'s edge test holds it against that many rays everywhere.
+/// Pixels across only an opening's edge get [`OPENING_EDGE_SHARE`] times fewer.
 pub const DEFAULT_EDGE_SPP: u32 = 1024;
 
 /// How many times fewer rays than `edge_spp` a pixel across only an opening's edge (a window
-/// frame against the sky) gets: the sample room has ten times as many of those as of lamp
-/// edges, and 1024 rays in each doubled its check's time for 0.0005 of its held-out error.
+/// frame against the sky) gets: on the sample room, 1024 rays in each doubled the check's time
+/// (18 s → 36 s) for 0.0005 of its held-out error.
 pub const OPENING_EDGE_SHARE: u32 = 4;
 
 /// Rays for a pixel across only an opening's edge, given `spp` and `edge_spp`

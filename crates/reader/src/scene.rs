@@ -225,7 +225,9 @@ impl LightFieldScene {
     /// covers 0.25 % of, and a renderer whose pixel filter is wider than the pixel (Mitsuba's
     /// Gaussian) spreads a lamp into the pixels beside it.
     pub fn pixel_is_mixed(&self, probe: u32, i: u32, j: u32) -> bool {
-        self.pixel_holds_light(probe, i, j) || self.beside_light(probe, i, j)
+        // Beside light or not, the coarse test settles it (the fine one only tells a pixel
+        // beside light whether it holds some itself).
+        self.light_in_pixel(probe, i, j, FOOTPRINT_COARSE) || self.beside_light(probe, i, j)
     }
 
     /// Whether pixel `(i, j)` of probe `probe` holds light from a light source or an opening:

@@ -18,8 +18,8 @@ use crate::distant::DistantMap;
 use crate::scene::LightFieldScene;
 
 /// A map cell is part of the sun when its luminance is this many times the median of the
-/// seen cells': the sample's sun is about 10⁵ times its sky, a sky's brightest part a few
-/// times its median.
+/// seen cells': a sun's radiance is its irradiance over a disc 0.5° wide, orders of magnitude
+/// above any part of a sky.
 pub const SUN_CONTRAST: f32 = 100.0;
 /// Most sun cells kept (the brightest): a sun spans a few cells of the 512 × 256 map.
 pub const MAX_SUN_CELLS: usize = 16;

@@ -40,12 +40,24 @@ pub const SAMPLE_SUB: u32 = 16;
 pub const MIN_LIGHT_PIXELS: f64 = 0.25;
 
 /// What one probe shows of each light: its radiance solved from every pixel its footprint
-/// touches ([`LightReader::probe_lights`]), `None` where the probe does not see enough of it.
+/// touches ([`LightReader::probe_lights`]), only for the lights the probe sees enough of
+/// (a mesh may hold millions of lights; a probe sees a few).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ProbeLights {
-    /// Per light ([`LightGroups::group`]).
-    pub radiance: Vec<Option<[f32; 3]>>,
+    radiance: BTreeMap<u32, [f32; 3]>,
 }
+
+impl ProbeLights {
+    /// Light `g`'s radiance ([`LightGroups::group`]) as the probe sees it; `None` where it
+    /// does not see enough of it.
+    pub fn get(&self, g: u32) -> Option<[f32; 3]> {
+        self.radiance.get(&g).copied()
+    }
+}
+
+/// Most lights a probe's edge pixels are solved for together; beyond, each light is solved on
+/// its own (their normal equations grow with the square of their number).
+pub const MAX_JOINT_LIGHTS: usize = 64;
 
 /// What a ray through a probe pixel meets first.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -186,11 +198,8 @@ impl LightReader<'_> {
     /// (the sky's share is not background), as are mixed pixels without background around.
     /// A light with less than [`MIN_LIGHT_PIXELS`] of footprint is `None`.
     pub fn probe_lights(&self, probe: &ProbeView<'_>) -> ProbeLights {
-        let n = self.groups.count();
-        let mut out = ProbeLights {
-            radiance: vec![None; n],
-        };
-        if n == 0 {
+        let mut out = ProbeLights::default();
+        if self.groups.count() == 0 {
             return out;
         }
         let (w, h) = (probe.image.width, probe.image.height);
@@ -231,10 +240,11 @@ impl LightReader<'_> {
             }
             (k > 0).then(|| sum.map(|s| s / f64::from(k)))
         };
-        // Normal equations A·L = b (one right-hand side per channel).
-        let mut a = vec![vec![0.0f64; n]; n];
-        let mut b = vec![[0.0f64; 3]; n];
-        let mut cover = vec![0.0f64; n];
+        // Normal equations A·L = b (one right-hand side per channel), over the lights the
+        // pixels hold.
+        let mut a: BTreeMap<(u32, u32), f64> = BTreeMap::new();
+        let mut b: BTreeMap<u32, [f64; 3]> = BTreeMap::new();
+        let mut cover: BTreeMap<u32, f64> = BTreeMap::new();
         for ((i, j), f) in &pixels {
             if f.lights.is_empty() || f.open > 0.0 {
                 continue;
@@ -251,28 +261,35 @@ impl LightReader<'_> {
             };
             let omega = f64::from(probe.projection.pixel_solid_angle(*i, *j, w, h));
             for &(g, s) in &f.lights {
-                cover[g as usize] += s;
+                *cover.entry(g).or_default() += s;
                 for &(g2, s2) in &f.lights {
-                    a[g as usize][g2 as usize] += omega * s * s2;
+                    *a.entry((g, g2)).or_default() += omega * s * s2;
                 }
+                let bg = b.entry(g).or_default();
                 for c in 0..3 {
-                    b[g as usize][c] += omega * s * (y[c] - rest[c]);
+                    bg[c] += omega * s * (y[c] - rest[c]);
                 }
             }
         }
-        let seen: Vec<usize> = (0..n).filter(|&g| a[g][g] > 0.0).collect();
-        let solved = solve(
-            &seen
-                .iter()
-                .map(|&g| seen.iter().map(|&k| a[g][k]).collect())
-                .collect::<Vec<Vec<f64>>>(),
-            &seen.iter().map(|&g| b[g]).collect::<Vec<_>>(),
-        )
-        // Lights whose shares cannot be told apart: each on its own.
-        .unwrap_or_else(|| seen.iter().map(|&g| b[g].map(|x| x / a[g][g])).collect());
+        let at = |g: u32, k: u32| a.get(&(g, k)).copied().unwrap_or(0.0);
+        let seen: Vec<u32> = b.keys().copied().filter(|&g| at(g, g) > 0.0).collect();
+        // Each light on its own: lights whose shares cannot be told apart, or too many.
+        let alone = || seen.iter().map(|&g| b[&g].map(|x| x / at(g, g))).collect();
+        let solved: Vec<[f64; 3]> = if seen.len() > MAX_JOINT_LIGHTS {
+            alone()
+        } else {
+            solve(
+                &seen
+                    .iter()
+                    .map(|&g| seen.iter().map(|&k| at(g, k)).collect())
+                    .collect::<Vec<Vec<f64>>>(),
+                &seen.iter().map(|&g| b[&g]).collect::<Vec<_>>(),
+            )
+            .unwrap_or_else(alone)
+        };
         for (&g, l) in seen.iter().zip(solved) {
-            if cover[g] >= MIN_LIGHT_PIXELS && l.iter().all(|c| c.is_finite()) {
-                out.radiance[g] = Some(l.map(|c| c.max(0.0) as f32));
+            if cover[&g] >= MIN_LIGHT_PIXELS && l.iter().all(|c| c.is_finite()) {
+                out.radiance.insert(g, l.map(|c| c.max(0.0) as f32));
             }
         }
         out
@@ -306,6 +323,19 @@ impl LightReader<'_> {
         }
         let c = proj.dir_to_image(dp, w, h)?;
         let (ci, cj) = proj.dir_to_pixel(dp, w, h)?;
+        let read = |i: u32, j: u32| -> Option<[f32; 3]> {
+            let y = probe.image.pixels[probe.image.index(i, j)?];
+            Some(y.map(|x| if x.is_finite() { x.max(0.0) } else { 0.0 }))
+        };
+        // A pixel wholly on one light (the common case inside a light): that light is the
+        // point's own, and the pixel its sample.
+        if let Some(Footprint { lights, open }) = self.footprint(probe, ci, cj)
+            && open == 0.0
+            && let [(_, share)] = lights.as_slice()
+            && *share >= 1.0
+        {
+            return Some(LightSample::new(v, read(ci, cj)?, true));
+        }
         // The point's own light: the light triangle its pixel meets nearest to it.
         let mut nearest: Option<(f32, u32)> = None;
         for d in proj.sub_pixel_dirs(ci, cj, w, h, SAMPLE_SUB) {
@@ -328,13 +358,6 @@ impl LightReader<'_> {
             self.footprint(probe, i, j)
                 .is_some_and(|f| f.open == 0.0 && f.lights == [(own, 1.0)])
         };
-        let read = |i: u32, j: u32| -> Option<[f32; 3]> {
-            let y = probe.image.pixels[probe.image.index(i, j)?];
-            Some(y.map(|x| if x.is_finite() { x.max(0.0) } else { 0.0 }))
-        };
-        if wholly_own(ci, cj) {
-            return Some(LightSample::new(v, read(ci, cj)?, true));
-        }
         let mut around: Vec<(f32, u32, u32)> = (-1i64..=1)
             .flat_map(|dj| (-1i64..=1).map(move |di| (ci as i64 + di, cj as i64 + dj)))
             .filter(|&(x, y)| {
@@ -353,7 +376,7 @@ impl LightReader<'_> {
         if let Some(&(_, x, y)) = around.iter().find(|&&(_, x, y)| wholly_own(x, y)) {
             return Some(LightSample::new(v, read(x, y)?, true));
         }
-        let solved = lights.radiance.get(own as usize).copied().flatten()?;
+        let solved = lights.get(own)?;
         Some(LightSample::new(v, solved, false))
     }
 
@@ -607,7 +630,7 @@ mod tests {
             missing_cone: 0.0,
         };
         let lights = reader.probe_lights(&view);
-        let got: Vec<f32> = lights.radiance.iter().map(|r| r.unwrap()[0]).collect();
+        let got: Vec<f32> = (0..2).map(|g| lights.get(g).unwrap()[0]).collect();
         let [hi, lo] =
             [groups.group(2).unwrap(), groups.group(3).unwrap()].map(|g| got[g as usize]);
         // 5 %, the bound on a light's own pixels: the solved radiance keeps the
