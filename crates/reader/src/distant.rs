@@ -272,10 +272,11 @@ impl DistantMap {
 
     /// The centre directions of the seen cells whose luminance is above `contrast` times the
     /// median seen cell's and that lie within 4 cells of the brightest, brightest first, at
-    /// most `max` (a compact bright source: the sun).
+    /// most `max` (a compact bright source: the sun), each with its share of their light
+    /// (luminance × solid angle; the shares sum to 1).
     /// None where the median cell is black (an opening onto black: a few noisy cells would
     /// otherwise stand out of nothing).
-    pub fn bright_cells(&self, contrast: f32, max: usize) -> Vec<Vec3> {
+    pub fn bright_cells(&self, contrast: f32, max: usize) -> Vec<(Vec3, f32)> {
         let mut lum: Vec<(f32, u32)> = self
             .cells
             .iter()
@@ -290,30 +291,42 @@ impl DistantMap {
             return Vec::new();
         }
         let dir = |c: u32| Projection::LatLong.pixel_dir(c % self.w, c / self.w, self.w, self.h);
-        let bright: Vec<Vec3> = lum
+        let bright: Vec<(Vec3, f32)> = lum
             .iter()
             .take_while(|(l, _)| *l > contrast * median)
             .take(max)
-            .filter_map(|&(_, c)| dir(c))
+            .filter_map(|&(l, c)| dir(c).map(|d| (d, l * self.solid_angle(c))))
             .collect();
         // One disc: the brightest cell and those within `cluster` radians of it (a cell the
         // map's solve left bright elsewhere is not a second sun).
         let cluster = 4.0 * std::f32::consts::PI / self.h.max(1) as f32;
-        match bright.first() {
-            Some(&top) => bright
-                .into_iter()
-                .filter(|d| d.angle_between(top) <= cluster)
-                .collect(),
-            None => Vec::new(),
+        let Some(&(top, _)) = bright.first() else {
+            return Vec::new();
+        };
+        let mut disc: Vec<(Vec3, f32)> = bright
+            .into_iter()
+            .filter(|(d, _)| d.angle_between(top) <= cluster)
+            .collect();
+        let total: f32 = disc.iter().map(|(_, e)| e).sum();
+        if !(total > 0.0 && total.is_finite()) {
+            return Vec::new();
         }
+        for (_, e) in &mut disc {
+            *e /= total;
+        }
+        disc
     }
 
-    /// Of the map's light whose cell centres lie within `radius` radians of `d` and satisfy
-    /// `inside` (a probe pixel's footprint), the share along directions `open` says are open;
-    /// `None` where that part of the map holds no light. This is how a viewer that sees out
-    /// through only part of a probe pixel's footprint gets that part of its light: a sun a
-    /// map cell wide counts fully or not at all, wherever the pixel's centre ray goes.
-    pub fn open_share(
+    /// Over the map cells whose centres lie within `radius` radians of `d` and satisfy
+    /// `inside` (a probe pixel's footprint): the mean radiance of the cells `open` says are
+    /// open, over the mean of them all (luminance, by solid angle); `None` where the
+    /// footprint holds no light or no open cell. A probe pixel that sees out through its whole
+    /// footprint holds the footprint's mean; a viewer's ray that leaves through part of it
+    /// should read the mean of that part, which is the pixel times this ratio: a sun a map
+    /// cell wide in the part counts fully, one behind a frame not at all, and a uniform sky
+    /// reads as the pixel (the viewer's rays that meet the frame already stand for the part
+    /// it hides).
+    pub fn open_ratio(
         &self,
         d: Vec3,
         radius: f32,
@@ -326,7 +339,9 @@ impl DistantMap {
         let pi = std::f32::consts::PI;
         let rows = (radius / (pi / h as f32)).ceil() as i64 + 1;
         let cos_r = radius.cos();
-        let (mut all, mut seen) = (0.0f64, 0.0f64);
+        // Luminance × solid angle and solid angle, of all the footprint's cells and of the
+        // open ones.
+        let (mut all, mut seen, mut all_sa, mut seen_sa) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
         for j in (cj - rows).max(0)..=(cj + rows).min(h - 1) {
             let theta = pi * (j as f32 + 0.5) / h as f32;
             let sin = theta.sin().max(1e-3);
@@ -344,17 +359,17 @@ impl DistantMap {
                 if dc.dot(d) < cos_r || !inside(dc) {
                     continue;
                 }
-                let e = luminance(self.radiance[k as usize]) as f64 * self.solid_angle(k) as f64;
-                if e <= 0.0 {
-                    continue;
-                }
+                let sa = self.solid_angle(k) as f64;
+                let e = (luminance(self.radiance[k as usize]) as f64).max(0.0) * sa;
                 all += e;
+                all_sa += sa;
                 if open(dc) {
                     seen += e;
+                    seen_sa += sa;
                 }
             }
         }
-        (all > 0.0).then(|| (seen / all) as f32)
+        (all > 0.0 && seen_sa > 0.0).then(|| ((seen / all) / (seen_sa / all_sa)) as f32)
     }
 
     /// Radiance from world direction `d`, or where no probe saw out that way, from the seen

@@ -52,8 +52,9 @@ pub struct ResolveSettings {
     /// (conventions.md §7 gives none). Leaving rays always fall back: distant light does not
     /// depend on where it is seen from.
     pub beyond_d: bool,
-    /// Scale a leaving ray's probe pixel by the share of its light the viewer sees out
-    /// through, located within the pixel by the distant-light map (`Resolver::open_share`),
+    /// Scale a leaving ray's probe pixel to the mean over the part of its footprint the viewer
+    /// sees out through, the light located within the pixel by the distant-light map
+    /// (`Resolver::open_ratio`),
     /// and read a surface point from probe pixels that agree with it about the map's sun
     /// (`crate::sun`). Building the map reads every probe once; off, a render reads only the
     /// probes it uses.
@@ -151,8 +152,12 @@ pub struct Scratch {
 /// Which probe pixels a lookup prefers ([`Resolver::resample_probes`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Clean {
-    /// Any (a leaving ray: the probe's pixel is the light itself).
-    Any,
+    /// A leaving ray's (the probe's pixel is the light itself): with `whole`, only pixels
+    /// that see out through their whole footprint ([`LightFieldScene::pixel_sees_out`]).
+    Leaving {
+        /// Only pixels wholly open.
+        whole: bool,
+    },
     /// A surface point's: pixels without light in or beside them first; with `sunlit`, first
     /// of all those whose footprint agrees with the point about the sun.
     Surface {
@@ -216,34 +221,29 @@ impl<'a> Resolver<'a> {
         let Some(h) = hit else {
             let caster = &self.scene.caster;
             let sees_out = |p: Vec3| !caster.occluded(p, dir, f32::INFINITY);
-            let r = self
-                .resample_probes(
-                    viewer,
-                    sees_out,
-                    |_| dir,
-                    self.settings.max_distance,
-                    Clean::Any,
-                    scratch,
-                )
-                // Distant light does not depend on where it is seen from: without a probe
-                // within d that sees out this way, take the nearest ones beyond d that do.
-                .or_else(|| {
+            // Distant light does not depend on where it is seen from: a probe beyond d that
+            // sees out this way through its whole pixel comes before one within d whose pixel
+            // also holds a window's frame; the nearest beyond d before none at all.
+            let r = [true, false]
+                .into_iter()
+                .flat_map(|whole| [(whole, self.settings.max_distance), (whole, f32::INFINITY)])
+                .find_map(|(whole, d)| {
                     self.resample_probes(
                         viewer,
                         sees_out,
                         |_| dir,
-                        f32::INFINITY,
-                        Clean::Any,
+                        d,
+                        Clean::Leaving { whole },
                         scratch,
                     )
                 })
                 .map(|v| {
-                    let share = if self.settings.distant_share {
-                        self.open_share(viewer, dir, scratch).unwrap_or(1.0)
+                    let ratio = if self.settings.distant_share {
+                        self.open_ratio(viewer, dir, scratch).unwrap_or(1.0)
                     } else {
                         1.0
                     };
-                    v.map(|c| c * share)
+                    v.map(|c| c * ratio)
                 });
             return Resolved {
                 radiance: r,
@@ -372,13 +372,15 @@ impl<'a> Resolver<'a> {
         Some(rest.map(|r| (r / (1.0 - f)) as f32))
     }
 
-    /// The share of the distant light in the footprint of the pixel that answered a leaving
-    /// ray (the heaviest-weighted probe's pixel in `dir`, from the last
-    /// [`Self::resample_probes`]) that `viewer` sees: the probe saw out through all of it, the
-    /// viewer may see out through only part (a window frame's or a table's edge across it),
-    /// and the distant-light map says where in the footprint the light is (a sun 0.5° wide in
-    /// a 2.8° pixel). `None` without a map or light there.
-    fn open_share(&self, viewer: Vec3, dir: Vec3, scratch: &Scratch) -> Option<f32> {
+    /// The mean radiance over the part of the footprint that `viewer` sees out through, over
+    /// the mean of the whole footprint, of the pixel that answered a leaving ray (the
+    /// heaviest-weighted probe's pixel in `dir`, from the last [`Self::resample_probes`]):
+    /// the probe saw out through all of it, the viewer may see out through only part (a
+    /// window frame's or a table's edge across it), and the distant-light map says where in
+    /// the footprint the light is (a sun 0.5° wide in a 2.8° pixel). 1 for a uniform sky: the
+    /// viewer's rays that meet the frame stand for the part it hides. `None` without a map or
+    /// light there.
+    fn open_ratio(&self, viewer: Vec3, dir: Vec3, scratch: &Scratch) -> Option<f32> {
         let best = scratch
             .weights
             .iter()
@@ -392,7 +394,7 @@ impl<'a> Resolver<'a> {
             .dir_to_pixel(info.pose.dir_to_probe(dir), w, h)?;
         let radius = 2.0 * std::f32::consts::PI / h.min(w / 2).max(1) as f32;
         let caster = &self.scene.caster;
-        map.open_share(
+        map.open_ratio(
             dir,
             radius,
             |c| {
@@ -444,8 +446,9 @@ impl<'a> Resolver<'a> {
         let tree = scene.tree()?;
         let want = if self.visibility { s.candidates } else { s.k };
         tree.knn(viewer, want, s.max_distance, &mut scratch.neighbors);
-        // `tier` 2: pixels with no light in or beside them; 1: no light in them; 0: any. With
-        // `sun`, only pixels whose whole footprint agrees with the point about the sun.
+        // `tier` 3: pixels that see out through their whole footprint; 2: pixels with no light
+        // in or beside them; 1: no light in them; 0: any. With `sun`, only pixels whose whole
+        // footprint agrees with the point about the sun.
         let select =
             |list: &[Neighbor], kept: &mut Vec<Neighbor>, (tier, sun): (u8, Option<bool>)| {
                 kept.clear();
@@ -467,7 +470,8 @@ impl<'a> Resolver<'a> {
                     if tier > 0
                         && pixel.is_some_and(|(i, j)| match tier {
                             1 => scene.pixel_holds_light(n.probe, i, j),
-                            _ => scene.pixel_is_mixed(n.probe, i, j),
+                            2 => scene.pixel_is_mixed(n.probe, i, j),
+                            _ => !scene.pixel_sees_out(n.probe, i, j),
                         })
                     {
                         continue;
@@ -498,7 +502,8 @@ impl<'a> Resolver<'a> {
             }
         };
         let tiers: &[(u8, Option<bool>)] = match clean {
-            Clean::Any => &[(0, None)],
+            Clean::Leaving { whole: true } => &[(3, None)],
+            Clean::Leaving { whole: false } => &[(0, None)],
             Clean::Surface { sunlit: None } => &[(2, None), (1, None)],
             Clean::Surface { sunlit: Some(true) } => {
                 &[(2, Some(true)), (1, Some(true)), (2, None), (1, None)]

@@ -19,6 +19,8 @@ use crate::error::{ReaderError, Result};
 const FOOTPRINT_COARSE: u8 = 0;
 /// [`LightFieldScene::light_in_pixel`]'s test with `SAMPLE_SUB`² + 4 rays.
 const FOOTPRINT_FINE: u8 = 1;
+/// [`LightFieldScene::pixel_sees_out`]'s test: the coarse test's 20 rays all leave the mesh.
+const FOOTPRINT_OPEN: u8 = 2;
 
 /// Which effects a render uses, and why (one line per decision), like the simulator's plan.
 #[derive(Clone, Debug, PartialEq)]
@@ -126,8 +128,8 @@ pub struct LightFieldScene {
     tree: KdTree,
     convex_inside: bool,
     distant: OnceLock<std::result::Result<Option<DistantMap>, String>>,
-    /// Per probe, per pixel: what [`Self::light_in_pixel`]'s two tests found, two bits each
-    /// (known, found light).
+    /// Per probe, per pixel: what [`Self::footprint_test`]'s three tests found, two bits each
+    /// (known, holds).
     mixed: Vec<OnceLock<Vec<AtomicU8>>>,
     /// The distant-light map's sun, found on first use.
     sun: OnceLock<Option<crate::sun::Sun>>,
@@ -264,14 +266,58 @@ impl LightFieldScene {
         })
     }
 
+    /// Whether probe `probe` sees out of the mesh through the whole of pixel `(i, j)`: all of
+    /// the coarse test's 20 rays (a 4 × 4 sub-pixel grid and the corners) leave it. A pixel
+    /// across a window's frame averages the sky with the wall; read for a ray leaving through
+    /// the window, it darkens the sky by the frame's share. Kept like the light tests.
+    pub fn pixel_sees_out(&self, probe: u32, i: u32, j: u32) -> bool {
+        self.footprint_test(probe, i, j, FOOTPRINT_OPEN, |d, info| {
+            !self
+                .caster
+                .occluded(info.pose.position, info.pose.dir_to_world(d), f32::INFINITY)
+        })
+    }
+
     /// Whether a ray of footprint test `test` ([`FOOTPRINT_COARSE`]: the 4 × 4 sub-pixel grid
     /// `Resolver`'s unmixing measures with, so a pixel it would find light in is never called
     /// clean, and the corners; [`FOOTPRINT_FINE`]: [`SAMPLE_SUB`]² rays and the corners)
     /// through pixel `(i, j)` of probe `probe` leaves the mesh or meets a light source's front.
-    /// Each test's answer is kept in two bits of the pixel's byte.
     ///
     /// [`SAMPLE_SUB`]: sslf_model::light_read::SAMPLE_SUB
     fn light_in_pixel(&self, probe: u32, i: u32, j: u32, test: u8) -> bool {
+        let lit = |d: Vec3, info: &ProbeInfo| {
+            let wd = info.pose.dir_to_world(d);
+            match self
+                .caster
+                .closest_hit(info.pose.position, wd, f32::INFINITY)
+            {
+                None => true,
+                Some(hit) => {
+                    self.light_triangle.get(hit.triangle as usize) == Some(&true)
+                        && hit.geometric_normal.dot(wd) < 0.0
+                }
+            }
+        };
+        // Light somewhere in the footprint: not every ray misses it.
+        !self.footprint_test(probe, i, j, test, |d, info| !lit(d, info))
+    }
+
+    /// Whether `ray` (a probe-frame direction and the probe) holds for every ray of footprint
+    /// test `test` through pixel `(i, j)` of probe `probe` ([`FOOTPRINT_FINE`]:
+    /// [`SAMPLE_SUB`]² sub-pixel rays, else [`UNMIX_SUB`]², and the pixel's corners). The
+    /// answer is measured the first time and kept in two bits (known, holds) of the pixel's
+    /// byte; false for a pixel outside the image.
+    ///
+    /// [`SAMPLE_SUB`]: sslf_model::light_read::SAMPLE_SUB
+    /// [`UNMIX_SUB`]: sslf_model::light_read::UNMIX_SUB
+    fn footprint_test(
+        &self,
+        probe: u32,
+        i: u32,
+        j: u32,
+        test: u8,
+        ray: impl Fn(Vec3, &ProbeInfo) -> bool,
+    ) -> bool {
         let Some(info) = self.probes.get(probe as usize) else {
             return false;
         };
@@ -285,34 +331,24 @@ impl LightFieldScene {
                 .collect()
         });
         let cell = &cells[(j * w + i) as usize];
-        let (known, lit) = (1u8 << (2 * test), 2u8 << (2 * test));
+        let (known, holds) = (1u8 << (2 * test), 2u8 << (2 * test));
         let state = cell.load(Ordering::Relaxed);
         if state & known != 0 {
-            return state & lit != 0;
+            return state & holds != 0;
         }
-        let pos = info.pose.position;
         let proj = info.projection;
-        let sub = if test == FOOTPRINT_COARSE {
-            sslf_model::light_read::UNMIX_SUB
-        } else {
+        let sub = if test == FOOTPRINT_FINE {
             sslf_model::light_read::SAMPLE_SUB
+        } else {
+            sslf_model::light_read::UNMIX_SUB
         };
         let grid = proj.sub_pixel_dirs(i, j, w, h, sub);
         let corners = sslf_model::projection::PIXEL_SPOTS[1..]
             .iter()
             .filter_map(|&(a, b)| proj.image_to_dir(i as f32 + a, j as f32 + b, w, h));
-        let found = grid.chain(corners).any(|d| {
-            let wd = info.pose.dir_to_world(d);
-            match self.caster.closest_hit(pos, wd, f32::INFINITY) {
-                None => true,
-                Some(hit) => {
-                    self.light_triangle.get(hit.triangle as usize) == Some(&true)
-                        && hit.geometric_normal.dot(wd) < 0.0
-                }
-            }
-        });
-        cell.fetch_or(known | if found { lit } else { 0 }, Ordering::Relaxed);
-        found
+        let all = grid.chain(corners).all(|d| ray(d, info));
+        cell.fetch_or(known | if all { holds } else { 0 }, Ordering::Relaxed);
+        all
     }
 
     /// The light field underneath (its container's read statistics show what was decoded).
@@ -349,7 +385,7 @@ impl LightFieldScene {
         self.sun
             .get_or_init(|| {
                 let map = self.distant_map().ok().flatten()?;
-                crate::sun::Sun::from_map(map, self.probes.len())
+                crate::sun::Sun::from_map(map, self)
             })
             .as_ref()
     }

@@ -76,24 +76,30 @@ fn daylight_direct_light_and_the_bunny() {
     }
     println!("direct radiance of a floor square (luminance):\n{lines}");
 
-    // (c) The sun the reader finds in the distant-light map: towards the simulator's sun, and
-    // sunlit where the simulator's sun reaches the floor. The map cannot place the sun closer
-    // than the probes' pixels (2.8° here): its cells within one probe pixel of the true sun.
-    // Over a 5 cm grid of the floor, the points whose shadow ray towards the true sun and the
-    // reader's test (any of those cells) disagree lie along the patch's edge, the cells'
-    // spread moving it a few centimetres at the 3 m from the window's frame to the floor.
-    // Measured 23 of 4584 points (0.5 %; 287 sunlit). Stated bound: 2 % of the floor's
-    // points, four times that, for the cells' spread on another capture's noise.
+    // (c) The sun the reader finds: towards the simulator's sun, and sunlit where the
+    // simulator's sun reaches the floor. The distant-light map cannot place the sun closer
+    // than the probes' pixels (2.8° here); the patches' edges in the probes place it (the
+    // fit of `sslf_reader::sun`). Bound: within the sun's own angular radius (0.27°) of the
+    // true direction, and within a probe pixel in any case.
     let sun = lf.sun().expect("the sample room's sun");
     let true_sun = scene.sun.as_ref().unwrap().dir;
     let probe_pixel = 180.0 / (PW / 2) as f32;
+    let radius = scene.sun.as_ref().unwrap().radius.to_degrees();
+    let angles: Vec<f32> = sun
+        .directions()
+        .iter()
+        .map(|d| d.angle_between(true_sun).to_degrees())
+        .collect();
+    println!("sun: the reader's directions {angles:?}° from the simulator's");
     assert!(
-        sun.directions()
-            .iter()
-            .all(|d| d.angle_between(true_sun).to_degrees() < probe_pixel),
+        angles.iter().all(|a| *a < probe_pixel.min(radius)),
         "{:?} against {true_sun:?}",
         sun.directions()
     );
+    // Over a 5 cm grid of the floor, the points whose shadow ray towards the true sun and the
+    // reader's test disagree lie along the patch's edge. Measured 2 of 4584 points (287
+    // sunlit; with any of the map's cells counting, 23). Stated bound: 0.5 % of the floor's
+    // points, the old test's count, which the fit must beat on another capture's noise.
     let (mut disagree, mut lit, mut n) = (0, 0, 0);
     for i in 0..80 {
         for j in 0..60 {
@@ -114,11 +120,11 @@ fn daylight_direct_light_and_the_bunny() {
         }
     }
     println!(
-        "sun: {} cells; floor points {n}, sunlit {lit}, the reader disagrees on {disagree}",
+        "sun: {} directions; floor points {n}, sunlit {lit}, the reader disagrees on {disagree}",
         sun.directions().len()
     );
     assert!(lit > n / 50, "the sun patch: {lit} of {n}");
-    assert!((disagree as f64) < 0.02 * n as f64, "{disagree} of {n}");
+    assert!((disagree as f64) < 0.005 * n as f64, "{disagree} of {n}");
 
     // (b) The bunny in daylight, 96 × 72 at 64 spp, against the simulator (3 reflections).
     let bunny = common::bunny();

@@ -1,5 +1,6 @@
-//! Where a compact distant light (the sun) falls: a surface point is sunlit when a ray from it
-//! towards one of the distant-light map's sun cells leaves the mesh.
+//! Where a compact distant light (the sun) falls: a surface point is sunlit when rays from it
+//! towards the distant-light map's sun cells leave the mesh for at least half of the sun's
+//! light.
 //!
 //! A sunlit patch on the floor has an edge as sharp as a lamp's, hundreds of times brighter
 //! on one side. A probe pixel whose footprint on the floor straddles it holds a blend, and
@@ -17,6 +18,8 @@ use sslf_model::RayCaster;
 use crate::distant::DistantMap;
 use crate::scene::LightFieldScene;
 
+mod fit;
+
 /// A map cell is part of the sun when its luminance is this many times the median of the
 /// seen cells': a sun's radiance is its irradiance over a disc 0.5° wide, orders of magnitude
 /// above any part of a sky.
@@ -28,7 +31,7 @@ pub const MAX_SUN_CELLS: usize = 16;
 const FOOTPRINT_SUB: u32 = 4;
 /// How far along its normal a surface point is moved before its ray towards the sun, scene
 /// units (a metre-scale room: 0.1 mm), so it does not meet its own triangle.
-const SURFACE_OFFSET: f32 = 1e-4;
+pub(crate) const SURFACE_OFFSET: f32 = 1e-4;
 
 /// What a probe pixel's footprint holds of the sun's light.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -63,32 +66,56 @@ impl SunState {
 #[derive(Debug)]
 pub struct Sun {
     dirs: Vec<Vec3>,
+    /// Each direction's share of the sun's light (summing to 1).
+    shares: Vec<f32>,
     pixels: Vec<OnceLock<Vec<AtomicU8>>>,
 }
 
 impl Sun {
-    /// The sun of `map` for a scene of `probes` probes; `None` when no cell stands out
-    /// [`SUN_CONTRAST`] times above the median.
-    pub fn from_map(map: &DistantMap, probes: usize) -> Option<Sun> {
-        let dirs = map.bright_cells(SUN_CONTRAST, MAX_SUN_CELLS);
-        (!dirs.is_empty()).then(|| Sun {
+    /// The sun of `map`, the distant-light map of `scene`: its brightest cells' centre of
+    /// light, moved to where the sun patches' edges in the probes put it ([`fit::refine`]);
+    /// the cells themselves where the probes show no such edge. `None` when no cell stands
+    /// out [`SUN_CONTRAST`] times above the median.
+    pub fn from_map(map: &DistantMap, scene: &LightFieldScene) -> Option<Sun> {
+        let cells = map.bright_cells(SUN_CONTRAST, MAX_SUN_CELLS);
+        let centre = cells
+            .iter()
+            .fold(Vec3::ZERO, |a, (d, share)| a + *d * *share)
+            .try_normalize()?;
+        let (dirs, shares): (Vec<Vec3>, Vec<f32>) = match fit::refine(scene, centre) {
+            Some(d) => (vec![d], vec![1.0]),
+            None => cells.into_iter().unzip(),
+        };
+        Some(Sun {
             dirs,
-            pixels: (0..probes).map(|_| OnceLock::new()).collect(),
+            shares,
+            pixels: (0..scene.probes.len()).map(|_| OnceLock::new()).collect(),
         })
     }
 
-    /// The sun cells' centre directions, brightest first.
+    /// The sun's directions: the fitted one, or the map's cells brightest first.
     pub fn directions(&self) -> &[Vec3] {
         &self.dirs
     }
 
     /// Whether surface point `p` of unit normal `n` (facing the side it is seen from) is
-    /// sunlit: a ray towards a sun cell it faces leaves the mesh.
+    /// sunlit: rays towards the sun cells it faces leave the mesh for at least half of the
+    /// sun's light. The map cannot place a sun finer than a probe pixel and spreads it over
+    /// cells up to a degree apart; with any cell counting, the lit patch grew by that spread
+    /// (the sample's floor patch a probe pixel wider than the truth's, seen from its low
+    /// held-out views), and half the light puts its edge where the sun's centre of light is.
     pub fn lit(&self, caster: &RayCaster, p: Vec3, n: Vec3) -> bool {
         let origin = p + n * SURFACE_OFFSET;
-        self.dirs
-            .iter()
-            .any(|&s| n.dot(s) > 0.0 && !caster.occluded(origin, s, f32::INFINITY))
+        let mut open = 0.0;
+        for (&s, &share) in self.dirs.iter().zip(&self.shares) {
+            if n.dot(s) > 0.0 && !caster.occluded(origin, s, f32::INFINITY) {
+                open += share;
+            }
+            if open >= 0.5 {
+                return true;
+            }
+        }
+        false
     }
 
     /// The sun state of the surface seen through pixel `(i, j)` of probe `probe`
