@@ -224,27 +224,40 @@ impl<'a> Resolver<'a> {
             // Distant light does not depend on where it is seen from: a probe beyond d that
             // sees out this way through its whole pixel comes before one within d whose pixel
             // also holds a window's frame; the nearest beyond d before none at all.
-            let r = [true, false]
-                .into_iter()
-                .flat_map(|whole| [(whole, self.settings.max_distance), (whole, f32::INFINITY)])
-                .find_map(|(whole, d)| {
-                    self.resample_probes(
-                        viewer,
-                        sees_out,
-                        |_| dir,
-                        d,
-                        Clean::Leaving { whole },
-                        scratch,
-                    )
-                })
-                .map(|v| {
-                    let ratio = if self.settings.distant_share {
-                        self.open_ratio(viewer, dir, scratch).unwrap_or(1.0)
-                    } else {
-                        1.0
-                    };
-                    v.map(|c| c * ratio)
-                });
+            let mut probes = |whole: bool| {
+                [self.settings.max_distance, f32::INFINITY]
+                    .into_iter()
+                    .find_map(|d| {
+                        self.resample_probes(
+                            viewer,
+                            sees_out,
+                            |_| dir,
+                            d,
+                            Clean::Leaving { whole },
+                            scratch,
+                        )
+                    })
+                    .map(|v| {
+                        let ratio = if self.settings.distant_share {
+                            self.open_ratio(viewer, dir, scratch).unwrap_or(1.0)
+                        } else {
+                            1.0
+                        };
+                        v.map(|c| c * ratio)
+                    })
+            };
+            // Where no probe sees out this way through a whole pixel, the distant-light map
+            // (which solved for where in each pixel the light came through) comes before a
+            // pixel the frame crosses: such a pixel averages the sky with the frame, and a
+            // viewer that sees sky there would read it dark by the frame's share.
+            let map = || {
+                self.settings
+                    .distant_share
+                    .then(|| self.scene.distant_map().ok().flatten())
+                    .flatten()
+                    .and_then(|m| m.radiance(dir))
+            };
+            let r = probes(true).or_else(map).or_else(|| probes(false));
             return Resolved {
                 radiance: r,
                 source: if r.is_some() {
