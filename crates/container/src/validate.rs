@@ -80,12 +80,21 @@ impl Container {
             }
         }
         self.validate_padding()?;
+        self.check_values()?;
+        Ok(report)
+    }
+
+    /// The value rules of spec §6 and §7 over the small sections (metadata, which sections
+    /// come together, mesh, tables, probe records, kd-tree): finite positions, unit normals
+    /// and axes, indices in range, rotations, positive scales, the kd-tree's layout. Every
+    /// reader runs this once at open (`sslf_model::LightField::open`); [`Self::validate`]
+    /// runs it after the checksums. Radiance is checked as it is decoded.
+    pub fn check_values(&self) -> Result<()> {
         self.metadata()?;
         self.validate_groups()?;
         let nv = self.validate_mesh()?;
         self.validate_tables(nv)?;
-        self.validate_probes()?;
-        Ok(report)
+        self.validate_probes()
     }
 
     /// The bytes between sections are alignment padding and MUST be zero, so that no byte of a

@@ -197,16 +197,18 @@ pub struct LightField {
 }
 
 impl LightField {
-    /// Opens `path` (maps it; reads only the header and section table).
+    /// Opens `path`: maps it, reads the header and section table, and checks the value rules
+    /// of the small sections ([`Self::from_container`]); probe images are read on demand.
     pub fn open(path: impl AsRef<Path>) -> Result<Self> {
-        Ok(LightField {
-            container: Container::open(path)?,
-        })
+        Self::from_container(Container::open(path)?)
     }
 
-    /// Wraps an open container.
-    pub fn from_container(container: Container) -> Self {
-        LightField { container }
+    /// Wraps an open container, once its value rules hold
+    /// ([`Container::check_values`]: a NaN probe position, an infinite scale or a table
+    /// vertex past the mesh is an error here, for every reader, not only for `validate`).
+    pub fn from_container(container: Container) -> Result<Self> {
+        container.check_values()?;
+        Ok(LightField { container })
     }
 
     /// The container underneath (sections, stats, validation).

@@ -209,6 +209,23 @@ impl ProbesView<'_> {
         if scale != 1.0 {
             px.iter_mut().flatten().for_each(|v| *v *= scale);
         }
+        // Spec §6.3: radiance is finite and non-negative (a damaged file whose checksum
+        // still holds, or a writer that broke the rule, is refused here, not rendered).
+        if let Some(k) = px
+            .iter()
+            .position(|p| p.iter().any(|v| !(v.is_finite() && *v >= 0.0)))
+        {
+            return Err(ContainerError::format(
+                "probe.pixels",
+                self.container
+                    .section(kinds::PROBE_PIXELS)
+                    .map_or(0, |e| e.offset),
+                format!(
+                    "probe {i}: pixel {k} is {:?}, not finite and non-negative",
+                    px[k]
+                ),
+            ));
+        }
         Ok(px)
     }
 }
