@@ -35,4 +35,7 @@ pub use schema::probes::{ProbeRecord, ProbeWriter, ProbesView};
 pub use schema::tables::{TableData, TablesData, TablesView};
 pub use section::{Codec, DType, Filter, Kind, SectionEntry, kinds};
 pub use validate::ValidationReport;
-pub use writer::{ContainerWriter, FileWriter, Storage, WriteOptions};
+pub use writer::{
+    ContainerWriter, FileWriter, PARTIAL_PREFIX, STALE_PARTIAL_AGE, Storage, WriteOptions,
+    remove_stale_partials,
+};

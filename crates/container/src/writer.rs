@@ -518,12 +518,59 @@ fn target_dir(target: &Path) -> PathBuf {
     }
 }
 
+/// Names of the temporary files [`FileWriter`] writes: this prefix, the writing process's id,
+/// a dash and a random suffix (spec §8).
+pub const PARTIAL_PREFIX: &str = ".sslf-partial-";
+
+/// How old a temporary file of a writer whose process cannot be asked about must be before
+/// [`remove_stale_partials`] takes it for a killed run's (a conversion of hours finishes well
+/// within it).
+pub const STALE_PARTIAL_AGE: std::time::Duration = std::time::Duration::from_secs(24 * 3600);
+
 /// A new temporary file beside `target`, removed when dropped: where [`FileWriter`] writes
-/// before it renames into place.
+/// before it renames into place. Stale ones of killed runs in the same folder are removed
+/// first ([`remove_stale_partials`]).
 fn partial_file(target: &Path) -> Result<tempfile::NamedTempFile> {
     let dir = target_dir(target);
+    remove_stale_partials(&dir);
     tempfile::Builder::new()
-        .prefix(".sslf-partial-")
+        .prefix(&format!("{PARTIAL_PREFIX}{}-", std::process::id()))
         .tempfile_in(&dir)
         .map_err(|e| ContainerError::io(&dir, e))
+}
+
+/// Removes from `dir` the temporary files of writers that were killed (`kill -9`, a power
+/// cut: the file is never renamed and nothing removes it): those whose process id is not a
+/// running process (where the system can tell: Linux's `/proc`), else those older than
+/// [`STALE_PARTIAL_AGE`]. A file of this process or of a live one is left alone. Returns the
+/// paths removed; a file that cannot be removed is left, silently (it is only clutter).
+pub fn remove_stale_partials(dir: &Path) -> Vec<PathBuf> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let proc = Path::new("/proc/self");
+    let can_ask = proc.exists();
+    let mut removed = Vec::new();
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let Some(rest) = name.to_str().and_then(|n| n.strip_prefix(PARTIAL_PREFIX)) else {
+            continue;
+        };
+        let pid: Option<u32> = rest.split('-').next().and_then(|p| p.parse().ok());
+        let stale = match pid {
+            Some(p) if p == std::process::id() => false,
+            Some(p) if can_ask => !Path::new("/proc").join(p.to_string()).exists(),
+            _ => entry
+                .metadata()
+                .and_then(|m| m.modified())
+                .ok()
+                .and_then(|t| t.elapsed().ok())
+                .is_some_and(|age| age > STALE_PARTIAL_AGE),
+        };
+        let path = entry.path();
+        if stale && path.is_file() && std::fs::remove_file(&path).is_ok() {
+            removed.push(path);
+        }
+    }
+    removed
 }
