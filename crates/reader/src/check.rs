@@ -455,11 +455,62 @@ pub fn check_scene(
     let folder = sidecar.parent().unwrap_or(Path::new("."));
     let plan = scene.plan(None);
     progress(Progress::Message(&plan.report()));
-    if let Some(d) = &settings.out_dir {
-        create_dir(d)?;
-    }
-    let mut images = Vec::new();
+    // A folder this check makes is removed again if the check fails (with the files it wrote).
+    let made = match &settings.out_dir {
+        Some(d) => {
+            let existed = d.exists();
+            create_dir(d)?;
+            (!existed).then(|| d.clone())
+        }
+        None => None,
+    };
     let mut written = Vec::new();
+    let images = match check_images(
+        scene,
+        &sc,
+        folder,
+        projection,
+        settings,
+        progress,
+        &mut written,
+    ) {
+        Ok(images) => images,
+        Err(e) => {
+            // Nothing of a failed check stays behind: a half set of renders and error maps
+            // reads as a finished one.
+            for p in &written {
+                let _ = std::fs::remove_file(p);
+            }
+            if let Some(d) = made {
+                let _ = std::fs::remove_dir(d);
+            }
+            return Err(e);
+        }
+    };
+    Ok(CheckReport {
+        kind: kind.into(),
+        images,
+        plan,
+        probes_decoded: scene.decoded_probes(),
+        probes_total: scene.probes.len(),
+        edge_spp: settings.edge_spp,
+        opening_edge_spp: crate::panorama::opening_edge_spp(settings.spp, settings.edge_spp),
+        written,
+    })
+}
+
+/// [`check_scene`]'s renders and scores of the sidecar `sc`'s images (in `folder`), each file
+/// written added to `written` as soon as it exists.
+fn check_images(
+    scene: &LightFieldScene,
+    sc: &Sidecar,
+    folder: &Path,
+    projection: Projection,
+    settings: &CheckSettings,
+    progress: &(dyn Fn(Progress<'_>) + Sync),
+    written: &mut Vec<PathBuf>,
+) -> Result<Vec<ImageScore>> {
+    let mut images = Vec::new();
     for (k, rec) in sc.images.iter().enumerate() {
         let reference = sslf_io::hdr::read_hdr_image(&folder.join(&rec.file))?;
         let req = PanoramaRequest {
@@ -512,16 +563,7 @@ pub fn check_scene(
             total: sc.images.len(),
         });
     }
-    Ok(CheckReport {
-        kind: kind.into(),
-        images,
-        plan,
-        probes_decoded: scene.decoded_probes(),
-        probes_total: scene.probes.len(),
-        edge_spp: settings.edge_spp,
-        opening_edge_spp: crate::panorama::opening_edge_spp(settings.spp, settings.edge_spp),
-        written,
-    })
+    Ok(images)
 }
 
 #[cfg(test)]

@@ -82,7 +82,11 @@ pub fn write_image_pair(
     let png = dir.join(format!("{stem}.png"));
     write_exr(&exr, img)?;
     let tm = tone.unwrap_or_else(|| ToneMap::auto(img));
-    write_png_rgb(&png, img.width, img.height, &tm.apply(img))?;
+    if let Err(e) = write_png_rgb(&png, img.width, img.height, &tm.apply(img)) {
+        // Both or neither.
+        let _ = std::fs::remove_file(&exr);
+        return Err(e);
+    }
     Ok([exr, png])
 }
 

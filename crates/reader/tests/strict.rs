@@ -69,3 +69,67 @@ fn value_rules_hold_at_open() {
     let e = open_error(&past);
     assert!(e.contains("vertex 9999 is past the mesh's 9"), "{e}");
 }
+
+/// A sidecar of two held-out images at `dir`, of which only the first exists.
+fn half_a_reference_set(dir: &std::path::Path) -> std::path::PathBuf {
+    let (w, h) = (8u32, 4u32);
+    sslf_io::hdr::write_exr(
+        &dir.join("held_00.exr"),
+        w,
+        h,
+        &vec![[0.5; 3]; (w * h) as usize],
+    )
+    .unwrap();
+    let image = |k: u32| {
+        format!(
+            r#"{{"file": "held_{k:02}.exr", "position": [1.0, 1.0, 1.0], "rotation": [1, 0, 0, 0, 1, 0, 0, 0, 1], "group": "held-out", "index": {k}, "noise_rms": 0.01, "mean": [0.5, 0.5, 0.5]}}"#
+        )
+    };
+    let sidecar = format!(
+        r#"{{"format": "sslf-capture-sidecar", "version": 1, "kind": "held-out-probes", "name": "held-out", "scene": "x.json", "units": "m", "seed": 1, "spp": 16, "effects": {{"emission": true, "area_lights": true, "sun": false, "environment": false, "bounces": 1, "reasons": []}}, "projection": "lat-long", "width": {w}, "height": {h}, "missing_cone": 0.0, "images": [{}, {}]}}"#,
+        image(0),
+        image(1)
+    );
+    let path = dir.join("sidecar.json");
+    std::fs::write(&path, sidecar).unwrap();
+    path
+}
+
+#[test]
+fn a_failed_check_leaves_no_outputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let container = write(dir.path(), "good.sslf", |_| {}, |_| {});
+    let refs = dir.path().join("refs");
+    std::fs::create_dir(&refs).unwrap();
+    let sidecar = half_a_reference_set(&refs);
+    let out = dir.path().join("check");
+    let settings = sslf_reader::check::CheckSettings {
+        out_dir: Some(out.clone()),
+        ..Default::default()
+    };
+    let e = sslf_reader::check::check(&container, &sidecar, &settings, &sslf_reader::no_progress)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("held_01.exr"), "{e}");
+    // The first image's render, reference and error map were written, then taken back with
+    // the folder the check made.
+    assert!(
+        !out.exists(),
+        "{:?}",
+        std::fs::read_dir(&out).map(|d| d.count())
+    );
+
+    // Into a folder that was there: the folder stays, empty of the check's files.
+    std::fs::create_dir(&out).unwrap();
+    std::fs::write(out.join("mine.txt"), b"kept").unwrap();
+    assert!(
+        sslf_reader::check::check(&container, &sidecar, &settings, &sslf_reader::no_progress)
+            .is_err()
+    );
+    let left: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name())
+        .collect();
+    assert_eq!(left, vec![std::ffi::OsString::from("mine.txt")]);
+}
