@@ -386,7 +386,16 @@ pub struct Parameters {
     pub duplicate_tolerance: f32,
     /// What to do with duplicates (default `drop`).
     pub duplicates: DuplicatePolicy,
+    /// Most probes a manifest may describe, stages' counts and explicit probes together
+    /// (default [`DEFAULT_MAX_PROBES`]): checked before anything is sized by a count.
+    pub max_probes: u64,
 }
+
+/// The default of [`Parameters::max_probes`]: 2²⁰ probes, thousands of times a room's
+/// capture (the paper's uses about 200), and their poses and file names take about 100 MB.
+/// Before this, a stage `count` of 4 294 967 295 aborted the converter on a 51.5 GB
+/// allocation.
+pub const DEFAULT_MAX_PROBES: u64 = 1 << 20;
 
 impl Default for Parameters {
     fn default() -> Self {
@@ -408,6 +417,7 @@ impl Default for Parameters {
             max_saturated_fraction: 0.01,
             duplicate_tolerance: 1e-5,
             duplicates: DuplicatePolicy::Drop,
+            max_probes: DEFAULT_MAX_PROBES,
         }
     }
 }
@@ -549,6 +559,7 @@ impl Manifest {
             r.check().map_err(|e| format!("responses.{name}: {e}"))?;
         }
         let mut names = std::collections::HashSet::new();
+        let mut total = m.probes.len() as u64;
         for s in &m.stages {
             if s.name.is_empty() || !names.insert(s.name.as_str()) {
                 return Err(format!("stage name {:?} is empty or repeated", s.name));
@@ -556,6 +567,21 @@ impl Manifest {
             if s.count == 0 {
                 return Err(format!("stage {}: count must be ≥ 1", s.name));
             }
+            total += u64::from(s.count);
+            if total > p.max_probes {
+                return Err(format!(
+                    "stage {}: count {} brings the manifest to {total} probes, over \
+                     parameters.max_probes = {} (raise it in the manifest for a capture that \
+                     large)",
+                    s.name, s.count, p.max_probes
+                ));
+            }
+        }
+        if total > p.max_probes {
+            return Err(format!(
+                "{total} probes, over parameters.max_probes = {}",
+                p.max_probes
+            ));
         }
         if m.stages.is_empty() && m.probes.is_empty() && m.bundler.is_none() {
             return Err("no probes: give stages, probes or bundler".into());

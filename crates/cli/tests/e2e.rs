@@ -1,0 +1,122 @@
+//! The `sslf` binary on the invalid inputs of `tests/invalid/` (at the workspace root) and on
+//! containers that break spec §6: exit status 1, a message naming the item, nothing left at
+//! the output path, no temporary file left (issue 11).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use sslf_container::synthetic::{self, Spec};
+use sslf_container::{ContainerWriter, PARTIAL_PREFIX, WriteOptions};
+
+fn invalid(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../tests/invalid")
+        .join(rel)
+}
+
+/// Runs `sslf` with `args`; returns the exit code and standard error.
+fn sslf(args: &[&std::ffi::OsStr]) -> (i32, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_sslf"))
+        .args(args)
+        .output()
+        .expect("run sslf");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// Files in `dir` (names), sorted.
+fn files(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+#[test]
+fn convert_refuses_a_huge_stage_count_before_sizing_anything() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out.sslf");
+    let (code, err) = sslf(&[
+        "convert".as_ref(),
+        "probes".as_ref(),
+        invalid("manifest/huge-stage-count.json").as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("stage x: count 4294967295") && err.contains("parameters.max_probes"),
+        "{err}"
+    );
+    assert!(files(dir.path()).is_empty(), "{:?}", files(dir.path()));
+}
+
+#[test]
+fn info_and_validate_name_a_file_that_is_not_a_container() {
+    let f = invalid("sslf/not-a-container.sslf");
+    for cmd in ["info", "validate"] {
+        let (code, err) = sslf(&[cmd.as_ref(), f.as_os_str()]);
+        assert_eq!(code, 1, "{cmd}: {err}");
+        assert!(err.contains("not-a-container.sslf"), "{cmd}: {err}");
+    }
+}
+
+/// The synthetic tiny light field with probe 1 at a NaN position, in `dir`.
+fn nan_probe(dir: &Path) -> PathBuf {
+    let spec = Spec::TINY;
+    let mut w = ContainerWriter::new(Vec::new(), WriteOptions::default(), "nan").unwrap();
+    synthetic::mesh(&spec).write(&mut w).unwrap();
+    synthetic::tables(&spec).write(&mut w, false).unwrap();
+    let mut probes = w.begin_probes(false).unwrap();
+    let mut positions = Vec::new();
+    for i in 0..spec.probes {
+        let mut r = synthetic::probe_record(&spec, i);
+        positions.push(r.position);
+        if i == 1 {
+            r.position[2] = f32::NAN;
+        }
+        probes.push(r, &synthetic::probe_image(&spec, i)).unwrap();
+    }
+    let tail = probes.finish().unwrap();
+    synthetic::kdtree(&positions).write(tail).unwrap();
+    synthetic::metadata().write(tail).unwrap();
+    let path = dir.join("nan.sslf");
+    std::fs::write(&path, w.finish().unwrap()).unwrap();
+    path
+}
+
+#[test]
+fn render_and_validate_refuse_a_probe_at_nan() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = nan_probe(dir.path());
+    let out = dir.path().join("render");
+    let (code, err) = sslf(&[
+        "render".as_ref(),
+        file.as_os_str(),
+        "--at".as_ref(),
+        "1,1,1".as_ref(),
+        "-o".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("probe 1: position is not finite"), "{err}");
+    assert!(files(&out).is_empty(), "{:?}", files(&out));
+    let (code, err) = sslf(&["validate".as_ref(), file.as_os_str()]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("probe 1: position is not finite"), "{err}");
+    // No temporary file of any command is left beside the file.
+    assert!(
+        !files(dir.path())
+            .iter()
+            .any(|f| f.starts_with(PARTIAL_PREFIX)),
+        "{:?}",
+        files(dir.path())
+    );
+}
