@@ -120,3 +120,52 @@ fn render_and_validate_refuse_a_probe_at_nan() {
         files(dir.path())
     );
 }
+
+/// The memory budget every command keeps to on hostile input (format-spec/scene.md §Limits
+/// and the container's `max_decode_bytes`: 2 GiB), in KiB for `ulimit -v`.
+const BUDGET_KIB: u64 = 2 << 20;
+
+/// Every hostile input above, each run with its address space limited to the budget (`ulimit
+/// -v`, which bounds everything a process maps, its resident memory included): each still
+/// ends in its own error, exit status 1, not in an allocation failure (before the manifest
+/// limit, the huge stage count alone asked for 51.5 GB and aborted).
+#[cfg(unix)]
+#[test]
+fn hostile_inputs_stay_under_the_memory_budget() {
+    let dir = tempfile::tempdir().unwrap();
+    let nan = nan_probe(dir.path());
+    let out = dir.path().join("out.sslf");
+    let render_out = dir.path().join("r");
+    let manifest = invalid("manifest/huge-stage-count.json");
+    let garbage = invalid("sslf/not-a-container.sslf");
+    let runs: Vec<Vec<&Path>> = vec![
+        vec![
+            Path::new("convert"),
+            Path::new("probes"),
+            &manifest,
+            Path::new("-o"),
+            &out,
+        ],
+        vec![Path::new("info"), &garbage],
+        vec![
+            Path::new("render"),
+            &nan,
+            Path::new("--at"),
+            Path::new("1,1,1"),
+            Path::new("-o"),
+            &render_out,
+        ],
+    ];
+    for args in &runs {
+        let out = Command::new("sh")
+            .arg("-c")
+            .arg(format!("ulimit -v {BUDGET_KIB} && exec \"$0\" \"$@\""))
+            .arg(env!("CARGO_BIN_EXE_sslf"))
+            .args(args.iter().map(|a| a.as_os_str()))
+            .output()
+            .expect("run sslf under sh");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert!(!err.contains("memory allocation"), "{args:?}: {err}");
+    }
+}
