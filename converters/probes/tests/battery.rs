@@ -93,6 +93,7 @@ fn held_out_check(name: &str, out: &Path, reference: &Path, summary: &Summary, b
         edge_spp: sslf_reader::panorama::DEFAULT_EDGE_SPP,
         seed: 0,
         out_dir: None,
+        best_effort: false,
     };
     let report = sslf_reader::check(out, reference, &settings, &|_| {}).unwrap();
     print!(

@@ -47,6 +47,9 @@ pub struct CheckSettings {
     pub seed: u64,
     /// Folder for renders, references and error maps (EXR + PNG); none written without it.
     pub out_dir: Option<PathBuf>,
+    /// Leave out damaged probe images (listed in [`CheckReport::unreadable`]) instead of
+    /// failing ([`LightFieldScene::set_best_effort`]).
+    pub best_effort: bool,
 }
 
 impl Default for CheckSettings {
@@ -57,6 +60,7 @@ impl Default for CheckSettings {
             edge_spp: DEFAULT_EDGE_SPP,
             seed: 0,
             out_dir: None,
+            best_effort: false,
         }
     }
 }
@@ -113,6 +117,9 @@ pub struct CheckReport {
     pub opening_edge_spp: u32,
     /// Files written (with `out_dir`).
     pub written: Vec<PathBuf>,
+    /// Probes left out because their image could not be read, with the cause (a best-effort
+    /// check; otherwise the check failed instead).
+    pub unreadable: Vec<(usize, String)>,
 }
 
 impl CheckReport {
@@ -427,7 +434,8 @@ pub fn check(
     settings: &CheckSettings,
     progress: &(dyn Fn(Progress<'_>) + Sync),
 ) -> Result<CheckReport> {
-    let scene = LightFieldScene::open(container)?;
+    let mut scene = LightFieldScene::open(container)?;
+    scene.set_best_effort(settings.best_effort);
     check_scene(&scene, sidecar, settings, progress)
 }
 
@@ -496,6 +504,7 @@ pub fn check_scene(
         edge_spp: settings.edge_spp,
         opening_edge_spp: crate::panorama::opening_edge_spp(settings.spp, settings.edge_spp),
         written,
+        unreadable: scene.unreadable_probes(),
     })
 }
 

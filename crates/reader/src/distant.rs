@@ -97,8 +97,13 @@ impl DistantMap {
         }
         let w = settings.width.max(widest).clamp(4, MAX_WIDTH) & !1;
         let h = w / 2;
-        let images: Vec<_> = (0..scene.probes.len() as u32)
-            .map(|k| scene.probe_image(k))
+        // A best-effort read leaves out the probes it cannot read (listed by the scene).
+        let images: Vec<Option<&sslf_model::HdrImage>> = (0..scene.probes.len() as u32)
+            .map(|k| match scene.probe_image(k) {
+                Ok(img) => Ok(Some(img)),
+                Err(_) if scene.best_effort() => Ok(None),
+                Err(e) => Err(e),
+            })
             .collect::<Result<_>>()?;
         let caster = &scene.caster;
         let per_probe: Vec<Vec<Row>> = scene
@@ -106,6 +111,9 @@ impl DistantMap {
             .par_iter()
             .zip(images.par_iter())
             .map(|(info, img)| {
+                let Some(img) = img else {
+                    return Vec::new();
+                };
                 let (pw, ph) = (info.width, info.height);
                 let q = w.div_ceil(pw).clamp(1, MAX_SUB);
                 let pos = info.pose.position;

@@ -133,6 +133,8 @@ pub struct LightFieldScene {
     mixed: Vec<OnceLock<Vec<AtomicU8>>>,
     /// The distant-light map's sun, found on first use.
     sun: OnceLock<Option<crate::sun::Sun>>,
+    /// Leave out probe images that cannot be read instead of failing ([`Self::set_best_effort`]).
+    best_effort: bool,
 }
 
 impl std::fmt::Debug for LightFieldScene {
@@ -216,6 +218,7 @@ impl LightFieldScene {
             distant: OnceLock::new(),
             mixed,
             sun: OnceLock::new(),
+            best_effort: false,
         })
     }
 
@@ -351,6 +354,31 @@ impl LightFieldScene {
         all
     }
 
+    /// A best-effort read (`on`): a probe image that fails its checksum or does not decode is
+    /// left out of every estimate (and listed by [`Self::unreadable_probes`]) instead of
+    /// failing the render. Off by default: a damaged file is an error, never quietly changed
+    /// pixels. The value rules of the small sections are checked at open either way.
+    pub fn set_best_effort(&mut self, on: bool) {
+        self.best_effort = on;
+    }
+
+    /// Whether reads are best-effort ([`Self::set_best_effort`]).
+    pub fn best_effort(&self) -> bool {
+        self.best_effort
+    }
+
+    /// The probes whose image could not be read so far, with the cause, in probe order.
+    pub fn unreadable_probes(&self) -> Vec<(usize, String)> {
+        self.images
+            .iter()
+            .enumerate()
+            .filter_map(|(i, slot)| match slot.get() {
+                Some(Err(e)) => Some((i, e.clone())),
+                _ => None,
+            })
+            .collect()
+    }
+
     /// The light field underneath (its container's read statistics show what was decoded).
     pub fn light_field(&self) -> &LightField {
         &self.lf
@@ -408,10 +436,11 @@ impl LightFieldScene {
     /// pass for a render of the whole light field, so every render ends with this check and
     /// fails with the probe and the cause.
     pub fn read_failure(&self) -> Result<()> {
-        for (i, slot) in self.images.iter().enumerate() {
-            if let Some(Err(e)) = slot.get() {
-                return Err(unreadable(&format!("probe {i}"), e));
-            }
+        if let (Some((i, e)), false) = (
+            self.unreadable_probes().into_iter().next(),
+            self.best_effort,
+        ) {
+            return Err(unreadable(&format!("probe {i}"), &e));
         }
         if let Some(Err(e)) = self.distant.get() {
             return Err(unreadable("distant light", e));

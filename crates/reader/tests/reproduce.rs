@@ -257,7 +257,20 @@ fn a_damaged_probe_image_fails_the_render() {
         .to_string();
     println!("{err}");
     assert!(err.contains("probe"), "{err}");
+    // Asked for a best-effort read, the render leaves the damaged probes out and lists them.
+    let mut lf = LightFieldScene::open(&damaged).unwrap();
+    lf.set_best_effort(true);
+    let out = render_panorama(&lf, &req, &no_progress).unwrap();
+    let skipped = lf.unreadable_probes();
+    println!("best effort left out {skipped:?}");
+    assert!(!skipped.is_empty() && skipped.len() < probes_in(&damaged));
+    assert!(out.image.pixels.iter().any(|p| luminance(*p) > 0.0));
     // The undamaged file renders.
     let ok = LightFieldScene::open(&path).unwrap();
     render_panorama(&ok, &req, &no_progress).unwrap();
+}
+
+/// How many probes the file at `path` holds.
+fn probes_in(path: &std::path::Path) -> usize {
+    LightFieldScene::open(path).unwrap().probes.len()
 }

@@ -38,6 +38,7 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<sslf_reader::CheckReport> {
         edge_spp: r.edge_spp,
         seed: r.seed,
         out_dir: out.map(Path::to_path_buf),
+        best_effort: r.best_effort,
     };
     let bar = super::progress_bar();
     let report = sslf_reader::check(file, against, &settings, &super::reader_progress(&bar))
@@ -52,6 +53,7 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<sslf_reader::CheckReport> {
         resolved.note
     );
     text += &report.table();
+    text += &super::skipped_probes(&report.unreadable);
     if let Some(dir) = out {
         text += &format!(
             "wrote {} files under {}\n",

@@ -58,6 +58,27 @@ pub struct RenderOptions {
     /// reconstruction.idw_max_distance, else 1.5].
     #[arg(long, allow_negative_numbers = true)]
     pub max_distance: Option<f32>,
+    /// Read what can be read of a damaged container: probe images that fail their checksum or
+    /// do not decode are left out of every estimate and listed, instead of failing the command
+    /// (the value rules of the file's small sections still hold or it is refused).
+    #[arg(long)]
+    pub best_effort: bool,
+}
+
+/// The report line of a best-effort read: which probes were left out and why (empty when
+/// none was).
+pub fn skipped_probes(unreadable: &[(usize, String)]) -> String {
+    if unreadable.is_empty() {
+        return String::new();
+    }
+    let mut s = format!(
+        "best effort: {} damaged probe image(s) left out\n",
+        unreadable.len()
+    );
+    for (i, cause) in unreadable {
+        s += &format!("  probe {i}: {cause}\n");
+    }
+    s
 }
 
 /// Eq. 6's k and d for one container: the command line's, else the container's, else the

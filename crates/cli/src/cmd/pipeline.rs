@@ -12,7 +12,8 @@ use sslf_container::Container;
 #[derive(Debug, clap::Args)]
 pub struct PipelineArgs {
     /// The scene file whose capture plan is simulated (the capture is written into the folder
-    /// `capture/` beside the manifest, where the manifest's relative paths point).
+    /// `capture/` beside the manifest; the sets committed beside the manifest, `probes/` with
+    /// its `brackets/`, are used as they are and not rendered again).
     #[arg(long, default_value = "samples/room/scene.json")]
     pub scene: PathBuf,
     /// The capture manifest handed to the probe converter.
@@ -69,10 +70,28 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
             .is_file()
             .then_some(dir)
     });
+    // The sample's stage probes and their brackets are committed beside the manifest too
+    //    (rendered once at length: 16-spp probes put their noise into every render).
+    let committed_probes = args
+        .manifest
+        .parent()
+        .map(|d| d.join("probes").join("sidecar.json"))
+        .filter(|p| p.is_file());
     let t = Instant::now();
     let mut sim = super::simulate::SimulateArgs::all(args.scene.clone(), capture.clone());
     if references.is_some() {
         sim.skip.push(super::simulate::CaptureSet::HeldOut);
+    }
+    if let Some(p) = &committed_probes {
+        sim.skip.push(super::simulate::CaptureSet::Probes);
+        sim.skip.push(super::simulate::CaptureSet::Brackets);
+        step(
+            &mut report,
+            &format!(
+                "== capture: the stage probes and brackets committed in {} (not rendered again)",
+                p.parent().map_or(p.as_path(), |d| d).display()
+            ),
+        )?;
     }
     super::simulate::run(&sim)?;
     times.push(("capture (simulator)", t.elapsed().as_secs_f64()));

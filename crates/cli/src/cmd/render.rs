@@ -51,8 +51,9 @@ pub struct RenderArgs {
 
 /// Runs `sslf render`.
 pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
-    let lf = LightFieldScene::open(&args.file)
+    let mut lf = LightFieldScene::open(&args.file)
         .with_context(|| format!("cannot read {}", args.file.display()))?;
+    lf.set_best_effort(args.render.best_effort);
     create_dir(&args.out)?;
     let resolved = args.render.resolve(lf.light_field())?;
     let resolve = resolved.settings;
@@ -120,6 +121,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     for p in written {
         super::emit(&(format!("wrote {}", p.display()) + "\n"))?;
     }
+    super::emit(&super::skipped_probes(&lf.unreadable_probes()))?;
     Ok(())
 }
 
