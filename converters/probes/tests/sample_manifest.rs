@@ -1,6 +1,6 @@
-//! The bundled `samples/room/manifest.json` describes exactly the capture that
-//! `sslf_sim::capture_scene_file` writes for `samples/room/scene.json` into
-//! `samples/room/capture/`.
+//! The bundled `samples/room/manifest.json` describes exactly the stage probes and brackets
+//! that `sslf_sim::capture_scene_file` writes for `samples/room/scene.json`, committed in
+//! `samples/room/probes/` and `samples/room/brackets/`.
 
 use std::path::Path;
 
@@ -39,10 +39,7 @@ fn the_sample_manifest_matches_the_scene_capture() {
         assert_eq!(p.pose.rotation, s.pose.rotation);
         match &p.source {
             Source::Hdr(_, name) => {
-                assert_eq!(
-                    name,
-                    &format!("capture/probes/{}_{:02}.exr", s.group, s.index)
-                )
+                assert_eq!(name, &format!("probes/{}_{:02}.exr", s.group, s.index))
             }
             Source::Bracket { files, times, .. } => {
                 brackets += 1;
@@ -56,7 +53,7 @@ fn the_sample_manifest_matches_the_scene_capture() {
                 for (e, (_, name)) in files.iter().enumerate() {
                     assert_eq!(
                         name,
-                        &format!("capture/brackets/{}_{:02}_e{e}.ppm", s.group, s.index)
+                        &format!("brackets/{}_{:02}_e{e}.ppm", s.group, s.index)
                     );
                 }
             }
@@ -71,4 +68,18 @@ fn the_sample_manifest_matches_the_scene_capture() {
         .map(|&(a, b)| (probes[a].name.as_str(), probes[b].name.as_str()))
         .collect();
     assert_eq!(names, vec![("patch-x:18", "patch-y:9")]);
+    // The committed probes are the scene's capture, rendered once at 256 spp with its seed
+    // (samples/README.md gives the command), every file the manifest names present.
+    let sc = sslf_io::sidecar::Sidecar::read(&room.join("probes/sidecar.json")).unwrap();
+    assert_eq!((sc.spp, sc.seed), (256, scene.render.seed));
+    assert_eq!(sc.images.len(), sim.len());
+    for p in &probes {
+        let names: Vec<&String> = match &p.source {
+            Source::Hdr(_, name) => vec![name],
+            Source::Bracket { files, .. } => files.iter().map(|(_, n)| n).collect(),
+        };
+        for n in names {
+            assert!(room.join(n).is_file(), "{n} is not committed");
+        }
+    }
 }
