@@ -205,7 +205,7 @@ fn sample(rows: &mut Vec<Row>) {
             .unwrap()
         })
         .collect();
-    let proj = Projection::from_name(&spec.probes.projection).unwrap();
+    let proj = spec.probes.projection;
     let held: Vec<HeldOut> = spec
         .held_out
         .iter()

@@ -80,8 +80,8 @@ pub struct MeshSpec {
 #[serde(deny_unknown_fields)]
 pub struct ImageFormat {
     /// A conventions.md §4 name: `angular-map` (Eq. 1), `angular-map-debevec`, `lat-long`,
-    /// `mirror-ball`.
-    pub projection: String,
+    /// `mirror-ball` (any other name is refused as the manifest is read).
+    pub projection: Projection,
     /// Image width in pixels.
     pub width: u32,
     /// Image height in pixels.
@@ -607,8 +607,7 @@ impl Manifest {
             item: item.to_string(),
             message,
         };
-        let projection = Projection::from_name(&f.projection)
-            .ok_or_else(|| bad(format!("unknown projection {:?}", f.projection)))?;
+        let projection = f.projection;
         if f.width == 0 || f.height == 0 || f.width > 16384 || f.height > 16384 {
             return Err(bad(format!(
                 "image size {}×{} not in 1…16384",

@@ -655,3 +655,20 @@ fn every_sample_loads_within_the_default_limits() {
         }
     }
 }
+
+/// A projection is an enum read with the file: an unknown name is refused naming the names it
+/// may be, where the simulator once read an unknown environment projection as lat-long.
+#[test]
+fn an_unknown_projection_is_refused_as_the_scene_is_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = write(
+        dir.path(),
+        "scene.json",
+        format!(r#"{SCENE_HEAD}"environment":{{"path":"sky.exr","projection":"latlong"}}}}"#),
+    );
+    let e = load_scene_file(&p).unwrap_err().to_string();
+    assert!(
+        e.contains("latlong") && e.contains("lat-long") && e.contains("mirror-ball"),
+        "{e}"
+    );
+}

@@ -223,7 +223,7 @@ fn closed_room() -> (Scene, ()) {
         sky,
         &Environment {
             path: String::new(),
-            projection: "lat-long".into(),
+            projection: sslf_model::Projection::LatLong,
             scale: 1.0,
             rotate_z_deg: 0.0,
             clamp: None,

@@ -18,13 +18,12 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use glam::{Mat3, Vec3};
-use sslf_io::scene::{CaptureSpec, ProbeFormat, SceneFile};
+use sslf_io::scene::{CaptureSpec, SceneFile};
 use sslf_io::sidecar::{
     CameraRecord, ImageRecord, ObjectRecord, OutputKind, ResponseRecord, SIDECAR_FILE,
     SIDECAR_FORMAT, SIDECAR_VERSION, Sidecar, SlabRecord,
 };
 use sslf_model::pose::mat3_to_row_major;
-use sslf_model::projection::Projection;
 use sslf_model::{HdrImage, Pose, stage_positions};
 
 use crate::SimError;
@@ -60,11 +59,6 @@ pub struct CaptureSummary {
     pub sidecars: Vec<PathBuf>,
     /// Wall-clock seconds.
     pub seconds: f64,
-}
-
-fn projection_of(p: &ProbeFormat) -> Result<Projection, SimError> {
-    Projection::from_name(&p.projection)
-        .ok_or_else(|| SimError::Invalid(format!("unknown projection {:?}", p.projection)))
 }
 
 fn mkdir(p: &Path) -> Result<(), SimError> {
@@ -221,7 +215,7 @@ pub fn capture(
     let mut images = 0usize;
     let mut sidecars = Vec::new();
     let pf = &spec.probes;
-    let proj = projection_of(pf)?;
+    let proj = pf.projection;
     let cone = pf.missing_cone_deg.to_radians();
     let probes = capture_probes(spec);
     let bracketed: Vec<(String, u32)> = spec
@@ -419,7 +413,7 @@ pub fn capture(
             "ILF plane {}: {}×{} probes",
             p.name, p.n_u, p.n_v
         )));
-        let pproj = projection_of(&p.probe)?;
+        let pproj = p.probe.projection;
         let pcone = p.probe.missing_cone_deg.to_radians();
         let mut w = SetWriter {
             sidecar: base(

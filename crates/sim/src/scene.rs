@@ -86,7 +86,7 @@ impl EnvLight {
         }
         Self {
             image,
-            projection: Projection::from_name(&env.projection).unwrap_or(Projection::LatLong),
+            projection: env.projection,
             map_from_world: Mat3::from_rotation_z(-env.rotate_z_deg.to_radians()),
             max_radiance: max,
         }

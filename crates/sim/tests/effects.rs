@@ -42,7 +42,7 @@ fn white_env() -> EnvLight {
         img,
         &Environment {
             path: String::new(),
-            projection: "lat-long".into(),
+            projection: sslf_model::Projection::LatLong,
             scale: 1.0,
             rotate_z_deg: 0.0,
             clamp: None,

@@ -17,8 +17,8 @@ fn default_up() -> String {
 fn one() -> f32 {
     1.0
 }
-fn default_projection() -> String {
-    "lat-long".into()
+fn default_projection() -> sslf_model::Projection {
+    sslf_model::Projection::LatLong
 }
 fn default_sun_radius() -> f32 {
     SUN_ANGULAR_RADIUS
@@ -152,7 +152,7 @@ pub struct Environment {
     /// Projection of the image, a conventions.md §4 name; default `"lat-long"`. The map's
     /// frame is a probe frame (+Z up, +X forward).
     #[serde(default = "default_projection")]
-    pub projection: String,
+    pub projection: sslf_model::Projection,
     /// Factor applied to the stored values, default 1.
     #[serde(default = "one")]
     pub scale: f32,
@@ -224,7 +224,7 @@ pub struct ProbeFormat {
     /// A conventions.md §4 name: `"angular-map"` (Eq. 1), `"angular-map-debevec"`,
     /// `"lat-long"` or `"mirror-ball"`; default lat-long.
     #[serde(default = "default_projection")]
-    pub projection: String,
+    pub projection: sslf_model::Projection,
     /// Width in pixels, default 64.
     #[serde(default = "default_width")]
     pub width: u32,

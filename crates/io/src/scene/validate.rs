@@ -102,12 +102,6 @@ impl SceneFile {
             }
         }
         if let Some(e) = &self.environment {
-            if sslf_model::Projection::from_name(&e.projection).is_none() {
-                return bad(format!(
-                    "environment projection {:?} is unknown",
-                    e.projection
-                ));
-            }
             if !(e.scale.is_finite() && e.scale >= 0.0 && e.rotate_z_deg.is_finite()) {
                 return bad("environment scale/rotation out of range".into());
             }
@@ -158,15 +152,6 @@ impl CaptureSpec {
             )
         };
         let check_probe = |what: &str, p: &ProbeFormat| -> Result<u64> {
-            if sslf_model::Projection::from_name(&p.projection).is_none() {
-                return Err(IoError::invalid(
-                    path,
-                    format!(
-                        "{what}: probe projection {:?}: one of angular-map, angular-map-debevec, lat-long, mirror-ball",
-                        p.projection
-                    ),
-                ));
-            }
             if p.width == 0 || p.height == 0 || p.width > 8192 || p.height > 8192 {
                 return Err(IoError::invalid(
                     path,
