@@ -11,6 +11,7 @@
 
 pub mod check;
 pub mod error;
+pub mod fuzzing;
 pub mod manifest;
 pub mod merge;
 pub mod pipeline;

@@ -72,9 +72,12 @@ fn every_corpus_and_artifact_file_runs_without_panicking() {
 
 #[test]
 fn every_corpus_folder_belongs_to_a_target_with_a_fuzz_target_file() {
+    // The converter's manifest target is replayed by sslf-convert-probes's own test (this
+    // crate is below it and cannot name it).
     let ours: Vec<&str> = TARGETS
         .iter()
         .chain(&sslf_container::fuzzing::TARGETS)
+        .chain(&["manifest"])
         .copied()
         .collect();
     for area in ["corpus", "artifacts"] {

@@ -1,0 +1,87 @@
+//! Replays the manifest fuzz corpus and crash files (`fuzz/corpus/manifest/`,
+//! `fuzz/artifacts/manifest/`) through `sslf_convert_probes::fuzzing` on stable, so CI runs
+//! what the fuzzer found; and (ignored, run by hand) writes the seed files.
+
+use std::path::{Path, PathBuf};
+
+use sslf_convert_probes::fuzzing::{TARGETS, run_target};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fuzz")
+}
+
+/// The files of `dir` (none when it is missing), hidden ones left out, in name order.
+fn files(dir: &Path) -> Vec<PathBuf> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let mut out: Vec<PathBuf> = entries
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.is_file())
+        .filter(|p| {
+            !p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with('.'))
+        })
+        .collect();
+    out.sort();
+    out
+}
+
+#[test]
+fn every_manifest_corpus_file_runs_without_panicking() {
+    for name in TARGETS {
+        let mut n = 0;
+        for area in ["corpus", "artifacts"] {
+            for path in files(&root().join(area).join(name)) {
+                let data = std::fs::read(&path).unwrap();
+                let ok = std::panic::catch_unwind(|| assert!(run_target(name, &data)));
+                assert!(ok.is_ok(), "{} panicked", path.display());
+                n += 1;
+            }
+        }
+        assert!(n >= 5, "only {n} corpus files for {name}");
+        assert!(
+            root()
+                .join("fuzz_targets")
+                .join(format!("{name}.rs"))
+                .is_file()
+        );
+    }
+}
+
+/// Writes `fuzz/corpus/manifest/seed-*`: the bundled manifests and damaged variants of them.
+/// Run by hand after the manifest format changes:
+/// `cargo test -p sslf-convert-probes --test fuzz_corpus -- --ignored`.
+#[test]
+#[ignore = "writes the seed files of fuzz/corpus/manifest; run by hand"]
+fn write_seed_corpus() {
+    let samples = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../samples");
+    let dir = root().join("corpus").join("manifest");
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut seeds: Vec<(String, Vec<u8>)> = Vec::new();
+    let room = std::fs::read(samples.join("room/manifest.json")).unwrap();
+    seeds.push(("room".into(), room.clone()));
+    for b in ["open-box", "panel", "three-lamps"] {
+        let p = samples.join("battery").join(b).join("manifest.json");
+        seeds.push((b.into(), std::fs::read(p).unwrap()));
+    }
+    let text = String::from_utf8(room).unwrap();
+    let variants: [(&str, &str, &str); 5] = [
+        ("count-max", "\"count\": 20", "\"count\": 4294967295"),
+        ("count-zero", "\"count\": 20", "\"count\": 0"),
+        ("pattern-brace", "{k:02}", "{k:02"),
+        ("projection-unknown", "\"lat-long\"", "\"latlong\""),
+        ("nan-start", "[1.8, 2.4, 0.3]", "[1e999, 2.4, 0.3]"),
+    ];
+    for (name, from, to) in variants {
+        assert!(text.contains(from), "{from}");
+        seeds.push((name.into(), text.replacen(from, to, 1).into_bytes()));
+    }
+    seeds.push((
+        "truncated".into(),
+        text.as_bytes()[..text.len() / 2].to_vec(),
+    ));
+    for (name, bytes) in seeds {
+        std::fs::write(dir.join(format!("seed-{name}")), bytes).unwrap();
+    }
+}
