@@ -19,7 +19,8 @@ use glam::Vec3;
 use rayon::prelude::*;
 use sslf_convert_probes::check::{HeldOut, light_prediction_error};
 use sslf_convert_probes::{ConvertOptions, convert};
-use sslf_model::{HdrImage, LightField, Pose, Projection, RayCaster};
+use sslf_field::LightField;
+use sslf_model::{HdrImage, Pose, Projection, RayCaster};
 
 fn vm_hwm_kib() -> u64 {
     std::fs::read_to_string("/proc/self/status")

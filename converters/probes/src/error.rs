@@ -179,9 +179,9 @@ pub enum ConvertError {
     Write {
         /// The output file.
         path: PathBuf,
-        /// The model or container error.
+        /// The light field's (model or container) error.
         #[source]
-        source: sslf_model::ModelError,
+        source: sslf_field::FieldError,
     },
 }
 

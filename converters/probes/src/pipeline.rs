@@ -25,16 +25,14 @@ use std::time::Instant;
 use glam::Vec3;
 use rayon::prelude::*;
 use sslf_container::{Color, Coordinates, Metadata, Provenance, Reconstruction, WriteOptions};
+use sslf_field::{LightFieldWriter, ProbeInfo};
 use sslf_model::emission::{EmissionParams, EmissionTest, EmissionVerdict, ProbeFrame};
 use sslf_model::light_read::{LightSample, smooth_solved};
 use sslf_model::lights::{
     count_threshold, extract_light_triangles, light_source_vertices, split_light_seams,
 };
 use sslf_model::table::{RadianceTable, mean_axis, vertex_samples};
-use sslf_model::{
-    HdrImage, LightFieldWriter, LightGroups, LightReader, ProbeInfo, ProbeLights, ProbeView,
-    RayCaster,
-};
+use sslf_model::{HdrImage, LightGroups, LightReader, ProbeLights, ProbeView, RayCaster};
 
 use crate::Progress;
 use crate::error::ConvertError;

@@ -14,8 +14,8 @@ use std::path::{Path, PathBuf};
 
 use sslf_convert_probes::validate::load_mesh;
 use sslf_convert_probes::{ConvertOptions, Summary, convert};
+use sslf_field::LightField;
 use sslf_io::mesh::UpAxis;
-use sslf_model::LightField;
 use sslf_model::image::luminance;
 use sslf_sim::{RenderSettings, Scene, capture};
 

@@ -12,9 +12,10 @@ use sslf_convert_probes::check::{HeldOut, light_prediction_error};
 use sslf_convert_probes::merge::{ResponseCurve, merge_bracket, recover_response};
 use sslf_convert_probes::validate::load_mesh;
 use sslf_convert_probes::{ConvertOptions, convert};
+use sslf_field::LightField;
 use sslf_io::mesh::UpAxis;
-use sslf_model::{LightField, Pose, ProbeView, Projection, RadianceTable, RayCaster};
 use sslf_model::{LightGroups, LightReader};
+use sslf_model::{Pose, ProbeView, Projection, RadianceTable, RayCaster};
 
 /// Triangles of emitting materials (the lamp) in the mesh file, by triangle index.
 fn emitter_triangles() -> Vec<bool> {

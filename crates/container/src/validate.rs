@@ -87,7 +87,7 @@ impl Container {
     /// The value rules of spec §6 and §7 over the small sections (metadata, which sections
     /// come together, mesh, tables, probe records, kd-tree): finite positions, unit normals
     /// and axes, indices in range, rotations, positive scales, the kd-tree's layout. Every
-    /// reader runs this once at open (`sslf_model::LightField::open`); [`Self::validate`]
+    /// reader runs this once at open (`sslf_field::LightField::open`); [`Self::validate`]
     /// runs it after the checksums. Radiance is checked as it is decoded.
     pub fn check_values(&self) -> Result<()> {
         self.metadata()?;

@@ -73,7 +73,4 @@ pub enum ModelError {
     /// Spade rejected a point during triangulation.
     #[error("triangulation failed: {0}")]
     Triangulation(String),
-    /// Storing or loading through the container failed.
-    #[error(transparent)]
-    Container(#[from] sslf_container::ContainerError),
 }

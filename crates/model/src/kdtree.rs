@@ -139,7 +139,7 @@ pub struct KdTreeView<'a> {
 impl<'a> KdTreeView<'a> {
     /// Wraps stored arrays after the cheap checks searching relies on to never panic: equal
     /// lengths, axes in {0, 1, 2}, finite positions. (A wrong ordering gives wrong answers, not
-    /// a panic; [`Self::validate_layout`] checks it fully.)
+    /// a panic; the container's reader checks the full layout, `sslf_field::StoredKdTree::view`.)
     pub fn new(pos: &'a [[f32; 3]], index: &'a [u32], axis: &'a [u8]) -> Result<Self, ModelError> {
         let n = pos.len();
         if index.len() != n || axis.len() != n {
@@ -171,14 +171,6 @@ impl<'a> KdTreeView<'a> {
     /// Whether the tree holds no probes.
     pub fn is_empty(&self) -> bool {
         self.index.is_empty()
-    }
-
-    /// Full check of conventions.md §6: `index` is a permutation of `0..n` and every node's
-    /// subranges respect its split (O(n log n)). The rules are the container's; this calls its
-    /// checker so that they are written once.
-    pub fn validate_layout(&self) -> Result<(), ModelError> {
-        sslf_container::schema::kdtree::check_layout(self.index, self.pos, self.axis)
-            .map_err(|e| ModelError::InvalidKdTree(e.to_string()))
     }
 
     /// The `k` nearest probes with distance strictly below `max_distance`, nearest first
@@ -345,7 +337,6 @@ mod tests {
     fn layout_follows_the_spec() {
         let pts = grid_points();
         let t = KdTree::build(&pts).unwrap();
-        t.view().validate_layout().unwrap();
         // Root of [0, 60) at slot 30, split on x (largest extent: z spans 4, x spans 4 → x
         // wins ties by the reference order x, y, z).
         assert_eq!(t.axis[30], 0);
@@ -413,22 +404,6 @@ mod tests {
         let mut axis = t.axis.clone();
         axis[3] = 3;
         assert!(KdTreeView::new(&t.pos, &t.index, &axis).is_err());
-        let mut index = t.index.clone();
-        index[0] = index[1];
-        assert!(
-            KdTreeView::new(&t.pos, &index, &t.axis)
-                .unwrap()
-                .validate_layout()
-                .is_err()
-        );
-        let mut pos = t.pos.clone();
-        pos.swap(0, 59);
-        assert!(
-            KdTreeView::new(&pos, &t.index, &t.axis)
-                .unwrap()
-                .validate_layout()
-                .is_err()
-        );
     }
 
     proptest! {
@@ -443,8 +418,7 @@ mod tests {
             // Quantize to force duplicates and ties.
             let pts: Vec<[f32; 3]> = pts.iter().map(|p| [(p.0 * 2.0).round() / 2.0, p.1, (p.2 * 2.0).round() / 2.0]).collect();
             let t = KdTree::build(&pts).unwrap();
-            t.view().validate_layout().unwrap();
-            let q = Vec3::new(q.0, q.1, q.2);
+                let q = Vec3::new(q.0, q.1, q.2);
             prop_assert_eq!(t.view().knn_vec(q, k, d), knn_brute_force(&pts, q, k, d));
             let mut all = Vec::new();
             t.view().within(q, d, &mut all);
@@ -468,7 +442,6 @@ mod tests {
             let v = KdTreeView::new(&pos, &index, &axis).unwrap();
             let r = v.knn_vec(Vec3::new(q.0, q.1, q.2), 3, 4.0);
             prop_assert!(r.len() <= 3 && r.iter().all(|x| x.dist2 < 16.0));
-            let _ = v.validate_layout();
         }
     }
 }

@@ -13,8 +13,9 @@
 //!   (Sec. 3.1.2), pixels across its edge solved together;
 //! - [`emission`]: the energy test that tells emitters from lit surfaces (`πL/E` from the
 //!   probes);
-//! - [`store`]: the light field stored in and loaded from a `.sslf` container, through the
-//!   container crate (this crate never touches file bytes itself).
+//!
+//! Pure mathematics: no files, no container. The light field in a `.sslf` file is
+//! `sslf-field`'s.
 //!
 //! Geometry follows `format-spec/conventions.md` (normative).
 
@@ -31,7 +32,6 @@ pub mod pose;
 pub mod projection;
 pub mod raycast;
 pub mod sampling;
-pub mod store;
 pub mod table;
 
 pub use error::ModelError;
@@ -44,5 +44,4 @@ pub use mesh::Mesh;
 pub use pose::{Pose, stage_positions};
 pub use projection::{Projection, from_spherical, sample_bilinear, sample_world, spherical_angles};
 pub use raycast::{Hit, RayCaster};
-pub use store::{LightField, LightFieldWriter, ProbeInfo, ProbeStream};
 pub use table::{RadianceTable, TableData, interpolate_over_triangle, vertex_samples};

@@ -8,9 +8,12 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum ReaderError {
-    /// The light-field model rejected the data (mesh, tables, kd-tree, container).
+    /// The light-field model rejected the data (mesh, tables, kd-tree).
     #[error(transparent)]
     Model(#[from] sslf_model::ModelError),
+    /// The light field could not be read from its container.
+    #[error(transparent)]
+    Field(#[from] sslf_field::FieldError),
     /// Reading or writing an image, mesh or sidecar failed.
     #[error(transparent)]
     Io(#[from] sslf_io::IoError),

@@ -103,7 +103,7 @@ impl Default for ResolveSettings {
 
 /// The pixel of `img` (probe `info`) that world direction `d` falls in; `None` outside the
 /// projection's valid region or in the missing cone.
-fn nearest(img: &sslf_model::HdrImage, info: &sslf_model::ProbeInfo, d: Vec3) -> Option<[f32; 3]> {
+fn nearest(img: &sslf_model::HdrImage, info: &sslf_field::ProbeInfo, d: Vec3) -> Option<[f32; 3]> {
     let dp = info.pose.dir_to_probe(d);
     if sslf_model::projection::in_missing_cone(dp, info.missing_cone) {
         return None;
@@ -333,7 +333,7 @@ impl<'a> Resolver<'a> {
     fn unmix_lights(
         &self,
         probe: u32,
-        info: &sslf_model::ProbeInfo,
+        info: &sslf_field::ProbeInfo,
         d: Vec3,
         y: [f32; 3],
     ) -> Option<[f32; 3]> {

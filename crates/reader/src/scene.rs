@@ -8,9 +8,8 @@ use std::sync::OnceLock;
 use std::sync::atomic::{AtomicU8, Ordering};
 
 use glam::Vec3;
-use sslf_model::{
-    HdrImage, KdTree, KdTreeView, LightField, Mesh, ProbeInfo, RadianceTable, RayCaster,
-};
+use sslf_field::{LightField, ProbeInfo};
+use sslf_model::{HdrImage, KdTree, KdTreeView, Mesh, RadianceTable, RayCaster};
 
 use crate::distant::{DistantMap, DistantSettings};
 use crate::error::{ReaderError, Result};

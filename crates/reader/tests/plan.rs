@@ -4,8 +4,9 @@
 
 use glam::Vec3;
 use sslf_container::{Metadata, WriteOptions};
+use sslf_field::{LightFieldWriter, ProbeInfo};
 use sslf_model::projection::Projection;
-use sslf_model::{HdrImage, LightFieldWriter, Mesh, Pose, ProbeInfo, RadianceTable};
+use sslf_model::{HdrImage, Mesh, Pose, RadianceTable};
 use sslf_reader::{
     LightFieldScene, ObjectRequest, PanoramaRequest, PinholeView, ResolveSettings, no_progress,
     render_object, render_panorama,

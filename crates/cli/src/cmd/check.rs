@@ -28,7 +28,7 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<sslf_reader::CheckReport> {
     let (file, against, r) = (&args.file, &args.against, &args.render);
     let spp = r.spp;
     let resolved = r.resolve(
-        &sslf_model::LightField::open(file)
+        &sslf_field::LightField::open(file)
             .with_context(|| format!("cannot read {}", file.display()))?,
     )?;
     let out = args.out.as_deref();

@@ -100,7 +100,7 @@ const DEFAULT_MAX_DISTANCE: f32 = 1.5;
 impl RenderOptions {
     /// The reconstruction settings for the light field `lf`: flags override its metadata
     /// (`reconstruction`, container.md §7), which overrides the reader's defaults.
-    pub fn resolve(&self, lf: &sslf_model::LightField) -> anyhow::Result<Resolved> {
+    pub fn resolve(&self, lf: &sslf_field::LightField) -> anyhow::Result<Resolved> {
         let stored = lf.metadata()?.reconstruction;
         if let Some(d) = self.max_distance {
             anyhow::ensure!(

@@ -7,11 +7,10 @@ use std::path::{Path, PathBuf};
 
 use glam::Vec3;
 use sslf_container::{Metadata, WriteOptions};
+use sslf_field::{LightFieldWriter, ProbeInfo};
 use sslf_model::lights::ProbeView;
 use sslf_model::projection::Projection;
-use sslf_model::{
-    HdrImage, LightFieldWriter, LightGroups, LightReader, Pose, ProbeInfo, RadianceTable,
-};
+use sslf_model::{HdrImage, LightGroups, LightReader, Pose, RadianceTable};
 use sslf_sim::camera::ProbeCamera;
 use sslf_sim::render::{Rendered, key_of, render};
 use sslf_sim::scene::{EnvLight, SunLight};

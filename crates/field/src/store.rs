@@ -16,15 +16,15 @@ use sslf_container::{
     ProbeRecord, ProbeWriter, TablesData, WriteOptions,
 };
 
-use crate::error::ModelError;
-use crate::image::HdrImage;
-use crate::kdtree::{KdTree, KdTreeView};
-use crate::mesh::Mesh;
-use crate::pose::{Pose, mat3_from_row_major, mat3_to_row_major};
-use crate::projection::Projection;
-use crate::table::{RadianceTable, TableData};
+use sslf_model::ModelError;
+use sslf_model::image::HdrImage;
+use sslf_model::kdtree::{KdTree, KdTreeView};
+use sslf_model::mesh::Mesh;
+use sslf_model::pose::{Pose, mat3_from_row_major, mat3_to_row_major};
+use sslf_model::projection::Projection;
+use sslf_model::table::{RadianceTable, TableData};
 
-type Result<T> = std::result::Result<T, ModelError>;
+use crate::error::Result;
 
 /// Everything about a probe but its image.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -71,7 +71,8 @@ impl LightFieldWriter {
                 what: "light_source flags",
                 got: light_source.len(),
                 expected: mesh.triangles.len(),
-            });
+            }
+            .into());
         }
         mesh.validate()?;
         MeshData {
@@ -95,7 +96,8 @@ impl LightFieldWriter {
             return Err(ModelError::InvalidArgument {
                 what: "tables",
                 reason: "the mesh must be written first".into(),
-            });
+            }
+            .into());
         }
         let mut sorted: Vec<_> = tables.to_vec();
         sorted.sort_by_key(|(v, _)| *v);
@@ -151,7 +153,8 @@ impl ProbeStream<'_> {
                     "{}×{} image for a {}×{} probe",
                     image.width, image.height, info.width, info.height
                 ),
-            });
+            }
+            .into());
         }
         let record = ProbeRecord {
             position: info.pose.position.to_array(),
@@ -341,9 +344,17 @@ pub struct StoredKdTree<'a> {
 impl StoredKdTree<'_> {
     /// A searchable view over the stored arrays.
     pub fn view(&self) -> Result<KdTreeView<'_>> {
-        let v = KdTreeView::new(&self.inner.positions, &self.inner.index, &self.inner.axes)?;
-        v.validate_layout()?;
-        Ok(v)
+        // The full layout rules of conventions.md §6 (the container owns them), then the view.
+        sslf_container::schema::kdtree::check_layout(
+            &self.inner.index,
+            &self.inner.positions,
+            &self.inner.axes,
+        )?;
+        Ok(KdTreeView::new(
+            &self.inner.positions,
+            &self.inner.index,
+            &self.inner.axes,
+        )?)
     }
 }
 
