@@ -1,5 +1,47 @@
 //! Monte Carlo building blocks shared by the simulator and the reader: a discrete
-//! distribution to pick lights by power, and square strata of a pixel's samples.
+//! distribution to pick lights by power, square strata of a pixel's samples, direction
+//! sampling about a normal or in a cone, and the seed mixer of the random streams.
+
+use glam::Vec3;
+
+/// SplitMix64 finalizer: a bijective 64-bit mix, the one the per-pixel random streams of the
+/// simulator and the reader are seeded with.
+pub fn splitmix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Orthonormal basis `(t, b)` with unit `n` (Duff et al. 2017; conventions.md §5).
+pub fn basis(n: Vec3) -> (Vec3, Vec3) {
+    let s = if n.z >= 0.0 { 1.0 } else { -1.0 };
+    let c = -1.0 / (s + n.z);
+    let b = n.x * n.y * c;
+    (
+        Vec3::new(1.0 + s * n.x * n.x * c, s * b, -s * n.x),
+        Vec3::new(b, s + n.y * n.y * c, -n.y),
+    )
+}
+
+/// Cosine-weighted direction about unit `n` from two uniforms.
+pub fn cosine_dir(n: Vec3, u1: f32, u2: f32) -> Vec3 {
+    let (t, b) = basis(n);
+    let r = u1.sqrt();
+    let phi = std::f32::consts::TAU * u2;
+    let z = (1.0 - u1).max(0.0).sqrt();
+    (t * (r * phi.cos()) + b * (r * phi.sin()) + n * z).normalize()
+}
+
+/// Uniform direction in the cone of `1 − cos` half-angle `omc` about unit `axis`.
+pub fn cone_dir(axis: Vec3, omc: f32, u1: f32, u2: f32) -> Vec3 {
+    let (t, b) = basis(axis);
+    let x = u1 * omc; // 1 − cos θ
+    let cos_t = 1.0 - x;
+    let sin_t = (x * (2.0 - x)).max(0.0).sqrt();
+    let phi = std::f32::consts::TAU * u2;
+    (t * (sin_t * phi.cos()) + b * (sin_t * phi.sin()) + axis * cos_t).normalize()
+}
 
 /// A distribution over `0..n` from non-negative weights, sampled by inverting its CDF.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -79,6 +121,26 @@ pub fn stratified_offset(s: u32, strata: u32, jx: f32, jy: f32) -> (f32, f32) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sampled_directions_stay_in_their_domains() {
+        let axis = Vec3::new(0.3, -0.5, 0.8).normalize();
+        let omc = 1e-3f32;
+        for k in 0..500 {
+            let (u1, u2) = ((k as f32 + 0.5) / 500.0, (k * 37 % 500) as f32 / 500.0);
+            let d = cone_dir(axis, omc, u1, u2);
+            assert!((d.length() - 1.0).abs() < 1e-5);
+            // 1 − cos θ ≤ omc, within f32 rounding of the dot product.
+            assert!(1.0 - d.dot(axis) <= omc * 1.01 + 1e-6);
+            let c = cosine_dir(axis, u1, u2);
+            assert!(c.dot(axis) >= -1e-6);
+        }
+        // Basis is orthonormal, also for the −Z axis singular case of the naive formula.
+        for n in [Vec3::Z, -Vec3::Z, axis] {
+            let (t, b) = basis(n);
+            assert!(t.dot(b).abs() < 1e-6 && t.dot(n).abs() < 1e-6 && b.dot(n).abs() < 1e-6);
+        }
+    }
 
     #[test]
     fn picks_in_proportion_to_weight() {

@@ -55,13 +55,7 @@ pub enum Progress<'a> {
 /// A progress callback that ignores everything.
 pub fn no_progress(_: Progress<'_>) {}
 
-/// SplitMix64 finalizer: the bijective mix the per-pixel random streams are seeded with.
-pub(crate) fn splitmix(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
+pub(crate) use sslf_model::sampling::splitmix;
 
 /// Checks that request setting `what` lies in `lo ..= hi`, with an error that says so.
 pub(crate) fn check_range(what: &str, value: u32, lo: u32, hi: u32) -> Result<()> {

@@ -32,14 +32,15 @@ use rand_pcg::Pcg64Mcg;
 use rayon::prelude::*;
 use sslf_model::camera::Pinhole;
 use sslf_model::image::luminance;
-use sslf_model::sampling::{Discrete, square_strata, stratified_offset};
+use sslf_model::sampling::{Discrete, cosine_dir, square_strata, stratified_offset};
 use sslf_model::{HdrImage, Mesh, RayCaster};
 
 use crate::distant::DistantMap;
 use crate::error::{ReaderError, Result};
 use crate::radiance::{ResolveSettings, Resolver, Scratch};
-use crate::scene::{LightFieldScene, ReaderPlan, is_convex};
+use crate::scene::{LightFieldScene, ReaderPlan};
 use crate::{Progress, sample_rng};
+use sslf_model::mesh::is_convex;
 
 /// A pinhole camera with square pixels; the same model as the simulator's object views
 /// (world-from-camera columns right, up, backward; rows top first).
@@ -224,26 +225,6 @@ impl LightSampler {
             pick: Discrete::new(power),
         }
     }
-}
-
-/// Orthonormal basis `(t, b)` with unit `n` (Duff et al. 2017).
-fn basis(n: Vec3) -> (Vec3, Vec3) {
-    let s = if n.z >= 0.0 { 1.0 } else { -1.0 };
-    let c = -1.0 / (s + n.z);
-    let b = n.x * n.y * c;
-    (
-        Vec3::new(1.0 + s * n.x * n.x * c, s * b, -s * n.x),
-        Vec3::new(b, s + n.y * n.y * c, -n.y),
-    )
-}
-
-/// Cosine-weighted direction about unit `n`.
-fn cosine_dir(n: Vec3, u1: f32, u2: f32) -> Vec3 {
-    let (t, b) = basis(n);
-    let r = u1.sqrt();
-    let phi = std::f32::consts::TAU * u2;
-    let z = (1.0 - u1).max(0.0).sqrt();
-    (t * (r * phi.cos()) + b * (r * phi.sin()) + n * z).normalize()
 }
 
 struct Shader<'a> {

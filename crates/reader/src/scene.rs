@@ -64,45 +64,6 @@ impl ReaderPlan {
     }
 }
 
-/// Which side of every triangle's plane all vertices lie on, within a relative tolerance:
-/// `(behind, in_front)`. All behind: a convex body seen from outside (or a plane); all in
-/// front: the inside of a convex room (faces wound towards the inside), where no segment
-/// between two points inside or on it can be blocked.
-pub fn plane_sides(positions: &[Vec3], triangles: &[[u32; 3]]) -> (bool, bool) {
-    let (lo, hi) = positions.iter().fold(
-        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-        |(l, h), p| (l.min(*p), h.max(*p)),
-    );
-    let tol = 1e-5 * (hi - lo).length().max(f32::MIN_POSITIVE);
-    let (mut behind, mut front) = (true, true);
-    for t in triangles {
-        let (Some(a), Some(b), Some(c)) = (
-            positions.get(t[0] as usize),
-            positions.get(t[1] as usize),
-            positions.get(t[2] as usize),
-        ) else {
-            continue;
-        };
-        let Some(n) = (*b - *a).cross(*c - *a).try_normalize() else {
-            continue;
-        };
-        for p in positions {
-            let s = n.dot(*p - *a);
-            behind &= s <= tol;
-            front &= s >= -tol;
-        }
-        if !behind && !front {
-            break;
-        }
-    }
-    (behind, front)
-}
-
-/// Whether a mesh is a convex body seen from outside: [`plane_sides`]' first answer.
-pub fn is_convex(positions: &[Vec3], triangles: &[[u32; 3]]) -> bool {
-    plane_sides(positions, triangles).0
-}
-
 /// The error for part `what` of the light field that could not be read (`cause`).
 fn unreadable(what: &str, cause: &str) -> ReaderError {
     ReaderError::Missing(format!("{what}: {cause}"))
@@ -200,7 +161,7 @@ impl LightFieldScene {
             })
             .collect();
         let caster = RayCaster::new(&mesh.positions, &mesh.triangles);
-        let convex_inside = plane_sides(&mesh.positions, &mesh.triangles).1;
+        let convex_inside = sslf_model::mesh::plane_sides(&mesh.positions, &mesh.triangles).1;
         let images = (0..probes.len()).map(|_| OnceLock::new()).collect();
         let mixed = (0..probes.len()).map(|_| OnceLock::new()).collect();
         Ok(LightFieldScene {

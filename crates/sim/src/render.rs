@@ -22,6 +22,7 @@ use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use rayon::prelude::*;
 use sslf_model::HdrImage;
+use sslf_model::sampling::{cone_dir, cosine_dir, splitmix};
 
 use crate::plan::EffectPlan;
 use crate::scene::{INV_PI, Scene};
@@ -53,49 +54,11 @@ pub fn sample_rng(seed: u64, image_key: u64, pixel: u64, sample: u64) -> Pcg64Mc
     Pcg64Mcg::seed_from_u64(h)
 }
 
-/// SplitMix64 finalizer: a bijective 64-bit mix.
-pub fn splitmix(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
 /// A stable 64-bit key of a string (FNV-1a), for seeding per image.
 pub fn key_of(name: &str) -> u64 {
     name.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
         (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
     })
-}
-
-/// Orthonormal basis `(t, b)` with `n` (Duff et al. 2017; conventions.md §5).
-pub fn basis(n: Vec3) -> (Vec3, Vec3) {
-    let s = if n.z >= 0.0 { 1.0 } else { -1.0 };
-    let c = -1.0 / (s + n.z);
-    let b = n.x * n.y * c;
-    (
-        Vec3::new(1.0 + s * n.x * n.x * c, s * b, -s * n.x),
-        Vec3::new(b, s + n.y * n.y * c, -n.y),
-    )
-}
-
-/// Cosine-weighted direction about unit `n` from two uniforms.
-pub fn cosine_dir(n: Vec3, u1: f32, u2: f32) -> Vec3 {
-    let (t, b) = basis(n);
-    let r = u1.sqrt();
-    let phi = std::f32::consts::TAU * u2;
-    let z = (1.0 - u1).max(0.0).sqrt();
-    (t * (r * phi.cos()) + b * (r * phi.sin()) + n * z).normalize()
-}
-
-/// Uniform direction in the cone of `1 − cos` half-angle `omc` about unit `axis`.
-pub fn cone_dir(axis: Vec3, omc: f32, u1: f32, u2: f32) -> Vec3 {
-    let (t, b) = basis(axis);
-    let x = u1 * omc; // 1 − cos θ
-    let cos_t = 1.0 - x;
-    let sin_t = (x * (2.0 - x)).max(0.0).sqrt();
-    let phi = std::f32::consts::TAU * u2;
-    (t * (sin_t * phi.cos()) + b * (sin_t * phi.sin()) + axis * cos_t).normalize()
 }
 
 /// Direct irradiance (W/m²) at `p` with unit normal `n` from the lights `plan` enables, from
@@ -453,26 +416,6 @@ pub fn render(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn sampled_directions_stay_in_their_domains() {
-        let axis = Vec3::new(0.3, -0.5, 0.8).normalize();
-        let omc = 1e-3f32;
-        for k in 0..500 {
-            let (u1, u2) = ((k as f32 + 0.5) / 500.0, (k * 37 % 500) as f32 / 500.0);
-            let d = cone_dir(axis, omc, u1, u2);
-            assert!((d.length() - 1.0).abs() < 1e-5);
-            // 1 − cos θ ≤ omc, within f32 rounding of the dot product.
-            assert!(1.0 - d.dot(axis) <= omc * 1.01 + 1e-6);
-            let c = cosine_dir(axis, u1, u2);
-            assert!(c.dot(axis) >= -1e-6);
-        }
-        // Basis is orthonormal, also for the −Z axis singular case of the naive formula.
-        for n in [Vec3::Z, -Vec3::Z, axis] {
-            let (t, b) = basis(n);
-            assert!(t.dot(b).abs() < 1e-6 && t.dot(n).abs() < 1e-6 && b.dot(n).abs() < 1e-6);
-        }
-    }
 
     #[test]
     fn sample_streams_differ_and_repeat() {

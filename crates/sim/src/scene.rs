@@ -390,27 +390,10 @@ pub fn topology(mesh: &Mesh) -> Topology {
 }
 
 /// Whether every vertex is on or behind every triangle's plane (tolerance 1e-5 of the
-/// scene size). Checked exhaustively up to 20 000 triangles; larger meshes answer `false`.
+/// scene size, [`sslf_model::mesh::is_convex`]). Checked exhaustively up to 20 000
+/// triangles; larger meshes answer `false`.
 pub fn is_convex(mesh: &Mesh) -> bool {
-    if mesh.triangles.len() > 20_000 {
-        return false;
-    }
-    let (lo, hi) = mesh.positions.iter().fold(
-        (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
-        |(l, h), p| (l.min(*p), h.max(*p)),
-    );
-    let eps = 1e-5 * (hi - lo).length().max(1e-12);
-    for t in 0..mesh.triangles.len() as u32 {
-        let n = mesh.geometric_normal(t);
-        if n == Vec3::ZERO {
-            continue;
-        }
-        let a = mesh.positions[mesh.triangles[t as usize][0] as usize];
-        if mesh.positions.iter().any(|p| (*p - a).dot(n) > eps) {
-            return false;
-        }
-    }
-    true
+    mesh.triangles.len() <= 20_000 && sslf_model::mesh::is_convex(&mesh.positions, &mesh.triangles)
 }
 
 #[cfg(test)]
