@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 
 use glam::{Mat3, Vec3};
 use serde::{Deserialize, Serialize};
-use sslf_model::pose::{RigidTransform, compose_eq3, parse_bundle_out};
+use sslf_model::pose::{RigidTransform, compose_eq3};
 use sslf_model::{Pose, Projection, stage_positions};
 
 use crate::error::ConvertError;
@@ -771,16 +771,17 @@ impl Manifest {
         }
         if let Some(b) = &self.bundler {
             let path = Manifest::resolve(manifest_path, &b.path);
-            let text =
-                std::fs::read_to_string(&path).map_err(|source| ConvertError::MissingFile {
-                    item: "bundler".into(),
+            // Read within the text budget (a huge file is refused, not read whole), its counts
+            // checked against its lines before anything is sized by them.
+            let bundle = sslf_io::bundler::read_bundle_out(&path, &sslf_io::Limits::default())
+                .map_err(|e| ConvertError::Bundler {
                     path: path.clone(),
-                    source,
+                    // The error names the file already: keep only what is wrong.
+                    message: match e {
+                        sslf_io::IoError::Invalid { message, .. } => message,
+                        other => other.to_string(),
+                    },
                 })?;
-            let bundle = parse_bundle_out(&text).map_err(|e| ConvertError::Bundler {
-                path: path.clone(),
-                message: e.to_string(),
-            })?;
             let format = match &b.image {
                 Some(f) => Manifest::format_of("bundler", f)?,
                 None => default_format,

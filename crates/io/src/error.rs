@@ -48,6 +48,15 @@ pub enum IoError {
         #[source]
         source: serde_json::Error,
     },
+    /// A Bundler `bundle.out` text could not be parsed ([`crate::bundler::parse_bundle_out`];
+    /// [`crate::bundler::read_bundle_out`] names the file).
+    #[error("bundle.out line {line}: {reason}")]
+    Bundler {
+        /// 1-based line number where the problem was found.
+        line: usize,
+        /// What was expected or wrong.
+        reason: String,
+    },
     /// The file parsed but its content is invalid (a value out of range, an unknown name,
     /// a size mismatch).
     #[error("{path}: {message}")]

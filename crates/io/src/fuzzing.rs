@@ -113,11 +113,11 @@ pub fn sidecar(data: &[u8]) {
     );
 }
 
-/// `data` as the text of a Bundler `bundle.out` file ([`sslf_model::pose::parse_bundle_out`];
+/// `data` as the text of a Bundler `bundle.out` file ([`crate::bundler::parse_bundle_out`];
 /// text that is not UTF-8 is refused before it, as a reader of the file would).
 pub fn bundle_out(data: &[u8]) {
     if let Ok(text) = std::str::from_utf8(data) {
-        let _ = sslf_model::pose::parse_bundle_out(text);
+        let _ = crate::bundler::parse_bundle_out(text);
     }
 }
 

@@ -12,6 +12,7 @@
 //! [`IoError::Limit`] instead of exhausting memory or running without end.
 
 mod atomic;
+pub mod bundler;
 mod error;
 pub mod fuzzing;
 pub mod hdr;

@@ -53,14 +53,6 @@ pub enum ModelError {
         /// Which matrix.
         what: &'static str,
     },
-    /// A Bundler `bundle.out` text could not be parsed.
-    #[error("bundle.out line {line}: {reason}")]
-    Bundler {
-        /// 1-based line number where the problem was found.
-        line: usize,
-        /// What was expected or wrong.
-        reason: String,
-    },
     /// A table was given no samples, or no usable (finite, non-negative) samples.
     #[error("radiance table has no usable samples")]
     EmptyTable,
