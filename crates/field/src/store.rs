@@ -356,6 +356,17 @@ impl StoredKdTree<'_> {
             &self.inner.axes,
         )?)
     }
+
+    /// An owned copy of the arrays, checked as [`Self::view`] checks them (they are small: 25
+    /// bytes a probe).
+    pub fn to_tree(&self) -> Result<KdTree> {
+        self.view()?;
+        Ok(KdTree {
+            pos: self.inner.positions.to_vec(),
+            index: self.inner.index.to_vec(),
+            axis: self.inner.axes.to_vec(),
+        })
+    }
 }
 
 #[cfg(test)]

@@ -122,24 +122,16 @@ impl LightFieldScene {
         let probes = lf.probe_infos()?;
         let tree = match lf.kdtree()? {
             Some(stored) => {
-                // `view` checks the layout of conventions.md §6.
-                let n = stored.view()?.len();
-                if n != probes.len() {
+                // An owned copy of the small arrays, their layout checked (conventions.md §6).
+                let tree = stored.to_tree()?;
+                if tree.index.len() != probes.len() {
                     return Err(ReaderError::Missing(format!(
-                        "the kd-tree holds {n} probes but the file has {}",
+                        "the kd-tree holds {} probes but the file has {}",
+                        tree.index.len(),
                         probes.len()
                     )));
                 }
-                // Keep an owned copy of the small arrays.
-                let k = lf
-                    .container()
-                    .kdtree()?
-                    .ok_or_else(|| ReaderError::Missing("kd-tree vanished while reading".into()))?;
-                KdTree {
-                    pos: k.positions.to_vec(),
-                    index: k.index.to_vec(),
-                    axis: k.axes.to_vec(),
-                }
+                tree
             }
             None if probes.is_empty() => KdTree::default(),
             None => {
