@@ -28,7 +28,7 @@ pub mod writer;
 pub use error::{ContainerError, Result};
 pub use limits::Limits;
 pub use reader::{Container, ReadStats};
-pub use schema::kdtree::{KdTreeData, KdTreeView};
+pub use schema::kdtree::{KdTreeArrays, KdTreeData};
 pub use schema::mesh::{FLAG_LIGHT_SOURCE, MeshData, MeshView};
 pub use schema::metadata::{Color, Coordinates, Metadata, Provenance, Reconstruction, SourceFile};
 pub use schema::probes::{ProbeRecord, ProbeWriter, ProbesView};

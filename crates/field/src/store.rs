@@ -22,7 +22,7 @@ use sslf_model::kdtree::{KdTree, KdTreeView};
 use sslf_model::mesh::Mesh;
 use sslf_model::pose::{Pose, mat3_from_row_major, mat3_to_row_major};
 use sslf_model::projection::Projection;
-use sslf_model::table::{RadianceTable, TableData};
+use sslf_model::table::{RadianceTable, TableArrays};
 
 use crate::error::Result;
 
@@ -267,7 +267,7 @@ impl LightField {
         let mut out = HashMap::with_capacity(t.len());
         for i in 0..t.len() {
             let d = t.table(i)?;
-            let table = RadianceTable::from_data(TableData {
+            let table = RadianceTable::from_data(TableArrays {
                 coords: d.coords,
                 directions: d.directions,
                 radiance: d.radiance,
@@ -338,7 +338,7 @@ impl LightField {
 
 /// The kd-tree arrays of a container; [`StoredKdTree::view`] searches them in place.
 pub struct StoredKdTree<'a> {
-    inner: sslf_container::KdTreeView<'a>,
+    inner: sslf_container::KdTreeArrays<'a>,
 }
 
 impl StoredKdTree<'_> {

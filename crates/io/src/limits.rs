@@ -53,7 +53,7 @@ pub struct Limits {
     /// Most triangles of one mesh file, or of all the meshes of a scene together (after
     /// polygon fans and glTF instancing).
     ///
-    /// Default 2^24 = 16 777 216: 0.5 GiB as [`MeshData`](crate::mesh::MeshData) (a
+    /// Default 2^24 = 16 777 216: 0.5 GiB as [`MeshSoup`](crate::mesh::MeshSoup) (a
     /// glTF file reaches it within the budget). Parsing OBJ holds far more (`tobj`'s face
     /// list and per-vertex maps, bounded at about 400 bytes a triangle), so under the
     /// default budget an OBJ file is limited to about 5 M triangles by

@@ -44,4 +44,4 @@ pub use mesh::Mesh;
 pub use pose::{Pose, stage_positions};
 pub use projection::{Projection, from_spherical, sample_bilinear, sample_world, spherical_angles};
 pub use raycast::{Hit, RayCaster};
-pub use table::{RadianceTable, TableData, interpolate_over_triangle, vertex_samples};
+pub use table::{RadianceTable, TableArrays, interpolate_over_triangle, vertex_samples};

@@ -8,7 +8,7 @@
 //!
 //! Point location runs over the *stored* triangles (a uniform grid of triangle lists over the
 //! disk) rather than spade's own, because a table rebuilt from its plain-data form
-//! ([`TableData`]) has triangles but no spade triangulation, and re-triangulating would defeat
+//! ([`TableArrays`]) has triangles but no spade triangulation, and re-triangulating would defeat
 //! storing them.
 
 use glam::{DVec2, Vec2, Vec3};
@@ -105,7 +105,7 @@ impl AxisFrame {
 /// `coords[i]`, `directions[i]` and `radiance[i]` describe sample `i`; `triangles` index into
 /// them (counter-clockwise in the disk); `axis` is the unit axis.
 #[derive(Clone, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
-pub struct TableData {
+pub struct TableArrays {
     /// Disk coordinates the table was triangulated with.
     pub coords: Vec<[f32; 2]>,
     /// Unit sample directions (world frame, leaving the vertex).
@@ -148,7 +148,7 @@ struct Grid {
 /// A radiance table ready for queries.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RadianceTable {
-    data: TableData,
+    data: TableArrays,
     frame: AxisFrame,
     shape: Shape,
 }
@@ -290,9 +290,9 @@ impl RadianceTable {
             }
             count[c] += 1;
         }
-        let mut data = TableData {
+        let mut data = TableArrays {
             axis: frame.axis.to_array(),
-            ..TableData::default()
+            ..TableArrays::default()
         };
         for c in 0..m {
             let d = dsum[c].try_normalize().unwrap_or(dirs[reps[c]]);
@@ -312,7 +312,7 @@ impl RadianceTable {
 
     /// Rebuilds a table from its plain-data form without re-triangulating. Checks lengths,
     /// finiteness, non-negative radiance, triangle indices and the axis.
-    pub fn from_data(data: TableData) -> Result<Self, ModelError> {
+    pub fn from_data(data: TableArrays) -> Result<Self, ModelError> {
         let n = data.coords.len();
         if n == 0 {
             return Err(ModelError::EmptyTable);
@@ -362,7 +362,7 @@ impl RadianceTable {
         Self::from_parts(data, frame)
     }
 
-    fn from_parts(data: TableData, frame: AxisFrame) -> Result<Self, ModelError> {
+    fn from_parts(data: TableArrays, frame: AxisFrame) -> Result<Self, ModelError> {
         let n = data.coords.len();
         let shape = if n == 1 {
             Shape::Single
@@ -379,12 +379,12 @@ impl RadianceTable {
     }
 
     /// The plain-data form (borrowed).
-    pub fn data(&self) -> &TableData {
+    pub fn data(&self) -> &TableArrays {
         &self.data
     }
 
     /// The plain-data form (owned).
-    pub fn into_data(self) -> TableData {
+    pub fn into_data(self) -> TableArrays {
         self.data
     }
 
@@ -1063,7 +1063,7 @@ mod tests {
     /// along the degenerate triangle's edge instead of jumping to the hull.
     #[test]
     fn degenerate_stored_triangle_interpolates_along_its_edge() {
-        let data = TableData {
+        let data = TableArrays {
             coords: vec![[0.0, 0.0], [0.2, 0.0], [0.4, 0.0], [0.2, 0.2]],
             directions: vec![[0.0, 0.0, 1.0]; 4],
             radiance: vec![[0.0; 3], [5.0; 3], [4.0; 3], [9.0; 3]],
@@ -1233,7 +1233,7 @@ mod tests {
             q in (-2.0f32..2.0, -2.0f32..2.0),
         ) {
             let n = coords.len();
-            let data = TableData {
+            let data = TableArrays {
                 coords: coords.iter().map(|c| [c.0, c.1]).collect(),
                 directions: vec![[0.0, 0.0, 1.0]; n],
                 radiance: (0..n).map(|i| [i as f32; 3]).collect(),

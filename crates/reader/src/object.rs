@@ -83,7 +83,7 @@ pub struct SceneObjectView {
     /// The view's name (the simulator's output folder `objects/<name>/`).
     pub name: String,
     /// The object's mesh after the file's placement, as the simulator reads it.
-    pub object: sslf_io::mesh::MeshData,
+    pub object: sslf_io::mesh::MeshSoup,
     /// Diffuse albedo of the whole object.
     pub albedo: [f32; 3],
     /// The camera.

@@ -128,9 +128,9 @@ fn main() {
 
 /// A closed 2 m box with a lamp, a sun and a sky outside.
 fn closed_room() -> (Scene, ()) {
-    use sslf_io::mesh::MeshData;
+    use sslf_io::mesh::MeshSoup;
     use sslf_io::scene::{Environment, Material, SceneGeometry, Sun};
-    let mut mesh = MeshData {
+    let mut mesh = MeshSoup {
         groups: vec!["all".into()],
         ..Default::default()
     };

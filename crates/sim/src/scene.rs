@@ -212,10 +212,10 @@ impl Scene {
     /// material `albedo`; the BVH and topology facts are rebuilt.
     pub fn with_object(
         &self,
-        object: &sslf_io::mesh::MeshData,
+        object: &sslf_io::mesh::MeshSoup,
         albedo: [f32; 3],
     ) -> Result<Scene, SimError> {
-        let mut mesh = sslf_io::mesh::MeshData {
+        let mut mesh = sslf_io::mesh::MeshSoup {
             positions: self.mesh.positions.clone(),
             triangles: self.mesh.triangles.clone(),
             triangle_groups: vec![0; self.mesh.triangles.len()],

@@ -24,7 +24,7 @@ pub struct KdTreeData {
 
 /// A kd-tree read from a container; the arrays are borrowed from the map.
 #[derive(Clone, Debug)]
-pub struct KdTreeView<'a> {
+pub struct KdTreeArrays<'a> {
     /// Probe number at each slot.
     pub index: Cow<'a, [u32]>,
     /// Position at each slot.
@@ -119,7 +119,7 @@ pub fn check_layout(index: &[u32], positions: &[[f32; 3]], axes: &[u8]) -> Resul
 impl Container {
     /// The probe kd-tree, or `None` when absent. Lengths are checked here; the layout rules by
     /// [`Container::validate`].
-    pub fn kdtree(&self) -> Result<Option<KdTreeView<'_>>> {
+    pub fn kdtree(&self) -> Result<Option<KdTreeArrays<'_>>> {
         if self.section(kinds::KDTREE_INDEX).is_none() {
             return Ok(None);
         }
@@ -136,7 +136,7 @@ impl Container {
                 n,
             ));
         }
-        Ok(Some(KdTreeView {
+        Ok(Some(KdTreeArrays {
             index,
             positions,
             axes,

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use glam::{Mat4, Vec3};
 
-use super::{MeshData, group_in};
+use super::{MeshSoup, group_in};
 use crate::input::{guard, open_input, read_all};
 use crate::limits::Cap;
 use crate::{IoError, Limits, Result};
@@ -16,7 +16,7 @@ use crate::{IoError, Limits, Result};
 /// (still +Y up), with node transforms of the default scene applied (all meshes untransformed
 /// when the file has no scene). Non-triangle primitives are skipped. Within
 /// [`Limits::default()`]; see [`load_gltf_with`].
-pub fn load_gltf(path: &Path) -> Result<MeshData> {
+pub fn load_gltf(path: &Path) -> Result<MeshSoup> {
     load_gltf_with(path, &Limits::default())
 }
 
@@ -36,7 +36,7 @@ const GLTF_BYTES_PER_ELEMENT: u64 = 64;
 /// [`Limits::max_triangles`] and the budget before they are read. The node hierarchy must be
 /// disjoint trees, as the glTF specification requires: a node reached twice (a cycle, or a
 /// node with two parents) is an error naming it.
-pub fn load_gltf_with(path: &Path, limits: &Limits) -> Result<MeshData> {
+pub fn load_gltf_with(path: &Path, limits: &Limits) -> Result<MeshSoup> {
     let gltf_err = |message: String| IoError::Gltf {
         path: path.to_path_buf(),
         message,
@@ -365,16 +365,16 @@ fn gltf_triangles(
     buffers: &[gltf::buffer::Data],
     limits: &Limits,
     used: u64,
-) -> Result<MeshData> {
+) -> Result<MeshSoup> {
     use gltf::accessor::{DataType, Dimensions};
     let gltf_err = |message: String| IoError::Gltf {
         path: path.to_path_buf(),
         message,
     };
-    let mut out = MeshData::default();
+    let mut out = MeshSoup::default();
     let mut groups = HashMap::new();
     let (mut vertices, mut triangles) = (0u64, 0u64);
-    let mut add_mesh = |mesh: gltf::Mesh<'_>, m: Mat4, out: &mut MeshData| -> Result<()> {
+    let mut add_mesh = |mesh: gltf::Mesh<'_>, m: Mat4, out: &mut MeshSoup| -> Result<()> {
         for prim in mesh.primitives() {
             if prim.mode() != gltf::mesh::Mode::Triangles {
                 continue;
@@ -429,7 +429,7 @@ fn gltf_triangles(
                 path,
                 Cap::AllocBytes,
                 format_args!("{vertices} vertices and {triangles} triangles, with the buffers"),
-                used.saturating_add(MeshData::bytes_for(vertices, triangles))
+                used.saturating_add(MeshSoup::bytes_for(vertices, triangles))
                     .saturating_add(4 * n_idx),
             )?;
             let mat = prim.material();

@@ -50,7 +50,7 @@ impl UpAxis {
 
 /// A triangle soup with a group (material key) per triangle.
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct MeshData {
+pub struct MeshSoup {
     /// Vertex positions (world frame after [`load_mesh`]'s up-axis rotation).
     pub positions: Vec<Vec3>,
     /// Vertex indices of each triangle, counter-clockwise seen from the front.
@@ -61,7 +61,7 @@ pub struct MeshData {
     pub groups: Vec<String>,
 }
 
-impl MeshData {
+impl MeshSoup {
     /// Index of the group named `name`, adding it if new.
     pub fn group_index(&mut self, name: &str) -> u32 {
         if let Some(k) = self.groups.iter().position(|g| g == name) {
@@ -72,14 +72,14 @@ impl MeshData {
     }
 
     /// Appends `other`, re-indexing its vertices and merging groups by name.
-    pub fn append(&mut self, other: &MeshData) {
+    pub fn append(&mut self, other: &MeshSoup) {
         let mut index = group_map(&self.groups);
         self.append_with(other, &mut index);
     }
 
     /// [`append`](Self::append) with `index` mapping each of `self.groups` to its index, kept
     /// up to date (so appending many meshes does not search the group list each time).
-    pub(crate) fn append_with(&mut self, other: &MeshData, index: &mut HashMap<String, u32>) {
+    pub(crate) fn append_with(&mut self, other: &MeshSoup, index: &mut HashMap<String, u32>) {
         let base = self.positions.len() as u32;
         self.positions.extend_from_slice(&other.positions);
         let remap: Vec<u32> = other
@@ -147,8 +147,8 @@ pub(crate) fn group_map(groups: &[String]) -> HashMap<String, u32> {
         .collect()
 }
 
-/// [`MeshData::group_index`] through `index` (the map of `mesh.groups`), in constant time.
-pub(crate) fn group_in(mesh: &mut MeshData, index: &mut HashMap<String, u32>, name: &str) -> u32 {
+/// [`MeshSoup::group_index`] through `index` (the map of `mesh.groups`), in constant time.
+pub(crate) fn group_in(mesh: &mut MeshSoup, index: &mut HashMap<String, u32>, name: &str) -> u32 {
     if let Some(&k) = index.get(name) {
         return k;
     }
@@ -161,12 +161,12 @@ pub(crate) fn group_in(mesh: &mut MeshData, index: &mut HashMap<String, u32>, na
 /// Loads an OBJ (`.obj`) or glTF (`.gltf`, `.glb`) file, chosen by extension, and rotates it
 /// from `up` into +Z up. glTF is +Y up by definition: pass [`UpAxis::Y`] for it. Within
 /// [`Limits::default()`]; see [`load_mesh_with`].
-pub fn load_mesh(path: &Path, up: UpAxis) -> Result<MeshData> {
+pub fn load_mesh(path: &Path, up: UpAxis) -> Result<MeshSoup> {
     load_mesh_with(path, up, &Limits::default())
 }
 
 /// [`load_mesh`] within `limits` ([`load_obj_with`], [`load_gltf_with`]).
-pub fn load_mesh_with(path: &Path, up: UpAxis, limits: &Limits) -> Result<MeshData> {
+pub fn load_mesh_with(path: &Path, up: UpAxis, limits: &Limits) -> Result<MeshSoup> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
@@ -189,7 +189,7 @@ pub fn load_mesh_with(path: &Path, up: UpAxis, limits: &Limits) -> Result<MeshDa
     Ok(mesh)
 }
 
-impl MeshData {
+impl MeshSoup {
     /// The triangles as an `sslf_model` mesh (vertex normals computed from the geometry).
     pub fn to_model_mesh(&self) -> sslf_model::Mesh {
         let mut m = sslf_model::Mesh {

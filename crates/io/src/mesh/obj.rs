@@ -8,14 +8,14 @@ use std::path::{Path, PathBuf};
 
 use glam::Vec3;
 
-use super::{MeshData, group_in};
+use super::{MeshSoup, group_in};
 use crate::input::{ByteReader, guard, open_input, read_all};
 use crate::limits::Cap;
 use crate::{IoError, Limits, Result};
 
 /// Loads an OBJ file as it is (no axis change); polygons are triangulated as fans. Within
 /// [`Limits::default()`]; see [`load_obj_with`].
-pub fn load_obj(path: &Path) -> Result<MeshData> {
+pub fn load_obj(path: &Path) -> Result<MeshSoup> {
     load_obj_with(path, &Limits::default())
 }
 
@@ -157,7 +157,7 @@ impl ObjCounts {
         Ok(())
     }
 
-    /// Bytes `tobj` and the conversion to [`MeshData`] may hold at once for these records:
+    /// Bytes `tobj` and the conversion to [`MeshSoup`] may hold at once for these records:
     /// while parsing, the attribute arrays, the face list (104 bytes a face, 24 a corner of
     /// a polygon) and the models' index arrays and per-vertex maps; then the models and the
     /// result. Every vector is counted with room for its growth (twice its length), so this
@@ -175,7 +175,7 @@ impl ObjCounts {
             + (8 + 40) * distinct(self.texcoords)
             + (12 + 40) * distinct(self.normals);
         let parsing = 2 * (attributes + faces + models);
-        let converting = 2 * models + MeshData::bytes_for(distinct(self.positions), t);
+        let converting = 2 * models + MeshSoup::bytes_for(distinct(self.positions), t);
         parsing.max(converting)
     }
 }
@@ -191,7 +191,7 @@ const MTL_BYTES_PER_BYTE: u64 = 64;
 /// parser runs. A material library is loaded once however often it is named, only if it is
 /// a regular file (else it is skipped, as a missing one is), and must be within
 /// [`Limits::max_text_bytes`] and the budget left.
-pub fn load_obj_with(path: &Path, limits: &Limits) -> Result<MeshData> {
+pub fn load_obj_with(path: &Path, limits: &Limits) -> Result<MeshSoup> {
     let obj_err = |message: String| IoError::Obj {
         path: path.to_path_buf(),
         message,
@@ -265,7 +265,7 @@ pub fn load_obj_with(path: &Path, limits: &Limits) -> Result<MeshData> {
     }
     let (models, materials) = parsed?;
     let materials = materials.unwrap_or_default();
-    let mut out = MeshData::default();
+    let mut out = MeshSoup::default();
     let mut index = HashMap::new();
     for model in &models {
         let m = &model.mesh;

@@ -4,14 +4,14 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use super::types::{Material, MeshRef, SceneFile};
-use crate::mesh::{MeshData, UpAxis, group_map, load_mesh_with};
+use crate::mesh::{MeshSoup, UpAxis, group_map, load_mesh_with};
 use crate::{IoError, Limits, Result};
 
 /// The meshes of a scene, concatenated, with a material per triangle.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SceneGeometry {
     /// All triangles; `mesh.groups` are the source group names.
-    pub mesh: MeshData,
+    pub mesh: MeshSoup,
     /// Distinct materials; index 0.. as referenced by `triangle_materials`.
     pub materials: Vec<Material>,
     /// Names of `materials` (`"<default>"` for the default material).
@@ -62,7 +62,7 @@ impl SceneFile {
                 geo.mesh.positions.len() as u64,
             );
             // What the geometry so far holds: the mesh, and 4 bytes a triangle's material.
-            let held = MeshData::bytes_for(v, t) + 8 * t;
+            let held = MeshSoup::bytes_for(v, t) + 8 * t;
             let mesh = load_mesh_ref_with(&file, mref, &limits.less(t, v, held))
                 .map_err(|e| with_meshes_before(e, t, v, held))?;
             // Each group's material, found at its first triangle.
@@ -129,12 +129,12 @@ fn with_meshes_before(e: IoError, triangles: u64, vertices: u64, bytes: u64) -> 
 /// Loads the mesh a [`MeshRef`] names (already resolved to `file`): up-axis rotation (the
 /// default for the file's format when `up` is absent), then its transform. Within
 /// [`Limits::default()`]; see [`load_mesh_ref_with`].
-pub fn load_mesh_ref(file: &Path, mref: &MeshRef) -> Result<MeshData> {
+pub fn load_mesh_ref(file: &Path, mref: &MeshRef) -> Result<MeshSoup> {
     load_mesh_ref_with(file, mref, &Limits::default())
 }
 
 /// [`load_mesh_ref`] within `limits` ([`crate::mesh::load_mesh_with`]).
-pub fn load_mesh_ref_with(file: &Path, mref: &MeshRef, limits: &Limits) -> Result<MeshData> {
+pub fn load_mesh_ref_with(file: &Path, mref: &MeshRef, limits: &Limits) -> Result<MeshSoup> {
     let is_gltf = file
         .extension()
         .and_then(|e| e.to_str())

@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use glam::Vec3;
-use sslf_io::mesh::MeshData;
+use sslf_io::mesh::MeshSoup;
 use sslf_io::scene::{Material, SceneGeometry};
 
 /// Geometry under construction: quads with a material each.
@@ -25,7 +25,7 @@ impl Builder {
 
     /// Quad a-b-c-d, counter-clockwise seen from its front.
     pub fn quad(&mut self, m: u32, a: Vec3, b: Vec3, c: Vec3, d: Vec3) {
-        let mesh: &mut MeshData = &mut self.geo.mesh;
+        let mesh: &mut MeshSoup = &mut self.geo.mesh;
         if mesh.groups.is_empty() {
             mesh.groups.push("all".into());
         }
