@@ -90,6 +90,8 @@ struct Row {
 
 impl DistantMap {
     /// Builds the map from every probe of `scene`; `None` when no probe pixel sees out.
+    /// Stages: each probe's pixels that see out as measurements ([`probe_rows`]), the map
+    /// solved from them ([`solve`]), and the distribution that samples it ([`cell_picker`]).
     pub fn build(scene: &LightFieldScene, settings: DistantSettings) -> Result<Option<Self>> {
         let widest = scene.probes.iter().map(|p| p.width).max().unwrap_or(0);
         if widest == 0 {
@@ -105,158 +107,23 @@ impl DistantMap {
                 Err(e) => Err(e),
             })
             .collect::<Result<_>>()?;
-        let caster = &scene.caster;
-        let per_probe: Vec<Vec<Row>> = scene
+        let rows: Vec<Row> = scene
             .probes
             .par_iter()
             .zip(images.par_iter())
-            .map(|(info, img)| {
-                let Some(img) = img else {
-                    return Vec::new();
-                };
-                let (pw, ph) = (info.width, info.height);
-                let q = w.div_ceil(pw).clamp(1, MAX_SUB);
-                let pos = info.pose.position;
-                let sees_out = |dp: Vec3| {
-                    !in_missing_cone(dp, info.missing_cone)
-                        && !caster.occluded(pos, info.pose.dir_to_world(dp), f32::INFINITY)
-                };
-                // Per pixel: whether any of its centre and corners sees out.
-                let out: Vec<bool> = (0..ph)
-                    .flat_map(|j| (0..pw).map(move |i| (i, j)))
-                    .map(|(i, j)| {
-                        PIXEL_SPOTS.iter().any(|&(a, b)| {
-                            info.projection
-                                .image_to_dir(i as f32 + a, j as f32 + b, pw, ph)
-                                .is_some_and(sees_out)
-                        })
-                    })
-                    .collect();
-                let mut rows = Vec::new();
-                for j in 0..ph {
-                    for i in 0..pw {
-                        let y = img.get(i, j);
-                        if !out[(j * pw + i) as usize]
-                            || !y.iter().all(|c| c.is_finite() && *c >= 0.0)
-                        {
-                            continue;
-                        }
-                        let mut a: Vec<(u32, f32)> = Vec::with_capacity((q * q) as usize);
-                        let mut valid = 0u32;
-                        for b in 0..q {
-                            for c in 0..q {
-                                let x = i as f32 + (c as f32 + 0.5) / q as f32;
-                                let yy = j as f32 + (b as f32 + 0.5) / q as f32;
-                                let Some(dp) = info.projection.image_to_dir(x, yy, pw, ph) else {
-                                    continue;
-                                };
-                                valid += 1;
-                                if sees_out(dp) {
-                                    let cell = cell_index(w, h, info.pose.dir_to_world(dp));
-                                    a.push((cell as u32, 1.0));
-                                }
-                            }
-                        }
-                        if a.is_empty() {
-                            continue;
-                        }
-                        let share = a.len() as f32 / valid as f32;
-                        // The blocked share shows the mesh: take out the mean of the
-                        // neighbouring pixels that see only the mesh.
-                        let inside = img.neighbour_mean(i, j, |x, y| !out[(y * pw + x) as usize]);
-                        let y: [f32; 3] = match inside {
-                            Some(m) => {
-                                std::array::from_fn(|c| (y[c] - (1.0 - share) * m[c]).max(0.0))
-                            }
-                            None => y,
-                        };
-                        a.sort_unstable_by_key(|e| e.0);
-                        let mut merged: Vec<(u32, f32)> = Vec::with_capacity(a.len());
-                        for (cell, s) in a {
-                            match merged.last_mut() {
-                                Some(last) if last.0 == cell => last.1 += s,
-                                _ => merged.push((cell, s)),
-                            }
-                        }
-                        let inv = 1.0 / valid as f32;
-                        merged.iter_mut().for_each(|e| e.1 *= inv);
-                        rows.push(Row { y, a: merged });
-                    }
-                }
-                rows
+            .flat_map_iter(|(info, img)| match img {
+                Some(img) => probe_rows(&scene.caster, info, img, w, h),
+                None => Vec::new(),
             })
             .collect();
-        let rows: Vec<Row> = per_probe.into_iter().flatten().collect();
         if rows.is_empty() {
             return Ok(None);
         }
-        let n = (w * h) as usize;
-        // Sensitivity (Σ_m a_ms) and the starting map: per cell, the share-weighted mean of
-        // the pixels that see it.
-        let mut norm = vec![0.0f64; n];
-        let mut start = vec![[0.0f64; 3]; n];
-        for r in &rows {
-            let total: f32 = r.a.iter().map(|e| e.1).sum();
-            for &(cell, s) in &r.a {
-                norm[cell as usize] += s as f64;
-                for (acc, y) in start[cell as usize].iter_mut().zip(r.y) {
-                    *acc += s as f64 * (y / total) as f64;
-                }
-            }
-        }
-        let seen: Vec<bool> = norm.iter().map(|s| *s > 0.0).collect();
-        let channels: Vec<Vec<f64>> = (0..3)
-            .into_par_iter()
-            .map(|ch| {
-                let mut l: Vec<f64> = (0..n)
-                    .map(|c| if seen[c] { start[c][ch] / norm[c] } else { 0.0 })
-                    .collect();
-                let mut back = vec![0.0f64; n];
-                for _ in 0..settings.iterations {
-                    back.iter_mut().for_each(|b| *b = 0.0);
-                    for r in &rows {
-                        let pred: f64 = r.a.iter().map(|&(c, s)| s as f64 * l[c as usize]).sum();
-                        let y = r.y[ch] as f64;
-                        if pred <= 0.0 {
-                            continue;
-                        }
-                        let ratio = y / pred;
-                        for &(c, s) in &r.a {
-                            back[c as usize] += s as f64 * ratio;
-                        }
-                    }
-                    for c in 0..n {
-                        if seen[c] {
-                            l[c] *= back[c] / norm[c];
-                        }
-                    }
-                }
-                l
-            })
-            .collect();
-        let radiance: Vec<[f32; 3]> = (0..n)
-            .map(|c| std::array::from_fn(|ch| channels[ch][c] as f32))
-            .collect();
-        // Pick cells half by power (solid angle × luminance), half by solid angle alone, so
-        // that dim sky behind a sun that is mostly blocked is still sampled.
-        let cells: Vec<u32> = (0..n as u32).filter(|&c| seen[c as usize]).collect();
-        let omega = |c: u32| f64::from(Projection::LatLong.pixel_solid_angle(c % w, c / w, w, h));
-        let power: Vec<f64> = cells
-            .iter()
-            .map(|&c| omega(c) * f64::from(luminance(radiance[c as usize]).max(0.0)))
-            .collect();
-        let (pt, at): (f64, f64) = (power.iter().sum(), cells.iter().map(|&c| omega(c)).sum());
-        if at <= 0.0 {
+        let (radiance, seen) = solve(&rows, (w * h) as usize, settings.iterations);
+        let Some((cells, pick)) = cell_picker(&radiance, &seen, w, h) else {
             return Ok(None);
-        }
-        let pick = Discrete::new(cells.iter().zip(&power).map(|(&c, p)| {
-            if pt > 0.0 {
-                0.5 * p / pt + 0.5 * omega(c) / at
-            } else {
-                omega(c) / at
-            }
-        }));
-        let map = DistantMap {
+        };
+        Ok(Some(DistantMap {
             w,
             h,
             radiance,
@@ -264,8 +131,7 @@ impl DistantMap {
             cells,
             pick,
             pixels: rows.len(),
-        };
-        Ok(Some(map))
+        }))
     }
 
     /// Map size in cells (width, height).
@@ -455,6 +321,167 @@ impl DistantMap {
         let pdf = p / self.solid_angle(c).max(f32::MIN_POSITIVE);
         (d, pdf, self.radiance[c as usize])
     }
+}
+
+/// The measurements of one probe for the map of `w × h` cells: each pixel that sees out
+/// (its centre or a corner) with the cells its visible sub-rays fall in.
+fn probe_rows(
+    caster: &sslf_model::RayCaster,
+    info: &sslf_field::ProbeInfo,
+    img: &sslf_model::HdrImage,
+    w: u32,
+    h: u32,
+) -> Vec<Row> {
+    let (pw, ph) = (info.width, info.height);
+    let q = w.div_ceil(pw).clamp(1, MAX_SUB);
+    let pos = info.pose.position;
+    let sees_out = |dp: Vec3| {
+        !in_missing_cone(dp, info.missing_cone)
+            && !caster.occluded(pos, info.pose.dir_to_world(dp), f32::INFINITY)
+    };
+    // Per pixel: whether any of its centre and corners sees out.
+    let out: Vec<bool> = (0..ph)
+        .flat_map(|j| (0..pw).map(move |i| (i, j)))
+        .map(|(i, j)| {
+            PIXEL_SPOTS.iter().any(|&(a, b)| {
+                info.projection
+                    .image_to_dir(i as f32 + a, j as f32 + b, pw, ph)
+                    .is_some_and(sees_out)
+            })
+        })
+        .collect();
+    let mut rows = Vec::new();
+    for j in 0..ph {
+        for i in 0..pw {
+            let y = img.get(i, j);
+            if !out[(j * pw + i) as usize] || !y.iter().all(|c| c.is_finite() && *c >= 0.0) {
+                continue;
+            }
+            let mut a: Vec<(u32, f32)> = Vec::with_capacity((q * q) as usize);
+            let mut valid = 0u32;
+            for b in 0..q {
+                for c in 0..q {
+                    let x = i as f32 + (c as f32 + 0.5) / q as f32;
+                    let yy = j as f32 + (b as f32 + 0.5) / q as f32;
+                    let Some(dp) = info.projection.image_to_dir(x, yy, pw, ph) else {
+                        continue;
+                    };
+                    valid += 1;
+                    if sees_out(dp) {
+                        let cell = cell_index(w, h, info.pose.dir_to_world(dp));
+                        a.push((cell as u32, 1.0));
+                    }
+                }
+            }
+            if a.is_empty() {
+                continue;
+            }
+            let share = a.len() as f32 / valid as f32;
+            // The blocked share shows the mesh: take out the mean of the
+            // neighbouring pixels that see only the mesh.
+            let inside = img.neighbour_mean(i, j, |x, y| !out[(y * pw + x) as usize]);
+            let y: [f32; 3] = match inside {
+                Some(m) => std::array::from_fn(|c| (y[c] - (1.0 - share) * m[c]).max(0.0)),
+                None => y,
+            };
+            a.sort_unstable_by_key(|e| e.0);
+            let mut merged: Vec<(u32, f32)> = Vec::with_capacity(a.len());
+            for (cell, s) in a {
+                match merged.last_mut() {
+                    Some(last) if last.0 == cell => last.1 += s,
+                    _ => merged.push((cell, s)),
+                }
+            }
+            let inv = 1.0 / valid as f32;
+            merged.iter_mut().for_each(|e| e.1 *= inv);
+            rows.push(Row { y, a: merged });
+        }
+    }
+    rows
+}
+
+/// Solves `y = A L` for the map by maximum-likelihood EM over `rows`, `n` cells,
+/// `iterations` rounds per channel; returns the radiance per cell and whether some pixel saw
+/// it.
+fn solve(rows: &[Row], n: usize, iterations: u32) -> (Vec<[f32; 3]>, Vec<bool>) {
+    // Sensitivity (Σ_m a_ms) and the starting map: per cell, the share-weighted mean of
+    // the pixels that see it.
+    let mut norm = vec![0.0f64; n];
+    let mut start = vec![[0.0f64; 3]; n];
+    for r in rows {
+        let total: f32 = r.a.iter().map(|e| e.1).sum();
+        for &(cell, s) in &r.a {
+            norm[cell as usize] += s as f64;
+            for (acc, y) in start[cell as usize].iter_mut().zip(r.y) {
+                *acc += s as f64 * (y / total) as f64;
+            }
+        }
+    }
+    let seen: Vec<bool> = norm.iter().map(|s| *s > 0.0).collect();
+    let channels: Vec<Vec<f64>> = (0..3)
+        .into_par_iter()
+        .map(|ch| {
+            let mut l: Vec<f64> = (0..n)
+                .map(|c| if seen[c] { start[c][ch] / norm[c] } else { 0.0 })
+                .collect();
+            let mut back = vec![0.0f64; n];
+            for _ in 0..iterations {
+                back.iter_mut().for_each(|b| *b = 0.0);
+                for r in rows {
+                    let pred: f64 = r.a.iter().map(|&(c, s)| s as f64 * l[c as usize]).sum();
+                    let y = r.y[ch] as f64;
+                    if pred <= 0.0 {
+                        continue;
+                    }
+                    let ratio = y / pred;
+                    for &(c, s) in &r.a {
+                        back[c as usize] += s as f64 * ratio;
+                    }
+                }
+                for c in 0..n {
+                    if seen[c] {
+                        l[c] *= back[c] / norm[c];
+                    }
+                }
+            }
+            l
+        })
+        .collect();
+    let radiance: Vec<[f32; 3]> = (0..n)
+        .map(|c| std::array::from_fn(|ch| channels[ch][c] as f32))
+        .collect();
+    (radiance, seen)
+}
+
+/// The seen cells of a `w × h` map and the distribution that picks them: half by power
+/// (solid angle × luminance), half by solid angle alone, so that dim sky behind a sun that is
+/// mostly blocked is still sampled. `None` when no cell was seen.
+fn cell_picker(
+    radiance: &[[f32; 3]],
+    seen: &[bool],
+    w: u32,
+    h: u32,
+) -> Option<(Vec<u32>, Discrete)> {
+    // Pick cells half by power (solid angle × luminance), half by solid angle alone, so
+    // that dim sky behind a sun that is mostly blocked is still sampled.
+    let cells: Vec<u32> = (0..(w * h)).filter(|&c| seen[c as usize]).collect();
+    let omega = |c: u32| f64::from(Projection::LatLong.pixel_solid_angle(c % w, c / w, w, h));
+    let power: Vec<f64> = cells
+        .iter()
+        .map(|&c| omega(c) * f64::from(luminance(radiance[c as usize]).max(0.0)))
+        .collect();
+    let (pt, at): (f64, f64) = (power.iter().sum(), cells.iter().map(|&c| omega(c)).sum());
+    if at <= 0.0 {
+        return None;
+    }
+    let pick = Discrete::new(cells.iter().zip(&power).map(|(&c, p)| {
+        if pt > 0.0 {
+            0.5 * p / pt + 0.5 * omega(c) / at
+        } else {
+            omega(c) / at
+        }
+    }));
+    Some((cells, pick))
 }
 
 #[cfg(test)]
