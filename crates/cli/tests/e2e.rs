@@ -169,3 +169,23 @@ fn hostile_inputs_stay_under_the_memory_budget() {
         assert!(!err.contains("memory allocation"), "{args:?}: {err}");
     }
 }
+
+/// `sslf simulate --spp` beyond the scene file's own limit (65536) is refused at once, not
+/// rendered for days.
+#[test]
+fn simulate_refuses_an_spp_past_the_limit() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../samples/room/scene.json");
+    let out = dir.path().join("cap");
+    let (code, err) = sslf(&[
+        "simulate".as_ref(),
+        scene.as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+        "--spp".as_ref(),
+        "100000".as_ref(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("100000 is not in 1..=65536"), "{err}");
+    assert!(files(&out).is_empty(), "{:?}", files(&out));
+}

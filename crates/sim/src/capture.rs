@@ -188,6 +188,9 @@ pub fn capture(
 ) -> Result<CaptureSummary, SimError> {
     let start = Instant::now();
     spec.validate(scene_path)?;
+    settings
+        .validate(&sslf_io::Limits::default())
+        .map_err(|e| SimError::Invalid(format!("render settings: {e}")))?;
     let plan = analyse(scene, settings, &viewpoints(spec));
     progress(Progress::Message(&plan.report()));
     let label = scene_path.display().to_string();

@@ -55,6 +55,26 @@ impl RenderSettings {
             overrides: EffectOverrides::default(),
         }
     }
+
+    /// Checks the rules a scene file's `render` section obeys (format-spec/scene.md), for
+    /// settings that did not come from one (`sslf simulate --spp`, a library caller): spp in
+    /// 1 ..= `max_spp` of [`sslf_io::Limits`], tolerance in (0, 1), at most 64 reflections. A
+    /// typo of `--spp 1000000` would otherwise render for days.
+    pub fn validate(&self, limits: &sslf_io::Limits) -> Result<(), String> {
+        if self.spp == 0 || self.spp > limits.max_spp {
+            return Err(format!(
+                "spp {} is not in 1 ..= {} (max_spp)",
+                self.spp, limits.max_spp
+            ));
+        }
+        if !(self.tolerance > 0.0 && self.tolerance < 1.0) {
+            return Err(format!("tolerance {} is not in (0, 1)", self.tolerance));
+        }
+        if self.max_bounces > 64 {
+            return Err(format!("max_bounces {} is over 64", self.max_bounces));
+        }
+        Ok(())
+    }
 }
 
 /// Effects forced on (`Some(true)`), off (`Some(false)`), or left to the analysis (`None`).
@@ -270,4 +290,40 @@ pub fn analyse(scene: &Scene, settings: &RenderSettings, viewpoints: &[Vec3]) ->
 
 fn luminance(v: Vec3) -> f32 {
     sslf_model::image::luminance(v.to_array())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Settings that did not come from a scene file obey its rules: the simulator refuses an
+    /// spp past `max_spp` before rendering anything.
+    #[test]
+    fn render_settings_are_checked_like_a_scene_files() {
+        let limits = sslf_io::Limits::default();
+        assert!(RenderSettings::default().validate(&limits).is_ok());
+        let e = RenderSettings {
+            spp: u32::MAX,
+            ..RenderSettings::default()
+        }
+        .validate(&limits)
+        .unwrap_err();
+        assert!(e.contains("spp 4294967295 is not in 1 ..= 65536"), "{e}");
+        for bad in [
+            RenderSettings {
+                spp: 0,
+                ..RenderSettings::default()
+            },
+            RenderSettings {
+                tolerance: 1.0,
+                ..RenderSettings::default()
+            },
+            RenderSettings {
+                max_bounces: 65,
+                ..RenderSettings::default()
+            },
+        ] {
+            assert!(bad.validate(&limits).is_err(), "{bad:?}");
+        }
+    }
 }

@@ -38,8 +38,9 @@ pub struct SimulateArgs {
     #[arg(long, value_enum, value_delimiter = ',')]
     pub skip: Vec<CaptureSet>,
     /// Samples per pixel of the probe sets, replacing the scene's render.spp (e.g. converged
-    /// references: `--only held-out --spp 3136`).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    /// references: `--only held-out --spp 3136`); at most 65536, the scene file's own limit
+    /// (`max_spp`).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=65536))]
     pub spp: Option<u32>,
 }
 
