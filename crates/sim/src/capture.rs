@@ -194,15 +194,79 @@ pub fn capture(
     let plan = analyse(scene, settings, &viewpoints(spec));
     progress(Progress::Message(&plan.report()));
     let label = scene_path.display().to_string();
-    let base =
-        |kind, name: &str, projection: &str, w, h, cone: f32, plan: &EffectPlan, spp| Sidecar {
+    let ctx = Ctx {
+        scene,
+        spec,
+        settings,
+        plan: &plan,
+        label: &label,
+        scene_path,
+        out_dir,
+        progress,
+    };
+    let mut out = Written::default();
+    let sets = probe_sets(&ctx, &mut out)?;
+    brackets(&ctx, &sets, &mut out)?;
+    slabs(&ctx, &mut out)?;
+    ilf_planes(&ctx, &mut out)?;
+    object_views(&ctx, &mut out)?;
+    Ok(CaptureSummary {
+        plan,
+        images: out.images,
+        sidecars: out.sidecars,
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// What [`capture`]'s stages share: the scene and plan, where the capture goes, who hears
+/// of progress.
+struct Ctx<'a> {
+    scene: &'a Scene,
+    spec: &'a CaptureSpec,
+    settings: &'a RenderSettings,
+    plan: &'a EffectPlan,
+    label: &'a str,
+    scene_path: &'a Path,
+    out_dir: &'a Path,
+    progress: &'a (dyn Fn(Progress<'_>) + Sync),
+}
+
+/// What the stages wrote: image files and sidecars.
+#[derive(Default)]
+struct Written {
+    images: usize,
+    sidecars: Vec<PathBuf>,
+}
+
+/// The stage probes' renders the brackets are exposed from, and which probes are bracketed.
+struct ProbeSets {
+    probes: Vec<ProbeSpec>,
+    bracketed: Vec<(String, u32)>,
+    kept: HashMap<(String, u32), Rendered>,
+}
+
+impl Ctx<'_> {
+    /// A set's sidecar before its images are added.
+    #[allow(clippy::too_many_arguments)]
+    fn base(
+        &self,
+        kind: OutputKind,
+        name: &str,
+        projection: &str,
+        w: u32,
+        h: u32,
+        cone: f32,
+        plan: &EffectPlan,
+        spp: u32,
+    ) -> Sidecar {
+        Sidecar {
             format: SIDECAR_FORMAT.into(),
             version: SIDECAR_VERSION,
             kind,
             name: name.into(),
-            scene: label.clone(),
-            units: scene.units.clone(),
-            seed: settings.seed,
+            scene: self.label.to_string(),
+            units: self.scene.units.clone(),
+            seed: self.settings.seed,
             spp,
             effects: plan.record(),
             projection: projection.into(),
@@ -214,9 +278,21 @@ pub fn capture(
             slab: None,
             camera: None,
             object: None,
-        };
-    let mut images = 0usize;
-    let mut sidecars = Vec::new();
+        }
+    }
+}
+
+/// The stage and held-out probes, each set in its folder with its sidecar.
+fn probe_sets(ctx: &Ctx<'_>, out: &mut Written) -> Result<ProbeSets, SimError> {
+    let Ctx {
+        scene,
+        spec,
+        settings,
+        plan,
+        out_dir,
+        progress,
+        ..
+    } = *ctx;
     let pf = &spec.probes;
     let proj = pf.projection;
     let cone = pf.missing_cone_deg.to_radians();
@@ -248,14 +324,14 @@ pub fn capture(
             members.len()
         )));
         let mut w = SetWriter {
-            sidecar: base(
+            sidecar: ctx.base(
                 kind,
                 set,
                 proj.name(),
                 pf.width,
                 pf.height,
                 cone,
-                &plan,
+                plan,
                 settings.spp,
             ),
             dir: dir.clone(),
@@ -271,14 +347,14 @@ pub fn capture(
                 missing_cone: cone,
             };
             let key = key_of(&format!("{}/{}/{}", p.set, p.group, p.index));
-            let r = render(scene, &plan, &cam, settings.spp, settings.seed, key);
+            let r = render(scene, plan, &cam, settings.spp, settings.seed, key);
             let file = if set == "probes" {
                 format!("{}_{:02}.exr", p.group, p.index)
             } else {
                 format!("held_{:02}.exr", p.index)
             };
             sslf_io::hdr::write_exr_image(&dir.join(&file), &r.total)?;
-            images += 1;
+            out.images += 1;
             w.record(ImageRecord {
                 file,
                 position: p.pose.position.to_array(),
@@ -293,20 +369,45 @@ pub fn capture(
                 kept.insert((p.group.clone(), p.index), r);
             }
         }
-        sidecars.push(w.finish()?);
+        out.sidecars.push(w.finish()?);
     }
+    Ok(ProbeSets {
+        probes,
+        bracketed,
+        kept,
+    })
+}
+
+/// Exposure brackets of the bracketed stage probes, from their renders.
+fn brackets(ctx: &Ctx<'_>, sets: &ProbeSets, out: &mut Written) -> Result<(), SimError> {
+    let Ctx {
+        spec,
+        settings,
+        plan,
+        out_dir,
+        progress,
+        ..
+    } = *ctx;
+    let ProbeSets {
+        probes,
+        bracketed,
+        kept,
+    } = sets;
+    let pf = &spec.probes;
+    let proj = pf.projection;
+    let cone = pf.missing_cone_deg.to_radians();
     if let Some(b) = &spec.brackets {
         let dir = out_dir.join("brackets");
         mkdir(&dir)?;
         let total = bracketed.len() * b.exposures.len();
-        let mut sc = base(
+        let mut sc = ctx.base(
             OutputKind::Brackets,
             "brackets",
             proj.name(),
             pf.width,
             pf.height,
             cone,
-            &plan,
+            plan,
             settings.spp,
         );
         sc.response = Some(ResponseRecord {
@@ -319,7 +420,7 @@ pub fn capture(
             progress,
             total,
         };
-        for (g, k) in &bracketed {
+        for (g, k) in bracketed {
             let Some(r) = kept.get(&(g.clone(), *k)) else {
                 continue;
             };
@@ -331,7 +432,7 @@ pub fn capture(
                 let px = expose(&r.total, t, b.gain, b.gamma);
                 let file = format!("{g}_{k:02}_e{e}.ppm");
                 sslf_io::ldr::write_ppm(&dir.join(&file), pf.width, pf.height, &px)?;
-                images += 1;
+                out.images += 1;
                 w.record(ImageRecord {
                     file,
                     position: p.pose.position.to_array(),
@@ -346,8 +447,22 @@ pub fn capture(
                 });
             }
         }
-        sidecars.push(w.finish()?);
+        out.sidecars.push(w.finish()?);
     }
+    Ok(())
+}
+
+/// The light slabs: a camera per (u, v) through the st plane.
+fn slabs(ctx: &Ctx<'_>, out: &mut Written) -> Result<(), SimError> {
+    let Ctx {
+        scene,
+        spec,
+        settings,
+        plan,
+        out_dir,
+        progress,
+        ..
+    } = *ctx;
     for s in &spec.slabs {
         let dir = out_dir.join("slabs").join(&s.name);
         mkdir(&dir)?;
@@ -355,14 +470,14 @@ pub fn capture(
             "light slab {}: {}×{} cameras",
             s.name, s.n_u, s.n_v
         )));
-        let mut sc = base(
+        let mut sc = ctx.base(
             OutputKind::LightSlab,
             &s.name,
             "light-slab",
             s.width,
             s.height,
             0.0,
-            &plan,
+            plan,
             settings.spp,
         );
         sc.slab = Some(SlabRecord {
@@ -391,10 +506,10 @@ pub fn capture(
                     height: s.height,
                 };
                 let key = key_of(&format!("slab/{}/{a}/{b}", s.name));
-                let r = render(scene, &plan, &cam, settings.spp, settings.seed, key);
+                let r = render(scene, plan, &cam, settings.spp, settings.seed, key);
                 let file = format!("uv_{a:02}_{b:02}.exr");
                 sslf_io::hdr::write_exr_image(&dir.join(&file), &r.total)?;
-                images += 1;
+                out.images += 1;
                 w.record(ImageRecord {
                     file,
                     position: cam.uv.to_array(),
@@ -407,8 +522,22 @@ pub fn capture(
                 });
             }
         }
-        sidecars.push(w.finish()?);
+        out.sidecars.push(w.finish()?);
     }
+    Ok(())
+}
+
+/// The ILF planes: a grid of probes on each plane.
+fn ilf_planes(ctx: &Ctx<'_>, out: &mut Written) -> Result<(), SimError> {
+    let Ctx {
+        scene,
+        spec,
+        settings,
+        plan,
+        out_dir,
+        progress,
+        ..
+    } = *ctx;
     for p in &spec.ilf_planes {
         let dir = out_dir.join("ilf").join(&p.name);
         mkdir(&dir)?;
@@ -419,14 +548,14 @@ pub fn capture(
         let pproj = p.probe.projection;
         let pcone = p.probe.missing_cone_deg.to_radians();
         let mut w = SetWriter {
-            sidecar: base(
+            sidecar: ctx.base(
                 OutputKind::IlfPlane,
                 &p.name,
                 pproj.name(),
                 p.probe.width,
                 p.probe.height,
                 pcone,
-                &plan,
+                plan,
                 settings.spp,
             ),
             dir: dir.clone(),
@@ -444,10 +573,10 @@ pub fn capture(
                     missing_cone: pcone,
                 };
                 let key = key_of(&format!("ilf/{}/{a}/{b}", p.name));
-                let r = render(scene, &plan, &cam, settings.spp, settings.seed, key);
+                let r = render(scene, plan, &cam, settings.spp, settings.seed, key);
                 let file = format!("p_{a:02}_{b:02}.exr");
                 sslf_io::hdr::write_exr_image(&dir.join(&file), &r.total)?;
-                images += 1;
+                out.images += 1;
                 w.record(ImageRecord {
                     file,
                     position: pose.position.to_array(),
@@ -460,8 +589,22 @@ pub fn capture(
                 });
             }
         }
-        sidecars.push(w.finish()?);
+        out.sidecars.push(w.finish()?);
     }
+    Ok(())
+}
+
+/// The virtual objects' ground truth: each view rendered with its object added.
+fn object_views(ctx: &Ctx<'_>, out: &mut Written) -> Result<(), SimError> {
+    let Ctx {
+        scene,
+        spec,
+        settings,
+        scene_path,
+        out_dir,
+        progress,
+        ..
+    } = *ctx;
     for v in &spec.object_views {
         let dir = out_dir.join("objects").join(&v.name);
         mkdir(&dir)?;
@@ -498,7 +641,7 @@ pub fn capture(
             (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
             |(l, h), p| (l.min(*p), h.max(*p)),
         );
-        let mut sc = base(
+        let mut sc = ctx.base(
             OutputKind::ObjectView,
             &v.name,
             "perspective",
@@ -545,7 +688,7 @@ pub fn capture(
         ] {
             let file = format!("{name}.exr");
             sslf_io::hdr::write_exr_image(&dir.join(&file), img)?;
-            images += 1;
+            out.images += 1;
             let (mean, noise) = if name == "both" {
                 (r.mean, r.noise_rms)
             } else {
@@ -561,14 +704,9 @@ pub fn capture(
                 ..Default::default()
             });
         }
-        sidecars.push(w.finish()?);
+        out.sidecars.push(w.finish()?);
     }
-    Ok(CaptureSummary {
-        plan,
-        images,
-        sidecars,
-        seconds: start.elapsed().as_secs_f64(),
-    })
+    Ok(())
 }
 
 fn image_mean(img: &HdrImage) -> [f32; 3] {
