@@ -453,53 +453,25 @@ fn convert_in_pool(
         })
         .collect();
 
+    let load = Loader {
+        probes,
+        masks: &masks,
+        curves: &curves,
+        params: &params,
+        batch,
+    };
+
     // 3. Pass 1: decode, check, extract light sources.
     clock.begin("extract");
-    let mut hit_counts = vec![0u64; mesh.triangles.len()];
-    let mut seen_counts = vec![0u64; mesh.triangles.len()];
-    let mut candidate_counts = vec![0u64; mesh.triangles.len()];
     let fraction = params.light_selection == LightSelection::BrightFraction;
-    let mut rays_cast = 0u64;
-    let mut repairs = ImageRepairs::default();
-    let mut no_threshold = 0usize;
-    for lo in (0..probes.len()).step_by(batch) {
-        let hi = (lo + batch).min(probes.len());
-        let idx: Vec<usize> = (lo..hi).collect();
-        let images = load_batch(probes, &idx, &masks, &curves, &params)?;
-        let results: Vec<_> = images
-            .par_iter()
-            .zip(&probes[lo..hi])
-            .zip(&idx)
-            .map(|(((img, _), p), &i)| {
-                let ex = extract_light_triangles(&[view(p, img)], &caster);
-                let seen = if fraction {
-                    seen_counts_of(p, &masks[i], &caster, params.visibility_rays)
-                } else {
-                    Vec::new()
-                };
-                (ex, seen)
-            })
-            .collect();
-        for ((_, r), (ex, seen)) in images.iter().zip(results) {
-            for (t, c) in seen_counts.iter_mut().zip(&seen) {
-                *t += *c as u64;
-            }
-            repairs += *r;
-            rays_cast += ex.rays_cast;
-            no_threshold += ex.pixel_thresholds[0].is_none() as usize;
-            for (t, c) in hit_counts.iter_mut().zip(&ex.hit_counts) {
-                *t += *c as u64;
-            }
-            for (t, c) in candidate_counts.iter_mut().zip(&ex.candidate_counts) {
-                *t += *c as u64;
-            }
-        }
-        progress(Progress::Item {
-            stage: "extract",
-            done: hi,
-            total: probes.len(),
-        });
-    }
+    let HitCounts {
+        hit: hit_counts,
+        seen: seen_counts,
+        candidate: candidate_counts,
+        rays_cast,
+        repairs,
+        no_threshold,
+    } = count_hits(&load, &caster, mesh.triangles.len(), fraction, progress)?;
     let (light_triangles, threshold, light_tests) = match params.light_selection {
         LightSelection::Emission => {
             let tests = emission_test(
@@ -509,7 +481,7 @@ fn convert_in_pool(
                 &hit_counts,
                 &candidate_counts,
                 params.emitter_threshold,
-                &|idx| load_batch(probes, idx, &masks, &curves, &params),
+                &|idx| load.batch(idx),
             )?;
             let tris = tests
                 .iter()
@@ -546,27 +518,244 @@ fn convert_in_pool(
 
     // 4. Pass 2: per-vertex samples and tables.
     clock.begin("tables");
-    let stride = params.table_probe_stride as usize;
-    let table_probes: Vec<usize> = (0..probes.len()).step_by(stride).collect();
-    let vpos = sample_points(mesh, &light_triangles, &light_vertices, params.sample_inset);
-    let mut samples: Vec<Vec<LightSample>> = vec![Vec::new(); vpos.len()];
-    let occl = params.occlusion.then_some(&caster);
     let mut light_flag = vec![false; mesh.triangles.len()];
     for &t in &light_triangles {
         light_flag[t as usize] = true;
     }
+    let Tables {
+        built,
+        samples_per_table,
+        table_probes,
+        segment_tests,
+    } = build_tables(
+        &load,
+        mesh,
+        &caster,
+        &light_triangles,
+        &light_vertices,
+        &measured,
+        progress,
+    )?;
+    clock.end("tables", segment_tests, "segments");
+
+    // 5. Pass 3: write mesh, tables, probes, kd-tree.
+    clock.begin("probes");
+    let write_err = |source| ConvertError::Write {
+        path: out.to_path_buf(),
+        source,
+    };
+    let (writer, tables) = write_probes(
+        out,
+        &load,
+        mesh,
+        &light_flag,
+        &light_vertices,
+        &built,
+        progress,
+    )?;
+    clock.end("probes", probes.len() as u64, "probes");
+
+    // 6. Provenance and commit.
+    clock.begin("write");
+    let parameters = manifest.parameter_strings(max_distance);
+    let metadata = Metadata {
+        coordinates: Coordinates {
+            units: manifest.units.clone(),
+            ..Coordinates::default()
+        },
+        color: Color {
+            radiance_units: manifest.radiance_units.clone(),
+            ..Color::default()
+        },
+        provenance: Provenance {
+            converter: "sslf convert probes".into(),
+            converter_version: env!("CARGO_PKG_VERSION").into(),
+            parameters,
+            manifest_hash: format!(
+                "sha256:{}",
+                crate::validate::hex(&<sha2::Sha256 as sha2::Digest>::digest(&manifest_bytes))
+            ),
+            sources: capture.sources.clone(),
+        },
+        reconstruction: Reconstruction {
+            idw_k: Some(params.k),
+            idw_max_distance: Some(max_distance),
+        },
+        ..Metadata::default()
+    };
+    writer.commit(&metadata).map_err(write_err)?;
+    let output_bytes = std::fs::metadata(out).map(|m| m.len()).unwrap_or(0);
+    clock.end("write", 1, "files");
+
+    Ok(Summary {
+        output: out.to_path_buf(),
+        probes: probes.len(),
+        bracketed_probes: bracketed,
+        dropped_duplicates: capture.dropped_duplicates.clone(),
+        mesh_vertices: capture.mesh.mesh.positions.len(),
+        mesh_triangles: mesh.triangles.len(),
+        dropped_degenerate: capture.mesh.dropped_degenerate,
+        light_triangles_original: light_triangles
+            .iter()
+            .map(|&t| capture.mesh.original_triangle[t as usize])
+            .collect(),
+        light_triangles,
+        light_vertices: light_vertices.len(),
+        light_selection: params.light_selection,
+        selection_threshold: threshold,
+        light_tests,
+        rays_cast,
+        rays_escaped: rays_cast.saturating_sub(rays_hit),
+        probes_without_threshold: no_threshold,
+        tables,
+        vertices_without_samples: light_vertices.len() - tables,
+        samples_per_table,
+        table_probes: table_probes.len(),
+        repairs,
+        max_distance,
+        k: params.k,
+        input_image_bytes: capture.image_bytes,
+        output_bytes,
+        stages: clock.stages,
+    })
+}
+
+/// The decoded batches of probe images every pass reads (each pass decodes again rather than
+/// keep every image in memory).
+struct Loader<'a> {
+    probes: &'a [ProbeEntry],
+    masks: &'a [Arc<Vec<bool>>],
+    curves: &'a BTreeMap<String, (ResponseCurve, f64)>,
+    params: &'a Parameters,
+    /// Probes decoded at a time (the pool's threads).
+    batch: usize,
+}
+
+impl Loader<'_> {
+    /// The images (and their repairs) of probes `idx`.
+    fn batch(&self, idx: &[usize]) -> Result<Vec<(HdrImage, ImageRepairs)>, ConvertError> {
+        load_batch(self.probes, idx, self.masks, self.curves, self.params)
+    }
+}
+
+/// What pass 1 counted over every probe (Sec. 3.1.1).
+struct HitCounts {
+    /// Per triangle: bright pixels whose ray hit it.
+    hit: Vec<u64>,
+    /// Per triangle: pixels that see it at all (`bright-fraction` only).
+    seen: Vec<u64>,
+    /// Per triangle: candidate bright pixels (the energy test's).
+    candidate: Vec<u64>,
+    rays_cast: u64,
+    repairs: ImageRepairs,
+    /// Probes whose pixels gave no Otsu threshold.
+    no_threshold: usize,
+}
+
+/// Pass 1: every probe decoded and checked, its bright pixels cast onto the mesh of
+/// `triangles` triangles and counted (and, with `fraction`, what each triangle is seen by).
+fn count_hits(
+    load: &Loader<'_>,
+    caster: &RayCaster,
+    triangles: usize,
+    fraction: bool,
+    progress: &(dyn Fn(Progress<'_>) + Sync),
+) -> Result<HitCounts, ConvertError> {
+    let probes = load.probes;
+    let mut hit_counts = vec![0u64; triangles];
+    let mut seen_counts = vec![0u64; triangles];
+    let mut candidate_counts = vec![0u64; triangles];
+    let mut rays_cast = 0u64;
+    let mut repairs = ImageRepairs::default();
+    let mut no_threshold = 0usize;
+    for lo in (0..probes.len()).step_by(load.batch) {
+        let hi = (lo + load.batch).min(probes.len());
+        let idx: Vec<usize> = (lo..hi).collect();
+        let images = load.batch(&idx)?;
+        let results: Vec<_> = images
+            .par_iter()
+            .zip(&probes[lo..hi])
+            .zip(&idx)
+            .map(|(((img, _), p), &i)| {
+                let ex = extract_light_triangles(&[view(p, img)], caster);
+                let seen = if fraction {
+                    seen_counts_of(p, &load.masks[i], caster, load.params.visibility_rays)
+                } else {
+                    Vec::new()
+                };
+                (ex, seen)
+            })
+            .collect();
+        for ((_, r), (ex, seen)) in images.iter().zip(results) {
+            for (t, c) in seen_counts.iter_mut().zip(&seen) {
+                *t += *c as u64;
+            }
+            repairs += *r;
+            rays_cast += ex.rays_cast;
+            no_threshold += ex.pixel_thresholds[0].is_none() as usize;
+            for (t, c) in hit_counts.iter_mut().zip(&ex.hit_counts) {
+                *t += *c as u64;
+            }
+            for (t, c) in candidate_counts.iter_mut().zip(&ex.candidate_counts) {
+                *t += *c as u64;
+            }
+        }
+        progress(Progress::Item {
+            stage: "extract",
+            done: hi,
+            total: probes.len(),
+        });
+    }
+    Ok(HitCounts {
+        hit: hit_counts,
+        seen: seen_counts,
+        candidate: candidate_counts,
+        rays_cast,
+        repairs,
+        no_threshold,
+    })
+}
+
+/// What pass 2 built: a table per light-source vertex (none without samples).
+struct Tables {
+    built: Vec<Option<RadianceTable>>,
+    samples_per_table: Vec<usize>,
+    /// The probes read (every `table_probe_stride`-th).
+    table_probes: Vec<usize>,
+    /// Vertex-probe segments tested.
+    segment_tests: u64,
+}
+
+/// Pass 2 (Sec. 3.1.2–3.1.3): each light-source vertex's samples read from the probes (a
+/// light's radiance solved where its pixels cross an edge, `sslf_model::light_read`),
+/// smoothed, and made into its Delaunay radiance table.
+fn build_tables(
+    load: &Loader<'_>,
+    mesh: &sslf_model::Mesh,
+    caster: &RayCaster,
+    light_triangles: &[u32],
+    light_vertices: &[u32],
+    measured: &[Option<f32>],
+    progress: &(dyn Fn(Progress<'_>) + Sync),
+) -> Result<Tables, ConvertError> {
+    let (probes, params) = (load.probes, load.params);
+    let stride = params.table_probe_stride as usize;
+    let table_probes: Vec<usize> = (0..probes.len()).step_by(stride).collect();
+    let vpos = sample_points(mesh, light_triangles, light_vertices, params.sample_inset);
+    let mut samples: Vec<Vec<LightSample>> = vec![Vec::new(); vpos.len()];
+    let occl = params.occlusion.then_some(caster);
     // One light per run of touching light triangles the energy test cannot tell apart.
-    let groups = LightGroups::new(mesh, &light_triangles, |a, b| {
-        !different_lights(&measured, a, b)
+    let groups = LightGroups::new(mesh, light_triangles, |a, b| {
+        !different_lights(measured, a, b)
     });
     let reader = LightReader {
         mesh,
-        caster: &caster,
+        caster,
         groups: &groups,
     };
     let read_lights = occl.is_some() && params.unmix_edges;
-    for chunk in table_probes.chunks(batch) {
-        let images = load_batch(probes, chunk, &masks, &curves, &params)?;
+    for chunk in table_probes.chunks(load.batch) {
+        let images = load.batch(chunk)?;
         let views: Vec<ProbeView<'_>> = images
             .iter()
             .zip(chunk)
@@ -648,11 +837,26 @@ fn convert_in_pool(
         .map(|(d, _)| d.len())
         .collect();
     let segment_tests = (table_probes.len() * vpos.len()) as u64;
-    drop(samples);
-    clock.end("tables", segment_tests, "segments");
+    Ok(Tables {
+        built,
+        samples_per_table,
+        table_probes,
+        segment_tests,
+    })
+}
 
-    // 5. Pass 3: write mesh, tables, probes, kd-tree.
-    clock.begin("probes");
+/// Pass 3: the mesh (with its light-source flags), the tables and every probe image streamed
+/// into the file at `out`, not yet committed; returns the writer and how many tables it
+/// wrote.
+fn write_probes(
+    out: &Path,
+    load: &Loader<'_>,
+    mesh: &sslf_model::Mesh,
+    light_flag: &[bool],
+    light_vertices: &[u32],
+    built: &[Option<RadianceTable>],
+    progress: &(dyn Fn(Progress<'_>) + Sync),
+) -> Result<(LightFieldWriter, usize), ConvertError> {
     let write_err = |source| ConvertError::Write {
         path: out.to_path_buf(),
         source,
@@ -660,27 +864,28 @@ fn convert_in_pool(
     let mut writer = LightFieldWriter::create(
         out,
         WriteOptions {
-            zstd_level: params.zstd_level,
-            shuffle: params.shuffle,
-            half_radiance: params.half,
+            zstd_level: load.params.zstd_level,
+            shuffle: load.params.shuffle,
+            half_radiance: load.params.half,
             ..WriteOptions::default()
         },
     )
     .map_err(write_err)?;
     writer
-        .write_mesh(mesh, &light_flag, None)
+        .write_mesh(mesh, light_flag, None)
         .map_err(write_err)?;
     let tables: Vec<(u32, &RadianceTable)> = light_vertices
         .iter()
-        .zip(&built)
+        .zip(built)
         .filter_map(|(&v, t)| t.as_ref().map(|t| (v, t)))
         .collect();
     writer.write_tables(&tables).map_err(write_err)?;
     let mut stream = writer.begin_probes().map_err(write_err)?;
-    for lo in (0..probes.len()).step_by(batch) {
-        let hi = (lo + batch).min(probes.len());
+    let probes = load.probes;
+    for lo in (0..probes.len()).step_by(load.batch) {
+        let hi = (lo + load.batch).min(probes.len());
         let idx: Vec<usize> = (lo..hi).collect();
-        let images = load_batch(probes, &idx, &masks, &curves, &params)?;
+        let images = load.batch(&idx)?;
         for ((img, _), p) in images.iter().zip(&probes[lo..hi]) {
             let info = ProbeInfo {
                 pose: p.pose,
@@ -698,69 +903,5 @@ fn convert_in_pool(
         });
     }
     stream.finish().map_err(write_err)?;
-    clock.end("probes", probes.len() as u64, "probes");
-
-    // 6. Provenance and commit.
-    clock.begin("write");
-    let parameters = manifest.parameter_strings(max_distance);
-    let metadata = Metadata {
-        coordinates: Coordinates {
-            units: manifest.units.clone(),
-            ..Coordinates::default()
-        },
-        color: Color {
-            radiance_units: manifest.radiance_units.clone(),
-            ..Color::default()
-        },
-        provenance: Provenance {
-            converter: "sslf convert probes".into(),
-            converter_version: env!("CARGO_PKG_VERSION").into(),
-            parameters,
-            manifest_hash: format!(
-                "sha256:{}",
-                crate::validate::hex(&<sha2::Sha256 as sha2::Digest>::digest(&manifest_bytes))
-            ),
-            sources: capture.sources.clone(),
-        },
-        reconstruction: Reconstruction {
-            idw_k: Some(params.k),
-            idw_max_distance: Some(max_distance),
-        },
-        ..Metadata::default()
-    };
-    writer.commit(&metadata).map_err(write_err)?;
-    let output_bytes = std::fs::metadata(out).map(|m| m.len()).unwrap_or(0);
-    clock.end("write", 1, "files");
-
-    Ok(Summary {
-        output: out.to_path_buf(),
-        probes: probes.len(),
-        bracketed_probes: bracketed,
-        dropped_duplicates: capture.dropped_duplicates.clone(),
-        mesh_vertices: capture.mesh.mesh.positions.len(),
-        mesh_triangles: mesh.triangles.len(),
-        dropped_degenerate: capture.mesh.dropped_degenerate,
-        light_triangles_original: light_triangles
-            .iter()
-            .map(|&t| capture.mesh.original_triangle[t as usize])
-            .collect(),
-        light_triangles,
-        light_vertices: light_vertices.len(),
-        light_selection: params.light_selection,
-        selection_threshold: threshold,
-        light_tests,
-        rays_cast,
-        rays_escaped: rays_cast.saturating_sub(rays_hit),
-        probes_without_threshold: no_threshold,
-        tables: tables.len(),
-        vertices_without_samples: light_vertices.len() - tables.len(),
-        samples_per_table,
-        table_probes: table_probes.len(),
-        repairs,
-        max_distance,
-        k: params.k,
-        input_image_bytes: capture.image_bytes,
-        output_bytes,
-        stages: clock.stages,
-    })
+    Ok((writer, tables.len()))
 }
