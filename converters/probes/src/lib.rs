@@ -14,6 +14,7 @@ pub mod error;
 pub mod fuzzing;
 pub mod manifest;
 pub mod merge;
+mod passes;
 pub mod pipeline;
 pub mod report;
 pub mod validate;
