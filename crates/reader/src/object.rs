@@ -452,6 +452,101 @@ fn interior(mask: &[bool], w: u32, h: u32) -> Vec<bool> {
         .collect()
 }
 
+/// One object-view pixel's means: direct and indirect light on the object, the room where the
+/// object is not, and the composite (the object over the room, the room darkened by its
+/// shadow); and whether the pixel's centre ray meets the object.
+type Px = (Vec3, Vec3, Vec3, Vec3, bool);
+
+/// The random-stream key of object views.
+const OBJECT_KEY: u64 = 0x0B1E_C700;
+
+impl Shader<'_> {
+    /// Pixel `(i, j)` of the object view `req` through `cam`: `req.spp` stratified samples.
+    fn pixel(
+        &self,
+        req: &ObjectRequest,
+        cam: &Pinhole,
+        (i, j): (u32, u32),
+        strata: u32,
+        scratch: &mut Scratch,
+    ) -> Px {
+        let w = req.view.width;
+        let pixel = u64::from(j) * u64::from(w) + u64::from(i);
+        let centre = cam.ray_dir(i as f32 + 0.5, j as f32 + 0.5);
+        let on_object = self
+            .caster
+            .closest_hit(req.view.position, centre, f32::INFINITY)
+            .is_some_and(|h| h.triangle >= self.n_scene);
+        let (mut dsum, mut isum, mut osum) = (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO);
+        let (mut rsum, mut e_with, mut e_without) = (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO);
+        // The room alone (as if the object were not there), every sample.
+        let mut bg = Vec3::ZERO;
+        for s in 0..req.spp {
+            let mut rng = sample_rng(req.seed, OBJECT_KEY, pixel, u64::from(s));
+            let (jx, jy) = (rng.random::<f32>(), rng.random::<f32>());
+            let (fx, fy) = stratified_offset(s, strata, jx, jy);
+            let d = cam.ray_dir(i as f32 + fx, j as f32 + fy);
+            let hit = self.caster.closest_hit(req.view.position, d, f32::INFINITY);
+            match hit {
+                Some(hh) if hh.triangle >= self.n_scene => {
+                    let ng = hh.geometric_normal;
+                    let n = if ng.dot(d) < 0.0 { ng } else { -ng };
+                    let (dl, il) = self.shade(hh.point, n, 0, &mut rng, scratch);
+                    dsum += dl;
+                    isum += il;
+                    osum += dl + il;
+                    let behind = self
+                        .scene
+                        .caster
+                        .closest_hit(req.view.position, d, f32::INFINITY);
+                    let r = self.resolver.resolve(
+                        req.view.position,
+                        d,
+                        behind.as_ref(),
+                        false,
+                        scratch,
+                    );
+                    bg += r.radiance.map_or(Vec3::ZERO, Vec3::from_array);
+                }
+                other => {
+                    let r =
+                        self.resolver
+                            .resolve(req.view.position, d, other.as_ref(), false, scratch);
+                    let l = r.radiance.map_or(Vec3::ZERO, Vec3::from_array);
+                    rsum += l;
+                    bg += l;
+                    // The object's shadow on diffuse room surfaces (not on light
+                    // sources, which emit): differential irradiance.
+                    if let Some(hh) = other.as_ref().filter(|hh| {
+                        !self
+                            .scene
+                            .light_triangle
+                            .get(hh.triangle as usize)
+                            .copied()
+                            .unwrap_or(false)
+                    }) {
+                        let ng = hh.geometric_normal;
+                        let n = if ng.dot(d) < 0.0 { ng } else { -ng };
+                        let srng = sample_rng(req.seed, OBJECT_KEY ^ 0x5AD0, pixel, u64::from(s));
+                        let (a, b) = self.room_irradiance_pair(hh.point, n, &srng, scratch);
+                        e_with += a;
+                        e_without += b;
+                    }
+                }
+            }
+        }
+        let inv = 1.0 / req.spp as f32;
+        let ratio = shadow_ratio(e_with, e_without);
+        (
+            dsum * inv,
+            isum * inv,
+            rsum * inv,
+            (osum + rsum * ratio) * inv,
+            on_object,
+        )
+    }
+}
+
 /// Renders the object of `req` in `scene`. Parallel over rows, identical on any thread count.
 pub fn render_object(
     scene: &LightFieldScene,
@@ -503,103 +598,13 @@ pub fn render_object(
     };
     let (w, h) = (req.view.width, req.view.height);
     let strata = square_strata(req.spp);
-    let key = 0x0B1E_C700_u64;
     let done = AtomicUsize::new(0);
-    type Px = (Vec3, Vec3, Vec3, Vec3, bool);
     let rows: Vec<Vec<Px>> = (0..h)
         .into_par_iter()
         .map(|j| {
             let mut scratch = Scratch::default();
             let row = (0..w)
-                .map(|i| {
-                    let pixel = u64::from(j) * u64::from(w) + u64::from(i);
-                    let centre = cam.ray_dir(i as f32 + 0.5, j as f32 + 0.5);
-                    let on_object = shader
-                        .caster
-                        .closest_hit(req.view.position, centre, f32::INFINITY)
-                        .is_some_and(|h| h.triangle >= n_scene);
-                    let (mut dsum, mut isum, mut osum) = (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO);
-                    let (mut rsum, mut e_with, mut e_without) =
-                        (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO);
-                    // The room alone (as if the object were not there), every sample.
-                    let mut bg = Vec3::ZERO;
-                    for s in 0..req.spp {
-                        let mut rng = sample_rng(req.seed, key, pixel, u64::from(s));
-                        let (jx, jy) = (rng.random::<f32>(), rng.random::<f32>());
-                        let (fx, fy) = stratified_offset(s, strata, jx, jy);
-                        let d = cam.ray_dir(i as f32 + fx, j as f32 + fy);
-                        let hit = shader
-                            .caster
-                            .closest_hit(req.view.position, d, f32::INFINITY);
-                        match hit {
-                            Some(hh) if hh.triangle >= n_scene => {
-                                let ng = hh.geometric_normal;
-                                let n = if ng.dot(d) < 0.0 { ng } else { -ng };
-                                let (dl, il) = shader.shade(hh.point, n, 0, &mut rng, &mut scratch);
-                                dsum += dl;
-                                isum += il;
-                                osum += dl + il;
-                                let behind = shader.scene.caster.closest_hit(
-                                    req.view.position,
-                                    d,
-                                    f32::INFINITY,
-                                );
-                                let r = shader.resolver.resolve(
-                                    req.view.position,
-                                    d,
-                                    behind.as_ref(),
-                                    false,
-                                    &mut scratch,
-                                );
-                                bg += r.radiance.map_or(Vec3::ZERO, Vec3::from_array);
-                            }
-                            other => {
-                                let r = shader.resolver.resolve(
-                                    req.view.position,
-                                    d,
-                                    other.as_ref(),
-                                    false,
-                                    &mut scratch,
-                                );
-                                let l = r.radiance.map_or(Vec3::ZERO, Vec3::from_array);
-                                rsum += l;
-                                bg += l;
-                                // The object's shadow on diffuse room surfaces (not on light
-                                // sources, which emit): differential irradiance.
-                                if let Some(hh) = other.as_ref().filter(|hh| {
-                                    !shader
-                                        .scene
-                                        .light_triangle
-                                        .get(hh.triangle as usize)
-                                        .copied()
-                                        .unwrap_or(false)
-                                }) {
-                                    let ng = hh.geometric_normal;
-                                    let n = if ng.dot(d) < 0.0 { ng } else { -ng };
-                                    let srng =
-                                        sample_rng(req.seed, key ^ 0x5AD0, pixel, u64::from(s));
-                                    let (a, b) = shader.room_irradiance_pair(
-                                        hh.point,
-                                        n,
-                                        &srng,
-                                        &mut scratch,
-                                    );
-                                    e_with += a;
-                                    e_without += b;
-                                }
-                            }
-                        }
-                    }
-                    let inv = 1.0 / req.spp as f32;
-                    let ratio = shadow_ratio(e_with, e_without);
-                    (
-                        dsum * inv,
-                        isum * inv,
-                        rsum * inv,
-                        (osum + rsum * ratio) * inv,
-                        on_object,
-                    )
-                })
+                .map(|i| shader.pixel(req, &cam, (i, j), strata, &mut scratch))
                 .collect();
             let k = done.fetch_add(1, Ordering::Relaxed) + 1;
             progress(Progress::Step {
