@@ -1,0 +1,98 @@
+//! Tests of the manifest reader.
+
+use super::*;
+
+#[test]
+fn patterns_expand_with_padding() {
+    assert_eq!(expand_pattern("p_{k:02}.exr", 'k', 7).unwrap(), "p_07.exr");
+    assert_eq!(expand_pattern("p_{k}.exr", 'k', 12).unwrap(), "p_12.exr");
+    assert_eq!(expand_pattern("b_{e}_{e:03}", 'e', 3).unwrap(), "b_3_003");
+    assert_eq!(expand_pattern("plain.exr", 'k', 3).unwrap(), "plain.exr");
+    assert!(expand_pattern("p_{x}.exr", 'k', 1).is_err());
+    assert!(expand_pattern("p_{k:2}.exr", 'k', 1).is_err());
+    assert!(expand_pattern("p_{k.exr", 'k', 1).is_err());
+}
+
+#[test]
+fn unknown_keys_and_wrong_format_are_rejected() {
+    let ok = r#"{"format":"sslf-capture-manifest","version":1,"mesh":{"path":"m.obj"},
+        "image":{"projection":"lat-long","width":8,"height":4},
+        "probes":[{"position":[1,1,1],"image":"a.exr"}]}"#;
+    assert!(Manifest::parse(ok.as_bytes()).is_ok());
+    let typo = ok.replace("\"version\":1", "\"version\":1,\"verison\":1");
+    assert!(
+        Manifest::parse(typo.as_bytes())
+            .unwrap_err()
+            .contains("verison")
+    );
+    let v2 = ok.replace("\"version\":1", "\"version\":2");
+    assert!(
+        Manifest::parse(v2.as_bytes())
+            .unwrap_err()
+            .contains("version 2")
+    );
+    let fmt = ok.replace("sslf-capture-manifest", "other");
+    assert!(Manifest::parse(fmt.as_bytes()).is_err());
+}
+
+/// Eq. 3 through a Bundler file: world poses are built, turned into SfM poses by M₁,
+/// written as Bundler cameras, and must come back from the manifest within f32 rounding.
+#[test]
+fn bundler_probes_get_their_world_pose_back() {
+    use sslf_model::pose::PROBE_TO_BUNDLER_CAMERA;
+    let dir = tempfile::tempdir().unwrap();
+    let m1 = RigidTransform {
+        rotation: Mat3::from_rotation_x(0.4) * Mat3::from_rotation_z(-1.1),
+        translation: Vec3::new(0.3, -2.0, 0.7),
+    };
+    let world = [
+        Pose {
+            position: Vec3::new(1.0, 2.0, 1.2),
+            rotation: Mat3::from_rotation_z(0.5),
+        },
+        Pose {
+            position: Vec3::new(2.5, 0.5, 0.4),
+            rotation: Mat3::from_rotation_z(-2.0) * Mat3::from_rotation_y(0.1),
+        },
+    ];
+    let mut text = format!("# Bundle file v0.3\n{} 0\n", world.len());
+    for w in &world {
+        // M₂ = M₁ M; Bundler stores R = P M₂.Rᵀ, t = −R M₂.T.
+        let m2 = m1.then_after(&RigidTransform::from(*w));
+        let r = PROBE_TO_BUNDLER_CAMERA * m2.rotation.transpose();
+        let t = -(r * m2.translation);
+        text += "500 0 0\n";
+        for row in 0..3 {
+            let v = r.row(row);
+            text += &format!("{} {} {}\n", v.x, v.y, v.z);
+        }
+        text += &format!("{} {} {}\n", t.x, t.y, t.z);
+    }
+    std::fs::write(dir.path().join("bundle.out"), text).unwrap();
+    let r = m1.rotation.transpose().to_cols_array();
+    let json = format!(
+        r#"{{"format":"sslf-capture-manifest","version":1,"mesh":{{"path":"m.obj"}},
+        "image":{{"projection":"lat-long","width":8,"height":4}},
+        "bundler":{{"path":"bundle.out","m1":{{"rotation":{r:?},"translation":{:?}}},
+          "probes":[{{"camera":0,"image":"a.exr"}},{{"camera":1,"image":"b.exr"}}]}}}}"#,
+        m1.translation.to_array()
+    );
+    let path = dir.path().join("manifest.json");
+    std::fs::write(&path, json).unwrap();
+    let (m, _) = Manifest::load(&path).unwrap();
+    let probes = m.probes(&path).unwrap();
+    assert_eq!(probes.len(), 2);
+    for (p, w) in probes.iter().zip(&world) {
+        assert!(
+            (p.pose.position - w.position).abs().max_element() < 1e-5,
+            "{p:?}"
+        );
+        let d = (p.pose.rotation - w.rotation).to_cols_array();
+        assert!(d.iter().all(|x| x.abs() < 1e-5), "{p:?}");
+    }
+    assert_eq!(probes[1].name, "bundler:1");
+    assert_eq!(
+        probes[0].source,
+        Source::Hdr(dir.path().join("a.exr"), "a.exr".into())
+    );
+}
