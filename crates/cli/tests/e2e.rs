@@ -189,3 +189,61 @@ fn simulate_refuses_an_spp_past_the_limit() {
     assert!(err.contains("100000 is not in 1..=65536"), "{err}");
     assert!(files(&out).is_empty(), "{:?}", files(&out));
 }
+
+/// A container whose probe pixels are damaged: `render` fails naming the probe; with
+/// `--best-effort` it renders from the rest and lists what it left out.
+#[test]
+fn render_best_effort_leaves_out_a_damaged_probe_and_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let bytes = synthetic::to_vec(&Spec::TINY, WriteOptions::default()).unwrap();
+    let c = sslf_container::Container::from_bytes(bytes.clone()).unwrap();
+    let px = c.section(sslf_container::kinds::PROBE_PIXELS).unwrap();
+    let mid = (px.offset + px.stored_len / 2) as usize;
+    drop(c);
+    let mut damaged = bytes;
+    for b in &mut damaged[mid..mid + 16] {
+        *b ^= 0x5A;
+    }
+    let file = dir.path().join("damaged.sslf");
+    std::fs::write(&file, &damaged).unwrap();
+    let out = dir.path().join("r");
+    let args = |extra: Option<&str>| {
+        let mut v: Vec<std::ffi::OsString> = vec![
+            "render".into(),
+            file.clone().into(),
+            "--at".into(),
+            "1,1,1".into(),
+            "--width".into(),
+            "16".into(),
+            "--height".into(),
+            "8".into(),
+            "--spp".into(),
+            "1".into(),
+            "-o".into(),
+            out.clone().into(),
+        ];
+        v.extend(extra.map(Into::into));
+        v
+    };
+    let strict = args(None);
+    let (code, err) = sslf(&strict.iter().map(|a| a.as_os_str()).collect::<Vec<_>>());
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("probe") && err.contains("checksum"), "{err}");
+    let lenient = args(Some("--best-effort"));
+    let run = Command::new(env!("CARGO_BIN_EXE_sslf"))
+        .args(&lenient)
+        .output()
+        .unwrap();
+    let said =
+        String::from_utf8_lossy(&run.stdout).into_owned() + &String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(0), "{said}");
+    assert!(
+        said.contains("best effort:") && said.contains("left out"),
+        "{said}"
+    );
+    assert!(
+        files(&out).iter().any(|f| f.ends_with(".exr")),
+        "{:?}",
+        files(&out)
+    );
+}
