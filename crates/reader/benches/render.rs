@@ -2,8 +2,7 @@
 //!
 //! 1. rays per second of the BVH ray caster against the brute-force reference on the same
 //!    rays (the sample room, and the room with the bunny), with their agreement;
-//! 2. render time against held-out error for samples per pixel, k, d (Eq. 6) and the probe
-//!    lookup (nearest pixel or bilinear), on a small
+//! 2. render time against held-out error for samples per pixel, k and d (Eq. 6), on a small
 //!    capture of the daylight sample room made by the simulator in the same run.
 //!
 //! `cargo bench -p sslf-reader --bench render [-- --full]`
@@ -18,7 +17,7 @@ use rand::{RngExt, SeedableRng};
 use sslf_model::RayCaster;
 use sslf_reader::check::score;
 use sslf_reader::{
-    LightFieldScene, Lookup, PanoramaRequest, ResolveSettings, no_progress, render_panorama,
+    LightFieldScene, PanoramaRequest, ResolveSettings, no_progress, render_panorama,
 };
 
 fn rays(n: usize, seed: u64) -> Vec<(Vec3, Vec3)> {
@@ -138,14 +137,13 @@ fn render_table(full: bool) {
         "{:<22} {:>10} {:>12} {:>20} {:>14}",
         "setting", "time (ms)", "Mrays/s", "rel RMSE off lights", "rel RMSE all"
     );
-    let run = |label: String, spp: u32, k: usize, d: f32, lookup: Lookup| {
+    let run = |label: String, spp: u32, k: usize, d: f32| {
         let t = Instant::now();
         let (mut other, mut all_e) = (0.0f32, 0.0f32);
         for (p, r) in held.iter().zip(&refs) {
             let mut req = PanoramaRequest::lat_long(*p, w, h);
             req.spp = spp;
             req.resolve = ResolveSettings::new(k, d);
-            req.resolve.lookup = lookup;
             let out = render_panorama(&lf, &req, &no_progress).unwrap();
             let (sc, _) = score(&out, &r.total, r.noise_rms).unwrap();
             other += sc.rel_rmse_other;
@@ -164,21 +162,14 @@ fn render_table(full: bool) {
         );
     };
     for spp in [1, 4, 16] {
-        run(
-            format!("spp {spp} (k 3, d 1.5)"),
-            spp,
-            3,
-            1.5,
-            Lookup::Nearest,
-        );
+        run(format!("spp {spp} (k 3, d 1.5)"), spp, 3, 1.5);
     }
     for k in [1, 3, 8] {
-        run(format!("k {k} (spp 4, d 1.5)"), 4, k, 1.5, Lookup::Nearest);
+        run(format!("k {k} (spp 4, d 1.5)"), 4, k, 1.5);
     }
     for d in [0.75, 1.5, 3.0] {
-        run(format!("d {d} (spp 4, k 3)"), 4, 3, d, Lookup::Nearest);
+        run(format!("d {d} (spp 4, k 3)"), 4, 3, d);
     }
-    run("bilinear lookups".into(), 4, 3, 1.5, Lookup::Bilinear);
     let noise = refs.iter().map(|r| r.noise_rms).sum::<f32>() / refs.len() as f32;
     println!("held-out reference noise_rms (radiance): {noise:.4}");
 }

@@ -33,7 +33,7 @@ pub use distant::{DistantMap, DistantSettings};
 pub use error::{ReaderError, Result};
 pub use object::{ObjectRender, ObjectRequest, PinholeView, SceneObjectView, render_object};
 pub use panorama::{PanoramaRequest, RenderedPanorama, render_panorama};
-pub use radiance::{Lookup, RaySource, ResolveSettings, Resolver};
+pub use radiance::{RaySource, ResolveSettings, Resolver};
 pub use scene::{LightFieldScene, ReaderPlan};
 
 /// What a long-running call reports while it runs (as `sslf-sim` does).

@@ -5,8 +5,10 @@
 //!   hit's barycentric weights (Sec. 3.1.3, conventions.md §5).
 //! - Any other hit point P is resolved by the paper's **indirect resampling** (Sec. 3.2,
 //!   Fig. 11): the k probes nearest the *viewer* V (within the maximum distance d) that see P
-//!   (unoccluded segment), each probe's pixel looking at P ([`Lookup`]: the pixel itself by
-//!   default, or bilinear), weighted by Eq. 6 on the distance from V to the probe
+//!   (unoccluded segment), each probe's pixel looking at P (the pixel the direction falls in,
+//!   Sec. 3.1.2: a pixel is the mean over its footprint, so a one-pixel source keeps its
+//!   power; bilinear reads spread it and blend across the edges the pixel tests below keep
+//!   apart), weighted by Eq. 6 on the distance from V to the probe
 //!   (conventions.md §7); if none within d sees P, by default the nearest beyond d that do
 //!   ([`ResolveSettings::beyond_d`]).
 //! - A ray that leaves the mesh (through an opening) is resolved the same way, P at infinity:
@@ -17,24 +19,10 @@
 use glam::Vec3;
 use sslf_model::idw::{IdwSample, ZERO_DISTANCE_RELATIVE, idw_weights};
 use sslf_model::kdtree::Neighbor;
-use sslf_model::projection::sample_world;
 use sslf_model::{Hit, interpolate_over_triangle};
 
 use crate::scene::{LightFieldScene, ReaderPlan};
 use crate::sun::{Sun, SunState};
-
-/// How a probe image is read in a direction.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Lookup {
-    /// The pixel the direction falls in (Sec. 3.1.2: "each light ray intersects with the light
-    /// probe at one pixel and the pixel value is set as the radiance"). A pixel is the mean
-    /// over its footprint, so this keeps a small bright source (the sun's one pixel) in its
-    /// footprint with its power.
-    Nearest,
-    /// Bilinear between pixel centres (`sslf_model::projection::sample_world`): smoother, but
-    /// it spreads a one-pixel source over the neighbouring pixels' footprints.
-    Bilinear,
-}
 
 /// Settings of the indirect resampling (Eq. 6).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -45,8 +33,6 @@ pub struct ResolveSettings {
     pub max_distance: f32,
     /// How many nearest probes are tested for visibility to find `k` that see the point.
     pub candidates: usize,
-    /// How probe images are read.
-    pub lookup: Lookup,
     /// When no probe within d sees a hit point, resolve it from the nearest probes beyond d
     /// that do (Eq. 6 with d = ∞: weights 1/D²) instead of leaving it without an estimate
     /// (conventions.md §7 gives none). Leaving rays always fall back: distant light does not
@@ -69,7 +55,6 @@ impl ResolveSettings {
             k,
             max_distance,
             candidates: (4 * k).max(16),
-            lookup: Lookup::Nearest,
             beyond_d: true,
             distant_share: true,
         }
@@ -94,8 +79,7 @@ impl ResolveSettings {
 }
 
 impl Default for ResolveSettings {
-    /// k = 3 (Fig. 11), d = 1.5 scene units (metres in the sample room), nearest-pixel
-    /// lookups.
+    /// k = 3 (Fig. 11), d = 1.5 scene units (metres in the sample room).
     fn default() -> Self {
         ResolveSettings::new(3, 1.5)
     }
@@ -563,12 +547,7 @@ impl<'a> Resolver<'a> {
                 let value = scene
                     .probe_image(w.probe)
                     .ok()
-                    .and_then(|img| match s.lookup {
-                        Lookup::Bilinear => {
-                            sample_world(img, info.projection, &info.pose, info.missing_cone, d)
-                        }
-                        Lookup::Nearest => nearest(img, info, d),
-                    })
+                    .and_then(|img| nearest(img, info, d))
                     .map(|v| {
                         if !unmix {
                             return (v, 0);
