@@ -16,6 +16,55 @@ pub const SIDECAR_VERSION: u32 = 1;
 /// File name of the sidecar inside each output folder.
 pub const SIDECAR_FILE: &str = "sidecar.json";
 
+/// How a set's images map pixels to directions: a probe projection (conventions.md §4), a
+/// pinhole camera (`perspective`: object views) or a light slab's camera (`light-slab`).
+/// Stored as its name; an unknown name is refused as the sidecar is read, listing the names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(try_from = "String", into = "String")]
+pub enum ImageProjection {
+    /// A probe projection.
+    Probe(sslf_model::Projection),
+    /// A pinhole camera.
+    Perspective,
+    /// A light slab's camera through its st plane.
+    LightSlab,
+}
+
+impl ImageProjection {
+    /// The sidecar's name for it.
+    pub fn name(self) -> &'static str {
+        match self {
+            ImageProjection::Probe(p) => p.name(),
+            ImageProjection::Perspective => "perspective",
+            ImageProjection::LightSlab => "light-slab",
+        }
+    }
+}
+
+impl TryFrom<String> for ImageProjection {
+    type Error = String;
+    fn try_from(name: String) -> std::result::Result<Self, String> {
+        match name.as_str() {
+            "perspective" => Ok(ImageProjection::Perspective),
+            "light-slab" => Ok(ImageProjection::LightSlab),
+            other => sslf_model::Projection::from_name(other)
+                .map(ImageProjection::Probe)
+                .ok_or_else(|| {
+                    format!(
+                        "unknown projection {other:?}: one of angular-map, angular-map-debevec, \
+                         lat-long, mirror-ball, perspective, light-slab"
+                    )
+                }),
+        }
+    }
+}
+
+impl From<ImageProjection> for String {
+    fn from(p: ImageProjection) -> String {
+        p.name().to_string()
+    }
+}
+
 /// What an output set holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -157,8 +206,8 @@ pub struct Sidecar {
     pub spp: u32,
     /// The light transport simulated.
     pub effects: EffectsRecord,
-    /// Image projection: `"lat-long"`, `"angular-map"`, `"perspective"` or `"light-slab"`.
-    pub projection: String,
+    /// How the images map pixels to directions.
+    pub projection: ImageProjection,
     /// Image width in pixels.
     pub width: u32,
     /// Image height in pixels.
@@ -298,7 +347,7 @@ mod tests {
             seed: 7,
             spp: 16,
             effects: EffectsRecord::default(),
-            projection: "lat-long".into(),
+            projection: ImageProjection::Probe(sslf_model::Projection::LatLong),
             width: 64,
             height: 32,
             missing_cone: 0.35,

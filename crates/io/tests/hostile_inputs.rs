@@ -672,3 +672,17 @@ fn an_unknown_projection_is_refused_as_the_scene_is_read() {
         "{e}"
     );
 }
+
+/// A sidecar's projection is typed too: an unknown name is refused as it is read, naming the
+/// ones it may be (it was a string every reader parsed for itself).
+#[test]
+fn an_unknown_sidecar_projection_is_refused_as_it_is_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = write(
+        dir.path(),
+        "sidecar.json",
+        r#"{"format":"sslf-capture-sidecar","version":1,"kind":"held-out-probes","name":"h","scene":"s","units":"m","seed":1,"spp":4,"effects":{"emission":true,"area_lights":true,"sun":false,"environment":false,"bounces":1,"reasons":[]},"projection":"equirect","width":8,"height":4,"missing_cone":0.0,"images":[]}"#,
+    );
+    let e = sslf_io::sidecar::Sidecar::read(&p).unwrap_err().to_string();
+    assert!(e.contains("equirect") && e.contains("light-slab"), "{e}");
+}

@@ -458,8 +458,16 @@ pub fn check_scene(
             )));
         }
     };
-    let projection = Projection::from_name(&sc.projection)
-        .ok_or_else(|| ReaderError::Invalid(format!("unknown projection {:?}", sc.projection)))?;
+    let projection = match sc.projection {
+        sslf_io::sidecar::ImageProjection::Probe(p) => p,
+        other => {
+            return Err(ReaderError::Invalid(format!(
+                "{}: {} images; check compares panoramas of a probe projection",
+                sidecar.display(),
+                other.name()
+            )));
+        }
+    };
     let folder = sidecar.parent().unwrap_or(Path::new("."));
     let plan = scene.plan(None);
     progress(Progress::Message(&plan.report()));

@@ -20,8 +20,8 @@ use std::time::Instant;
 use glam::{Mat3, Vec3};
 use sslf_io::scene::{CaptureSpec, SceneFile};
 use sslf_io::sidecar::{
-    CameraRecord, ImageRecord, ObjectRecord, OutputKind, ResponseRecord, SIDECAR_FILE,
-    SIDECAR_FORMAT, SIDECAR_VERSION, Sidecar, SlabRecord,
+    CameraRecord, ImageProjection, ImageRecord, ObjectRecord, OutputKind, ResponseRecord,
+    SIDECAR_FILE, SIDECAR_FORMAT, SIDECAR_VERSION, Sidecar, SlabRecord,
 };
 use sslf_model::pose::mat3_to_row_major;
 use sslf_model::{HdrImage, Pose, stage_positions};
@@ -252,7 +252,7 @@ impl Ctx<'_> {
         &self,
         kind: OutputKind,
         name: &str,
-        projection: &str,
+        projection: ImageProjection,
         w: u32,
         h: u32,
         cone: f32,
@@ -269,7 +269,7 @@ impl Ctx<'_> {
             seed: self.settings.seed,
             spp,
             effects: plan.record(),
-            projection: projection.into(),
+            projection,
             width: w,
             height: h,
             missing_cone: cone,
@@ -327,7 +327,7 @@ fn probe_sets(ctx: &Ctx<'_>, out: &mut Written) -> Result<ProbeSets, SimError> {
             sidecar: ctx.base(
                 kind,
                 set,
-                proj.name(),
+                ImageProjection::Probe(proj),
                 pf.width,
                 pf.height,
                 cone,
@@ -403,7 +403,7 @@ fn brackets(ctx: &Ctx<'_>, sets: &ProbeSets, out: &mut Written) -> Result<(), Si
         let mut sc = ctx.base(
             OutputKind::Brackets,
             "brackets",
-            proj.name(),
+            ImageProjection::Probe(proj),
             pf.width,
             pf.height,
             cone,
@@ -473,7 +473,7 @@ fn slabs(ctx: &Ctx<'_>, out: &mut Written) -> Result<(), SimError> {
         let mut sc = ctx.base(
             OutputKind::LightSlab,
             &s.name,
-            "light-slab",
+            ImageProjection::LightSlab,
             s.width,
             s.height,
             0.0,
@@ -551,7 +551,7 @@ fn ilf_planes(ctx: &Ctx<'_>, out: &mut Written) -> Result<(), SimError> {
             sidecar: ctx.base(
                 OutputKind::IlfPlane,
                 &p.name,
-                pproj.name(),
+                ImageProjection::Probe(pproj),
                 p.probe.width,
                 p.probe.height,
                 pcone,
@@ -644,7 +644,7 @@ fn object_views(ctx: &Ctx<'_>, out: &mut Written) -> Result<(), SimError> {
         let mut sc = ctx.base(
             OutputKind::ObjectView,
             &v.name,
-            "perspective",
+            ImageProjection::Perspective,
             c.width,
             c.height,
             0.0,

@@ -66,7 +66,7 @@ fn small_capture_writes_every_set_with_sidecars() {
     assert_eq!(probes.kind, OutputKind::Probes);
     assert_eq!(probes.images.len(), 6);
     assert_eq!(
-        (probes.width, probes.height, probes.projection.as_str()),
+        (probes.width, probes.height, probes.projection.name()),
         (8, 4, "lat-long")
     );
     // Eq. 2 with n = 3: P_k = P_s + k/3 (P_e − P_s).
