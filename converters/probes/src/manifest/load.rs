@@ -335,6 +335,7 @@ impl Manifest {
                     // The error names the file already: keep only what is wrong.
                     message: match e {
                         sslf_io::IoError::Invalid { message, .. } => message,
+                        sslf_io::IoError::File { source, .. } => source.to_string(),
                         other => other.to_string(),
                     },
                 })?;
