@@ -94,6 +94,9 @@ pub struct ImageScore {
     pub excess_box4: f32,
     /// Valid pixels with a sample no probe could answer.
     pub uncovered: usize,
+    /// Valid pixels with a sample looking out where no probe saw out
+    /// ([`RenderedPanorama::gap_filled`]).
+    pub gap_filled: usize,
     /// Pixels across a light's edge, rendered with the edge rays.
     pub edge_pixels: usize,
 }
@@ -146,7 +149,7 @@ impl CheckReport {
     /// The scores as a text table with a mean row.
     pub fn table(&self) -> String {
         let mut s = format!(
-            "{:<16} {:>22} {:>9} {:>9} {:>9} {:>8} {:>8} {:>8} {:>8} {:>24} {:>6}\n",
+            "{:<16} {:>22} {:>9} {:>9} {:>9} {:>8} {:>8} {:>8} {:>8} {:>24} {:>6} {:>6}\n",
             "image",
             "position",
             "rel RMSE",
@@ -157,7 +160,8 @@ impl CheckReport {
             "4x4",
             "4x4 exc",
             "bias r/g/b",
-            "uncov"
+            "uncov",
+            "gap"
         );
         let f = |v: f32| {
             if v.is_nan() {
@@ -168,7 +172,7 @@ impl CheckReport {
         };
         for i in &self.images {
             s.push_str(&format!(
-                "{:<16} {:>22} {:>9} {:>9} {:>9} {:>8} {:>8} {:>8} {:>8} {:>24} {:>6}\n",
+                "{:<16} {:>22} {:>9} {:>9} {:>9} {:>8} {:>8} {:>8} {:>8} {:>24} {:>6} {:>6}\n",
                 i.file,
                 format!(
                     "({:.2}, {:.2}, {:.2})",
@@ -182,7 +186,8 @@ impl CheckReport {
                 f(i.rel_rmse_box4),
                 f(i.excess_box4),
                 format!("{:+.3}/{:+.3}/{:+.3}", i.bias[0], i.bias[1], i.bias[2]),
-                i.uncovered
+                i.uncovered,
+                i.gap_filled
             ));
         }
         s.push_str(&format!(
@@ -420,6 +425,7 @@ pub fn score(
             rel_rmse_box4,
             excess_box4: excess_over(rel_rmse_box4, noise_floor / 4.0),
             uncovered: render.uncovered,
+            gap_filled: render.gap_filled,
             edge_pixels: 0,
         },
         map,
@@ -596,6 +602,7 @@ mod tests {
             valid: vec![true; (w * h) as usize],
             sources: vec![Some(RaySource::Probes); (w * h) as usize],
             uncovered: 0,
+            gap_filled: 0,
             edge_pixels: 0,
             plan: ReaderPlan {
                 light_sources: false,

@@ -102,6 +102,10 @@ pub struct RenderedPanorama {
     pub sources: Vec<Option<RaySource>>,
     /// Valid pixels with at least one sample without an estimate (no probe within d sees it).
     pub uncovered: usize,
+    /// Valid pixels with a sample that left the mesh in a direction no probe saw out in,
+    /// filled from the distant-light map's seen cells around the gap: the capture holds no
+    /// measurement of what they show.
+    pub gap_filled: usize,
     /// Pixels rendered again with `edge_spp` rays (across a light's edge).
     pub edge_pixels: usize,
     /// The effects used.
@@ -185,6 +189,7 @@ pub fn render_panorama(
             sources: 0,
             first: RaySource::None,
             uncovered: false,
+            gap: false,
         };
         let mut acc = [0.0f64; 3];
         for s in 0..n {
@@ -205,6 +210,7 @@ pub fn render_panorama(
                 if let Some(v) = far.and_then(|m| m.radiance_near(d, GAP_CELLS)) {
                     r.radiance = Some(v);
                     r.source = RaySource::Leaving;
+                    est.gap = true;
                 }
             }
             est.sources |= source_bit(r.source)
@@ -292,6 +298,7 @@ pub fn render_panorama(
         valid: Vec::with_capacity((w * h) as usize),
         sources: Vec::with_capacity((w * h) as usize),
         uncovered: 0,
+        gap_filled: 0,
         edge_pixels: refined,
         plan,
     };
@@ -301,6 +308,7 @@ pub fn render_panorama(
         if let Some((est, _)) = p {
             out.image.pixels[k] = est.mean;
             out.uncovered += est.uncovered as usize;
+            out.gap_filled += est.gap as usize;
         }
     }
     scene.read_failure()?;
@@ -318,6 +326,8 @@ struct Estimate {
     first: RaySource,
     /// Whether a ray had no estimate.
     uncovered: bool,
+    /// Whether a ray was filled from the distant map around a gap no probe saw out through.
+    gap: bool,
 }
 
 /// Pixels across a light's edge: whose rays found both a light (light-source triangle or
