@@ -161,12 +161,14 @@ pub(crate) fn count_hits(
     progress: &(dyn Fn(Progress<'_>) + Sync),
 ) -> Result<HitCounts, ConvertError> {
     let probes = load.probes;
-    let mut hit_counts = vec![0u64; triangles];
-    let mut seen_counts = vec![0u64; triangles];
-    let mut candidate_counts = vec![0u64; triangles];
-    let mut rays_cast = 0u64;
-    let mut repairs = ImageRepairs::default();
-    let mut no_threshold = 0usize;
+    let mut counts = HitCounts {
+        hit: vec![0; triangles],
+        seen: vec![0; triangles],
+        candidate: vec![0; triangles],
+        rays_cast: 0,
+        repairs: ImageRepairs::default(),
+        no_threshold: 0,
+    };
     for lo in (0..probes.len()).step_by(load.batch) {
         let hi = (lo + load.batch).min(probes.len());
         let idx: Vec<usize> = (lo..hi).collect();
@@ -186,16 +188,16 @@ pub(crate) fn count_hits(
             })
             .collect();
         for ((_, r), (ex, seen)) in images.iter().zip(results) {
-            for (t, c) in seen_counts.iter_mut().zip(&seen) {
+            for (t, c) in counts.seen.iter_mut().zip(&seen) {
                 *t += *c as u64;
             }
-            repairs += *r;
-            rays_cast += ex.rays_cast;
-            no_threshold += ex.pixel_thresholds[0].is_none() as usize;
-            for (t, c) in hit_counts.iter_mut().zip(&ex.hit_counts) {
+            counts.repairs += *r;
+            counts.rays_cast += ex.rays_cast;
+            counts.no_threshold += ex.pixel_thresholds[0].is_none() as usize;
+            for (t, c) in counts.hit.iter_mut().zip(&ex.hit_counts) {
                 *t += *c as u64;
             }
-            for (t, c) in candidate_counts.iter_mut().zip(&ex.candidate_counts) {
+            for (t, c) in counts.candidate.iter_mut().zip(&ex.candidate_counts) {
                 *t += *c as u64;
             }
         }
@@ -205,14 +207,7 @@ pub(crate) fn count_hits(
             total: probes.len(),
         });
     }
-    Ok(HitCounts {
-        hit: hit_counts,
-        seen: seen_counts,
-        candidate: candidate_counts,
-        rays_cast,
-        repairs,
-        no_threshold,
-    })
+    Ok(counts)
 }
 
 /// What pass 2 built: a table per light-source vertex (none without samples).

@@ -29,7 +29,7 @@ use sslf_model::{HdrImage, RayCaster};
 use crate::Progress;
 use crate::error::ConvertError;
 use crate::manifest::{LightSelection, Manifest, Parameters, ProbeEntry, Source};
-use crate::passes::{HitCounts, Loader, Tables, build_tables, count_hits, write_probes};
+use crate::passes::{Loader, Tables, build_tables, count_hits, write_probes};
 use crate::report::{StageTime, Summary};
 use crate::validate::{ImageRepairs, response_curves, valid_mask, validate_capture};
 
@@ -367,22 +367,15 @@ fn convert_in_pool(
     // 3. Pass 1: decode, check, extract light sources.
     clock.begin("extract");
     let fraction = params.light_selection == LightSelection::BrightFraction;
-    let HitCounts {
-        hit: hit_counts,
-        seen: seen_counts,
-        candidate: candidate_counts,
-        rays_cast,
-        repairs,
-        no_threshold,
-    } = count_hits(&load, &caster, mesh.triangles.len(), fraction, progress)?;
+    let hits = count_hits(&load, &caster, mesh.triangles.len(), fraction, progress)?;
     let (light_triangles, threshold, light_tests) = match params.light_selection {
         LightSelection::Emission => {
             let tests = emission_test(
                 mesh,
                 &caster,
                 probes,
-                &hit_counts,
-                &candidate_counts,
+                &hits.hit,
+                &hits.candidate,
                 params.emitter_threshold,
                 &|idx| load.batch(idx),
             )?;
@@ -394,11 +387,11 @@ fn convert_in_pool(
             (tris, params.emitter_threshold as f64, tests)
         }
         mode => {
-            let (t, thr) = select_light_triangles(&hit_counts, &seen_counts, mode);
+            let (t, thr) = select_light_triangles(&hits.hit, &hits.seen, mode);
             (t, thr, Vec::new())
         }
     };
-    let rays_hit: u64 = hit_counts.iter().sum();
+    let rays_hit: u64 = hits.hit.iter().sum();
     if light_triangles.is_empty() {
         return Err(ConvertError::Empty(
             "no light source found: no bright pixel of any probe hit the mesh".into(),
@@ -417,7 +410,7 @@ fn convert_in_pool(
         light_triangles.len(),
         light_vertices.len()
     )));
-    clock.end("extract", rays_cast, "rays");
+    clock.end("extract", hits.rays_cast, "rays");
 
     // 4. Pass 2: per-vertex samples and tables.
     clock.begin("tables");
@@ -507,14 +500,14 @@ fn convert_in_pool(
         light_selection: params.light_selection,
         selection_threshold: threshold,
         light_tests,
-        rays_cast,
-        rays_escaped: rays_cast.saturating_sub(rays_hit),
-        probes_without_threshold: no_threshold,
+        rays_cast: hits.rays_cast,
+        rays_escaped: hits.rays_cast.saturating_sub(rays_hit),
+        probes_without_threshold: hits.no_threshold,
         tables,
         vertices_without_samples: light_vertices.len() - tables,
         samples_per_table,
         table_probes: table_probes.len(),
-        repairs,
+        repairs: hits.repairs,
         max_distance,
         k: params.k,
         input_image_bytes: capture.image_bytes,

@@ -2,29 +2,13 @@
 //! `fuzz/artifacts/manifest/`) through `sslf_convert_probes::fuzzing` on stable, so CI runs
 //! what the fuzzer found; and (ignored, run by hand) writes the seed files.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use sslf_convert_probes::fuzzing::{TARGETS, run_target};
+use sslf_io::fuzzing::corpus_files;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fuzz")
-}
-
-/// The files of `dir` (none when it is missing), hidden ones left out, in name order.
-fn files(dir: &Path) -> Vec<PathBuf> {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return Vec::new();
-    };
-    let mut out: Vec<PathBuf> = entries
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.is_file())
-        .filter(|p| {
-            !p.file_name()
-                .is_some_and(|n| n.to_string_lossy().starts_with('.'))
-        })
-        .collect();
-    out.sort();
-    out
 }
 
 #[test]
@@ -32,7 +16,7 @@ fn every_manifest_corpus_file_runs_without_panicking() {
     for name in TARGETS {
         let mut n = 0;
         for area in ["corpus", "artifacts"] {
-            for path in files(&root().join(area).join(name)) {
+            for path in corpus_files(&root().join(area).join(name)) {
                 let data = std::fs::read(&path).unwrap();
                 let ok = std::panic::catch_unwind(|| assert!(run_target(name, &data)));
                 assert!(ok.is_ok(), "{} panicked", path.display());

@@ -70,23 +70,18 @@ fn info_and_validate_name_a_file_that_is_not_a_container() {
 
 /// The synthetic tiny light field with probe 1 at a NaN position, in `dir`.
 fn nan_probe(dir: &Path) -> PathBuf {
-    let spec = Spec::TINY;
     let mut w = ContainerWriter::new(Vec::new(), WriteOptions::default(), "nan").unwrap();
-    synthetic::mesh(&spec).write(&mut w).unwrap();
-    synthetic::tables(&spec).write(&mut w, false).unwrap();
-    let mut probes = w.begin_probes(false).unwrap();
-    let mut positions = Vec::new();
-    for i in 0..spec.probes {
-        let mut r = synthetic::probe_record(&spec, i);
-        positions.push(r.position);
-        if i == 1 {
-            r.position[2] = f32::NAN;
-        }
-        probes.push(r, &synthetic::probe_image(&spec, i)).unwrap();
-    }
-    let tail = probes.finish().unwrap();
-    synthetic::kdtree(&positions).write(tail).unwrap();
-    synthetic::metadata().write(tail).unwrap();
+    synthetic::write_altered(
+        &mut w,
+        &Spec::TINY,
+        |i, r| {
+            if i == 1 {
+                r.position[2] = f32::NAN;
+            }
+        },
+        |_| {},
+    )
+    .unwrap();
     let path = dir.join("nan.sslf");
     std::fs::write(&path, w.finish().unwrap()).unwrap();
     path

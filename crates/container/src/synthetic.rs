@@ -191,14 +191,30 @@ pub fn metadata() -> Metadata {
 
 /// Writes a whole synthetic light field, streaming the probes.
 pub fn write<W: Write>(w: &mut ContainerWriter<W>, spec: &Spec) -> Result<()> {
+    write_altered(w, spec, |_, _| {}, |_| {})
+}
+
+/// [`write`] with probe records and tables changed by `record` (given the probe number) and
+/// `tables` before they are written: files that break the value rules of spec §6 for tests
+/// (the writers check little; the kd-tree, whose writer refuses a non-finite position, gets
+/// the records' unchanged positions).
+pub fn write_altered<W: Write>(
+    w: &mut ContainerWriter<W>,
+    spec: &Spec,
+    record: impl Fn(usize, &mut ProbeRecord),
+    alter_tables: impl Fn(&mut TablesData),
+) -> Result<()> {
     let half = w.options().half_radiance;
     mesh(spec).write(w)?;
-    tables(spec).write(w, half)?;
+    let mut t = tables(spec);
+    alter_tables(&mut t);
+    t.write(w, half)?;
     let mut probes = w.begin_probes(half)?;
     let mut positions = Vec::with_capacity(spec.probes);
     for i in 0..spec.probes {
-        let r = probe_record(spec, i);
+        let mut r = probe_record(spec, i);
         positions.push(r.position);
+        record(i, &mut r);
         probes.push(r, &probe_image(spec, i))?;
     }
     let w = probes.finish()?;

@@ -342,14 +342,11 @@ pub struct StoredKdTree<'a> {
 }
 
 impl StoredKdTree<'_> {
-    /// A searchable view over the stored arrays.
+    /// A searchable view over the stored arrays. Their full layout rules (conventions.md §6)
+    /// were checked when the light field was opened ([`LightField::from_container`] runs the
+    /// container's value rules, the kd-tree's among them); the view checks what searching needs
+    /// to never panic.
     pub fn view(&self) -> Result<KdTreeView<'_>> {
-        // The full layout rules of conventions.md §6 (the container owns them), then the view.
-        sslf_container::schema::kdtree::check_layout(
-            &self.inner.index,
-            &self.inner.positions,
-            &self.inner.axes,
-        )?;
         Ok(KdTreeView::new(
             &self.inner.positions,
             &self.inner.index,
@@ -357,7 +354,7 @@ impl StoredKdTree<'_> {
         )?)
     }
 
-    /// An owned copy of the arrays, checked as [`Self::view`] checks them (they are small: 25
+    /// An owned copy of the arrays, checked as [`Self::view`] checks them (they are small: 17
     /// bytes a probe).
     pub fn to_tree(&self) -> Result<KdTree> {
         self.view()?;

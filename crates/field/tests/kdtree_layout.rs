@@ -4,21 +4,19 @@
 use sslf_container::schema::kdtree::check_layout;
 use sslf_model::KdTree;
 
-fn grid_points() -> Vec<[f32; 3]> {
-    let mut v = Vec::new();
-    for x in 0..5 {
-        for y in 0..4 {
-            for z in 0..3 {
-                v.push([x as f32, y as f32 * 0.5, z as f32 * 2.0]);
-            }
-        }
-    }
-    v
-}
-
 #[test]
 fn the_builder_follows_the_layout_rules_and_breaks_are_caught() {
-    let t = KdTree::build(&grid_points()).unwrap();
+    // A 5 × 4 × 3 grid with unequal spacings (ties on every axis).
+    let pts: Vec<[f32; 3]> = (0..60)
+        .map(|i| {
+            [
+                (i % 5) as f32,
+                (i / 5 % 4) as f32 * 0.5,
+                (i / 20) as f32 * 2.0,
+            ]
+        })
+        .collect();
+    let t = KdTree::build(&pts).unwrap();
     check_layout(&t.index, &t.pos, &t.axis).unwrap();
     let mut index = t.index.clone();
     index[0] = index[1];

@@ -7,14 +7,12 @@ use std::path::Path;
 use glam::{Mat3, Vec3};
 use sslf_model::pose::BundlerCamera;
 
-use crate::input::read_input;
-use crate::limits::Cap;
 use crate::{IoError, Limits};
 
 /// Reads and parses the `bundle.out` file at `path` (at most [`Limits::max_text_bytes`]);
 /// a parse error names the file and the line.
 pub fn read_bundle_out(path: &Path, limits: &Limits) -> crate::Result<Bundle> {
-    let data = read_input(path, limits, Cap::TextBytes)?;
+    let data = crate::read_text_file(path, limits)?;
     let text = std::str::from_utf8(&data)
         .map_err(|_| IoError::invalid(path, "a bundle.out file is text (UTF-8)"))?;
     parse_bundle_out(text).map_err(|e| IoError::invalid(path, e.to_string()))

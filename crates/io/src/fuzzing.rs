@@ -133,6 +133,24 @@ pub const TARGETS: [&str; 8] = [
     "bundle_out",
 ];
 
+/// The files of a corpus or artifact folder `dir` (none when it is missing), hidden ones
+/// (libFuzzer's temporaries) left out, in name order: what a replay test runs.
+pub fn corpus_files(dir: &Path) -> Vec<std::path::PathBuf> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let mut out: Vec<std::path::PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_file())
+        .filter(|p| {
+            !p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with('.'))
+        })
+        .collect();
+    out.sort();
+    out
+}
+
 /// Runs the fuzz target called `name` on `data`; `false` for an unknown name.
 pub fn run_target(name: &str, data: &[u8]) -> bool {
     match name {

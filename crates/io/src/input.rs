@@ -167,6 +167,12 @@ impl<R: Read> ByteReader<R> {
     }
 }
 
+/// Reads a text input (a manifest, a `bundle.out`) of at most [`Limits::max_text_bytes`]: a
+/// regular file, checked before it is read, never read whole past the limit.
+pub fn read_text_file(path: &Path, limits: &Limits) -> Result<Vec<u8>> {
+    read_input(path, limits, Cap::TextBytes)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -25,6 +25,7 @@ pub mod sidecar;
 
 pub use atomic::{write_atomic, write_json_atomic};
 pub use error::IoError;
+pub use input::read_text_file;
 pub use limits::Limits;
 
 /// Result type of this crate.

@@ -5,30 +5,12 @@
 
 use std::cell::Cell;
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use sslf_io::fuzzing::{TARGETS, run_target};
+use sslf_io::fuzzing::{TARGETS, corpus_files, run_target};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fuzz")
-}
-
-/// The files of `dir` (none when it is missing), hidden ones (libFuzzer's temporaries) left
-/// out, in name order.
-fn files(dir: &Path) -> Vec<PathBuf> {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return Vec::new();
-    };
-    let mut out: Vec<PathBuf> = entries
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.is_file())
-        .filter(|p| {
-            !p.file_name()
-                .is_some_and(|n| n.to_string_lossy().starts_with('.'))
-        })
-        .collect();
-    out.sort();
-    out
 }
 
 thread_local! {
@@ -48,7 +30,7 @@ fn every_corpus_and_artifact_file_runs_without_panicking() {
     let mut ran: BTreeMap<&str, usize> = BTreeMap::new();
     for area in ["corpus", "artifacts"] {
         for name in TARGETS {
-            for path in files(&root().join(area).join(name)) {
+            for path in corpus_files(&root().join(area).join(name)) {
                 let data = std::fs::read(&path).unwrap();
                 PANIC.with(|p| p.set(None));
                 assert!(run_target(name, &data), "no fuzz target {name}");

@@ -14,26 +14,18 @@ fn write(
     record: impl Fn(&mut ProbeRecord),
     tables: impl Fn(&mut TablesData),
 ) -> std::path::PathBuf {
-    let spec = Spec::TINY;
     let mut w = ContainerWriter::new(Vec::new(), WriteOptions::default(), name).unwrap();
-    synthetic::mesh(&spec).write(&mut w).unwrap();
-    let mut t = synthetic::tables(&spec);
-    tables(&mut t);
-    t.write(&mut w, false).unwrap();
-    let mut probes = w.begin_probes(false).unwrap();
-    let mut positions = Vec::new();
-    for i in 0..spec.probes {
-        let mut r = synthetic::probe_record(&spec, i);
-        // The kd-tree's own writer refuses a non-finite position: it gets the probe's true one.
-        positions.push(r.position);
-        if i == 1 {
-            record(&mut r);
-        }
-        probes.push(r, &synthetic::probe_image(&spec, i)).unwrap();
-    }
-    let tail = probes.finish().unwrap();
-    synthetic::kdtree(&positions).write(tail).unwrap();
-    synthetic::metadata().write(tail).unwrap();
+    synthetic::write_altered(
+        &mut w,
+        &Spec::TINY,
+        |i, r| {
+            if i == 1 {
+                record(r)
+            }
+        },
+        tables,
+    )
+    .unwrap();
     let path = dir.join(name);
     std::fs::write(&path, w.finish().unwrap()).unwrap();
     path

@@ -42,11 +42,19 @@ impl Manifest {
     /// Reads and parses a manifest; checks `format`, `version` and the schema rules that need
     /// no other file. Returns the manifest and its bytes (for the provenance hash).
     pub fn load(path: &Path) -> Result<(Manifest, Vec<u8>), ConvertError> {
-        let bytes = std::fs::read(path).map_err(|source| ConvertError::MissingFile {
-            item: "manifest".into(),
-            path: path.to_path_buf(),
-            source,
-        })?;
+        // Within the text budget (a huge file or a pipe is refused before it is read).
+        let bytes =
+            sslf_io::read_text_file(path, &sslf_io::Limits::default()).map_err(|e| match e {
+                sslf_io::IoError::File { source, .. } => ConvertError::MissingFile {
+                    item: "manifest".into(),
+                    path: path.to_path_buf(),
+                    source,
+                },
+                other => ConvertError::Decode {
+                    item: "manifest".into(),
+                    source: other,
+                },
+            })?;
         let m = Manifest::parse(&bytes).map_err(|message| ConvertError::Manifest {
             path: path.to_path_buf(),
             message,

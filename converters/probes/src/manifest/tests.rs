@@ -96,3 +96,15 @@ fn bundler_probes_get_their_world_pose_back() {
         Source::Hdr(dir.path().join("a.exr"), "a.exr".into())
     );
 }
+
+/// A manifest over the text budget is refused before it is read (it was read whole).
+#[test]
+fn a_manifest_over_the_text_budget_is_not_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("manifest.json");
+    let f = std::fs::File::create(&p).unwrap();
+    f.set_len(sslf_io::Limits::default().max_text_bytes + 1)
+        .unwrap();
+    let e = Manifest::load(&p).unwrap_err().to_string();
+    assert!(e.contains("max_text_bytes"), "{e}");
+}

@@ -131,17 +131,31 @@ fn probe_edges(scene: &LightFieldScene, k: u32, start: Vec3) -> Vec<EdgePixel> {
         let v = luminance(*img.pixels.get((j * w + i.rem_euclid(w)) as usize)?);
         v.is_finite().then_some(v)
     };
-    let centre_hit = |i: i64, j: i64| -> Option<(Vec3, Vec3)> {
-        let d = info.projection.image_to_dir(
-            i.rem_euclid(w) as f32 + 0.5,
-            j as f32 + 0.5,
-            info.width,
-            info.height,
-        )?;
-        facing_hit(scene, info.pose.position, info.pose.dir_to_world(d))
+    // Each pixel's centre hit and whether `start` lights it, cast once: a candidate's 5 × 5
+    // neighbourhood overlaps its neighbours' (an edge pixel's neighbours were cast up to 25
+    // times).
+    let at = |i: i64, j: i64| (j * w + i.rem_euclid(w)) as usize;
+    let mut hits: Vec<Option<Option<(Vec3, Vec3)>>> = vec![None; (w * h) as usize];
+    let mut lits: Vec<Option<bool>> = vec![None; (w * h) as usize];
+    let mut centre_hit = |i: i64, j: i64| -> Option<(Vec3, Vec3)> {
+        if !(0..h).contains(&j) {
+            return None;
+        }
+        *hits[at(i, j)].get_or_insert_with(|| {
+            let d = info.projection.image_to_dir(
+                i.rem_euclid(w) as f32 + 0.5,
+                j as f32 + 0.5,
+                info.width,
+                info.height,
+            )?;
+            facing_hit(scene, info.pose.position, info.pose.dir_to_world(d))
+        })
     };
-    let lit =
-        |p: Vec3, n: Vec3| n.dot(start) > 0.0 && !scene.caster.occluded(p, start, f32::INFINITY);
+    let mut lit = |i: i64, j: i64, p: Vec3, n: Vec3| {
+        *lits[at(i, j)].get_or_insert_with(|| {
+            n.dot(start) > 0.0 && !scene.caster.occluded(p, start, f32::INFINITY)
+        })
+    };
     let mut out = Vec::new();
     for j in 0..h {
         for i in 0..w {
@@ -171,7 +185,7 @@ fn probe_edges(scene: &LightFieldScene, k: u32, start: Vec3) -> Vec<EdgePixel> {
                         continue;
                     };
                     if m.dot(n) > 0.999 && (q - p).dot(n).abs() < 1e-3 {
-                        if lit(q, m) {
+                        if lit(i + di, j + dj, q, m) {
                             bright.push(v);
                         } else {
                             dark.push(v);
