@@ -162,7 +162,7 @@ fn duplicate_positions_non_rotations_and_probes_outside_are_errors() {
     });
     let (r, _) = run(d.path(), &ConvertOptions::default());
     let s = r.unwrap();
-    assert_eq!(s.probes, 40);
+    assert_eq!(s.probes, 45);
     assert_eq!(
         s.dropped_duplicates,
         vec!["extra (at the position of south:0)"]

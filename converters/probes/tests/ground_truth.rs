@@ -270,11 +270,11 @@ fn converting_twice_gives_the_same_bytes() {
     let md = lf.metadata().unwrap();
     assert_eq!(md.provenance.converter, "sslf convert probes");
     assert!(md.provenance.manifest_hash.starts_with("sha256:"));
-    // Mesh + 40 probe files (one probe is a bracket of 8 exposures instead of its EXR).
-    assert_eq!(md.provenance.sources.len(), 1 + 39 + 8);
+    // Mesh + 45 probe files (one probe is a bracket of 8 exposures instead of its EXR).
+    assert_eq!(md.provenance.sources.len(), 1 + 44 + 8);
     assert_eq!(md.reconstruction.idw_max_distance, Some(1.5));
     assert_eq!(md.reconstruction.idw_k, Some(8));
-    assert_eq!(lf.probe_count().unwrap(), 40);
+    assert_eq!(lf.probe_count().unwrap(), 45);
 }
 
 /// The bracketed probe merged through the given response equals the HDR image it was exposed

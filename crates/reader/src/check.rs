@@ -27,6 +27,7 @@ use sslf_model::projection::Projection;
 use sslf_model::{HdrImage, Pose};
 
 use crate::Progress;
+use crate::coverage::{COVERAGE_RAYS, COVERAGE_VIEWPOINTS, OpeningCoverage, opening_coverage};
 use crate::error::{ReaderError, Result};
 use crate::output::{create_dir, write_image_pair, write_png_grey};
 use crate::panorama::{DEFAULT_EDGE_SPP, PanoramaRequest, RenderedPanorama, render_panorama};
@@ -123,6 +124,9 @@ pub struct CheckReport {
     /// Probes left out because their image could not be read, with the cause (a best-effort
     /// check; otherwise the check failed instead).
     pub unreadable: Vec<(usize, String)>,
+    /// How much of the view out of the openings the capture saw ([`crate::coverage`]);
+    /// `None` when no render looked out.
+    pub coverage: Option<OpeningCoverage>,
 }
 
 impl CheckReport {
@@ -217,6 +221,20 @@ impl CheckReport {
             "probe images decoded: {} of {}\n",
             self.probes_decoded, self.probes_total
         ));
+        if let Some(share) = self
+            .coverage
+            .as_ref()
+            .and_then(|c| c.share().map(|v| (c, v)))
+        {
+            let (c, v) = share;
+            s.push_str(&format!(
+                "openings seen by the capture: {:.1} % of the rays {} viewpoints in the room send out of the mesh ({} of {}; the rest is filled from the sky around it: the gap column)\n",
+                100.0 * v,
+                c.viewpoints,
+                c.seen,
+                c.leaving
+            ));
+        }
         s
     }
 }
@@ -519,6 +537,9 @@ pub fn check_scene(
         opening_edge_spp: crate::panorama::opening_edge_spp(settings.spp, settings.edge_spp),
         written,
         unreadable: scene.unreadable_probes(),
+        coverage: scene
+            .built_distant_map()
+            .map(|m| opening_coverage(scene, m, COVERAGE_VIEWPOINTS, COVERAGE_RAYS, settings.seed)),
     })
 }
 

@@ -66,9 +66,9 @@ pub struct DistantMap {
 /// Most map cells (4096 × 2048).
 const MAX_WIDTH: u32 = 4096;
 /// Rings of map cells beyond the nearest seen one that [`DistantMap::radiance_near`] blends:
-/// 4 cells, about one probe pixel of the sample (2.8°). Measured on the sample's held-out views
-/// (`held_08` looks through a gap of the capture's sky): relative RMSE 0.38 with the nearest
-/// cell alone, 0.29 with 4 rings, 0.30 with 8, 0.29 with 16 (mean over the views 0.153, 0.145,
+/// 4 cells, about one probe pixel of the sample (2.8°). Measured on the sample's held-out
+/// views before its `window` group (`held_08` then looked through a gap of the capture's
+/// sky): relative RMSE 0.38 with the nearest cell alone, 0.29 with 4 rings, 0.30 with 8, 0.29 with 16 (mean over the views 0.153, 0.145,
 /// 0.145, 0.147).
 const GAP_BLEND: i64 = 4;
 

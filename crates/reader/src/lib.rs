@@ -8,6 +8,7 @@
 //!   (Sec. 3.1.3), everything else by the paper's indirect resampling (Sec. 3.2, Fig. 11,
 //!   Eq. 6) from the probes nearest the viewer that see the hit point;
 //! - [`distant`] and [`sun`]: the light arriving through openings, and where its sun falls;
+//!   [`coverage`]: how much of the view out of the openings the capture saw;
 //! - [`panorama`]: lat-long or angular-map panoramas at any point;
 //! - [`object`]: a virtual Lambertian mesh lit by the light field (Fig. 13–14): direct,
 //!   indirect, both, and composited over the room;
@@ -18,6 +19,7 @@
 //! and sample has its own random stream.
 
 pub mod check;
+pub mod coverage;
 pub mod distant;
 mod error;
 pub mod object;
@@ -29,6 +31,7 @@ pub mod sun;
 pub mod tonemap;
 
 pub use check::{CheckReport, CheckSettings, ImageScore, ObjectScore, check, object_score};
+pub use coverage::{OpeningCoverage, opening_coverage};
 pub use distant::{DistantMap, DistantSettings};
 pub use error::{ReaderError, Result};
 pub use object::{ObjectRender, ObjectRequest, PinholeView, SceneObjectView, render_object};

@@ -383,6 +383,11 @@ impl LightFieldScene {
             .map_err(|e| unreadable("distant light", e))
     }
 
+    /// The distant-light map if a render has built it already (nothing is decoded).
+    pub fn built_distant_map(&self) -> Option<&DistantMap> {
+        self.distant.get()?.as_ref().ok()?.as_ref()
+    }
+
     /// The first probe image, or the distant-light map, that could not be read so far: a
     /// render that met one (a failed checksum, a damaged chunk index or zstd frame) must not
     /// pass for a render of the whole light field, so every render ends with this check and

@@ -136,10 +136,13 @@ fn small_capture_writes_every_set_with_sidecars() {
 fn sample_scene_file_loads_and_validates() {
     let (scene, file) = Scene::load(&sample_scene_path()).unwrap();
     let spec = file.capture.unwrap();
-    assert_eq!(spec.groups.len(), 8);
-    assert!(spec.groups.iter().all(|g| g.count == 20));
-    // Every stage is 1 m long: 20 probes 5 cm apart.
-    for g in &spec.groups {
+    assert_eq!(spec.groups.len(), 9);
+    // Eight stages 1 m long, 20 probes 5 cm apart; then the window's 4 probes, 30 cm apart
+    // (samples/README.md).
+    let (stages, window) = spec.groups.split_at(8);
+    assert!(stages.iter().all(|g| g.count == 20));
+    assert_eq!((window[0].name.as_str(), window[0].count), ("window", 4));
+    for g in stages {
         let len: f32 = (0..3)
             .map(|c| (g.end[c] - g.start[c]).powi(2))
             .sum::<f32>()

@@ -41,7 +41,7 @@ impl Fixture {
     }
 }
 
-/// The shared capture: the room's 8 stage groups with 5 probes each (40 probes, 20 cm
+/// The shared capture: the room's 9 stage groups with 5 probes each (45 probes, up to 20 cm
 /// apart), 96 × 48 lat-long with the 20° missing cone, 16 held-out probes, one bracket;
 /// 4 spp and 2 bounces so it renders in seconds.
 pub fn fixture() -> &'static Fixture {

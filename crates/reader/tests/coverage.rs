@@ -1,0 +1,136 @@
+//! The openings' coverage (`sslf_reader::coverage`) against an analytic case: a unit cube
+//! open on its top face, one probe at its centre.
+//!
+//! From viewpoints uniform in a cube, a ray leaves through any one face with probability 1/6
+//! (the six faces are alike). The centre probe sees out in the directions of the pyramid over
+//! the open face, `|dx| ≤ dz` and `|dy| ≤ dz`; a viewer's leaving ray is covered when its
+//! direction lies in it. The map holds that pyramid in cells of 0.7°, so the measured share
+//! must lie between the true shares of the pyramid shrunk and grown by one cell's diagonal.
+
+use glam::Vec3;
+use sslf_container::{Metadata, WriteOptions};
+use sslf_field::{LightFieldWriter, ProbeInfo};
+use sslf_model::projection::Projection;
+use sslf_model::{HdrImage, Mesh, Pose};
+use sslf_reader::{LightFieldScene, opening_coverage};
+
+/// The cube `[0, 1]³` without its top face, triangles facing inwards.
+fn open_cube() -> Mesh {
+    let p = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
+    let positions = vec![
+        p(0., 0., 0.),
+        p(1., 0., 0.),
+        p(1., 1., 0.),
+        p(0., 1., 0.),
+        p(0., 0., 1.),
+        p(1., 0., 1.),
+        p(1., 1., 1.),
+        p(0., 1., 1.),
+    ];
+    // Floor, then the four walls, wound to face the inside.
+    let quads = [
+        [0, 1, 2, 3],
+        [0, 4, 5, 1],
+        [1, 5, 6, 2],
+        [2, 6, 7, 3],
+        [3, 7, 4, 0],
+    ];
+    let triangles = quads
+        .iter()
+        .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
+        .collect();
+    Mesh {
+        positions,
+        normals: vec![],
+        triangles,
+    }
+}
+
+/// Whether direction `d` lies within `margin` radians of the centre's pyramid (`margin < 0`:
+/// at least `-margin` inside it): `|dx|, |dy| ≤ dz` loosened or tightened by the angle.
+fn in_pyramid(d: Vec3, margin: f32) -> bool {
+    let t = (std::f32::consts::FRAC_PI_4 + margin).tan();
+    d.z > 0.0 && d.x.abs() <= t * d.z && d.y.abs() <= t * d.z
+}
+
+#[test]
+fn an_open_cube_seen_from_its_centre() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("cube.sslf");
+    let mut mesh = open_cube();
+    mesh.compute_vertex_normals();
+    let mut w = LightFieldWriter::create(&path, WriteOptions::default()).unwrap();
+    w.write_mesh(&mesh, &vec![false; mesh.triangles.len()], None)
+        .unwrap();
+    w.write_tables(&[]).unwrap();
+    let mut s = w.begin_probes().unwrap();
+    let (pw, ph) = (256, 128);
+    let mut img = HdrImage::new(pw, ph);
+    img.pixels.iter_mut().for_each(|p| *p = [1.0; 3]);
+    let info = ProbeInfo {
+        pose: Pose::at(Vec3::splat(0.5)),
+        projection: Projection::LatLong,
+        width: pw,
+        height: ph,
+        missing_cone: 0.0,
+    };
+    s.push(&info, &img).unwrap();
+    s.finish().unwrap();
+    w.commit(&Metadata::default()).unwrap();
+
+    let scene = LightFieldScene::open(&path).unwrap();
+    let map = scene.distant_map().unwrap().expect("the probe sees out");
+    let (viewpoints, rays) = (512, 2048);
+    let c = opening_coverage(&scene, map, viewpoints, rays, 7);
+    assert_eq!(
+        c.viewpoints, viewpoints,
+        "every point of a convex cube is seen"
+    );
+
+    // Leaving share: 1/6; binomial standard error over 1 M rays (correlated within a
+    // viewpoint: the per-viewpoint share varies from about 0 to 1/2) is under 0.004, so 0.01.
+    let total = f64::from(viewpoints) * f64::from(rays);
+    let leaving = c.leaving as f64 / total;
+    assert!(
+        (leaving - 1.0 / 6.0).abs() < 0.01,
+        "leaving share {leaving}"
+    );
+
+    // Truth by Monte Carlo of our own (other streams), for the pyramid and one cell's
+    // diagonal either side of it.
+    let cell = std::f32::consts::PI / 256.0 * std::f32::consts::SQRT_2;
+    let mut h = 0x1234_5678_9abc_def0_u64;
+    let mut u = || {
+        h = sslf_model::sampling::splitmix(h);
+        (h >> 40) as f32 / (1u64 << 24) as f32
+    };
+    let (mut out, mut tight, mut loose) = (0u64, 0u64, 0u64);
+    for _ in 0..400_000 {
+        let p = Vec3::new(u(), u(), u());
+        let z = 1.0 - 2.0 * u();
+        let phi = std::f32::consts::TAU * u();
+        let r = (1.0 - z * z).max(0.0).sqrt();
+        let d = Vec3::new(r * phi.cos(), r * phi.sin(), z);
+        if d.z <= 0.0 {
+            continue;
+        }
+        let t = (1.0 - p.z) / d.z;
+        let q = p + d * t;
+        if !(0.0..=1.0).contains(&q.x) || !(0.0..=1.0).contains(&q.y) {
+            continue;
+        }
+        out += 1;
+        tight += in_pyramid(d, -cell) as u64;
+        loose += in_pyramid(d, cell) as u64;
+    }
+    let (lo, hi) = (tight as f64 / out as f64, loose as f64 / out as f64);
+    let share = c.share().unwrap();
+    println!("coverage {share:.4}, truth between {lo:.4} and {hi:.4} ({out} leaving rays)");
+    // Both sides loosened by 0.01: the measured share's own statistical error.
+    assert!(
+        share > lo - 0.01 && share < hi + 0.01,
+        "coverage {share} outside [{lo}, {hi}]"
+    );
+    // And the bracket itself is narrow enough to mean something.
+    assert!(hi - lo < 0.05, "bracket [{lo}, {hi}]");
+}
