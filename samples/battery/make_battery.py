@@ -149,9 +149,10 @@ def lines(X, Y, z0, z1, count=10):
     ]
 
 
-def manifest(sc):
+def manifest(sc, images="capture/probes"):
     """The probe converter's manifest (format-spec/manifest.md) for the capture that
-    `sslf simulate scene.json -o capture` writes beside it."""
+    `sslf simulate scene.json -o capture` writes beside it (`images`: where its probes are;
+    `probes` for a scene whose probes are committed)."""
     cap = sc["capture"]
     p = cap["probes"]
     return {
@@ -164,7 +165,7 @@ def manifest(sc):
                   "missing_cone_deg": p["missing_cone_deg"]},
         "stages": [
             {"name": g["name"], "start": g["start"], "end": g["end"], "count": g["count"],
-             "images": "capture/probes/%s_{k:02}.exr" % g["name"]}
+             "images": "%s/%s_{k:02}.exr" % (images, g["name"])}
             for g in cap["groups"]
         ],
     }
@@ -176,12 +177,12 @@ def write_json(path, value):
         f.write("\n")
 
 
-def save(name, mesh, sc, doc=None):
+def save(name, mesh, sc, doc=None, images="capture/probes"):
     d = os.path.join(HERE, name)
     os.makedirs(d, exist_ok=True)
     mesh.write(os.path.join(d, "mesh.obj"))
     write_json(os.path.join(d, "scene.json"), sc)
-    write_json(os.path.join(d, "manifest.json"), manifest(sc))
+    write_json(os.path.join(d, "manifest.json"), manifest(sc, images))
 
 
 def main():
@@ -269,6 +270,42 @@ def main():
         [[1.0, 1.0, 1.2], [3.0, 2.2, 1.0], [2.0, 0.5, 1.8]],
     )
     save("panel", m, path_scene)
+
+    # sunset-room: daylight the reader was not tuned on (the sample room is the only other
+    # daylight scene). A 5 x 3.5 x 2.7 room, its window in +x onto a sunset (sunset.exr,
+    # rotated so its own sun stands 10 degrees left of +x, 3.3 degrees above the horizon), the
+    # low sun cast across the room onto the west wall, a partition and a shelf in its way, a
+    # lamp under the ceiling. Stage lines as for the other scenes, and the capture guidance's
+    # rule for openings (format-spec/manifest.md): 4 probes 15 cm in front of the window,
+    # across its width at its mid-height.
+    m = Mesh()
+    X, Y, Z = 5.0, 3.5, 2.7
+    wy0, wy1, wz0, wz1 = 1.0, 2.6, 0.8, 2.0
+    room(m, X, Y, Z, windows=[(wy0, wy1, wz0, wz1)])
+    down_lamp(m, "lamp", 1.3, 2.3, 1.7, 2.7, Z - 0.04)
+    box(m, "partition", (2.6, 1.6, 0.0), (2.7, 2.6, 1.6))
+    box(m, "shelf", (0.0, 0.4, 0.0), (0.4, 1.4, 1.1))
+    sc = scene(
+        {"floor": {"albedo": [0.55, 0.5, 0.42]}, "ceiling": WHITE, "walls": {"albedo": [0.72, 0.66, 0.58]},
+         "partition": {"albedo": [0.3, 0.45, 0.35]}, "shelf": {"albedo": [0.5, 0.32, 0.2]},
+         "lamp": {"albedo": [0, 0, 0], "emission": [15.0, 14.0, 12.0]}},
+        lines(X, Y, 0.5, 1.5)
+        + [("window", [X - 0.15, wy0 + 0.2, 0.5 * (wz0 + wz1)], [X - 0.15, wy1 + 0.2, 0.5 * (wz0 + wz1)], 4)],
+        [[1.0, 1.0, 1.2], [3.5, 2.8, 0.6], [4.4, 0.6, 1.8], [0.6, 1.8, 1.0]],
+        seed=11,
+    )
+    sc["sun"] = {
+        "direction": [0.9832, 0.1734, 0.0576],
+        "radiance": [150000.0, 95000.0, 45000.0],
+        "angular_radius": 0.004653,
+    }
+    sc["environment"] = {
+        "path": "sunset.exr", "projection": "lat-long", "scale": 1.0, "rotate_z_deg": 46.0, "clamp": 20.0,
+    }
+    # Its probes are committed at 256 spp (`probes/`): at the battery's 16 spp the light of a
+    # room lit by a sun patch on a wall is found only by paths that happen to reach the patch,
+    # and the probes' noise was most of the held-out error.
+    save("sunset-room", m, sc, images="probes")
 
 
 if __name__ == "__main__":

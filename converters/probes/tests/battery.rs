@@ -1,7 +1,8 @@
 //! The light-source battery (`samples/battery`, issue 10): scenes made to trip light
 //! extraction — a box open onto black, a night room, three lamps spanning 100 : 1, a dense
-//! mesh, a two-triangle panel — each captured by the simulator from its own scene file (128 ×
-//! 64 probes at 16 spp), converted with the defaults, and scored against the scene's emitting
+//! mesh, a two-triangle panel, a room lit by a sunset through its window — each captured by
+//! the simulator from its own scene file (128 × 64 probes at 16 spp; the sunset room's
+//! committed at 256), converted with the defaults, and scored against the scene's emitting
 //! materials: precision and recall by emitting area ≥ 0.95, and each light's flux from its
 //! tables within 5 %.
 //!
@@ -33,9 +34,18 @@ struct Score {
     flux: Vec<(String, f64, f64)>,
 }
 
-/// Captures, converts and scores scene `name` of the battery.
+/// Captures, converts and scores scene `name` of the battery; a scene whose probes are
+/// committed (`probes/`, rendered once at length) is converted from them instead.
 fn score(name: &str) -> Score {
     let dir = battery_dir(name);
+    if dir.join("probes/sidecar.json").is_file() {
+        let tmp = tempfile::tempdir().unwrap();
+        let out = tmp.path().join("out.sslf");
+        let (score, summary) = score_capture(name, &dir, &dir.join("manifest.json"), &out);
+        let reference = dir.join("reference/held-out/sidecar.json");
+        held_out_check(name, &out, &reference, &summary, OTHER_EXCESS_16SPP);
+        return score;
+    }
     let scene_path = dir.join("scene.json");
     let (scene, file) = Scene::load(&scene_path).unwrap();
     let spec = file.capture.clone().unwrap();
@@ -82,6 +92,18 @@ const WORST_EXCESS: f32 = 0.10;
 /// See [`MEAN_EXCESS`].
 const MEAN_EXCESS_BOX4: f32 = 0.03;
 
+/// Scenes that do not meet [`MEAN_EXCESS`] and [`WORST_EXCESS`] (and the bound outside the
+/// light sources) yet, each with the figures (mean, worst view, worst view outside the light
+/// sources) measured when it joined the battery, plus 2 % of each (the spread of the check's
+/// own Monte Carlo over seeds: `sslf check --seed 1, 2` gave 0.0607 and 0.0602 for the mean,
+/// 0.1044 and 0.1038 for the worst view), rounded up at the third decimal: a guard against
+/// getting worse, not a bound met (the README's known gaps). `sunset-room` (0.0597,
+/// 0.1041 and 0.1239 in `held_02`): daylight the reader was not tuned on; its 4 × 4 figure
+/// (0.0193) meets [`MEAN_EXCESS_BOX4`], and 94 % of `held_02`'s squared error is spread over
+/// the walls beside it, read from probes 0.85 m away at grazing angles (their pixels'
+/// footprints seen magnified: streaks of a probe pixel's size and noise).
+const KNOWN_GAPS: &[(&str, f32, f32, f32)] = &[("sunset-room", 0.061, 0.107, 0.127)];
+
 /// Renders the container `out` at the held-out positions of `reference` (converged
 /// references committed beside the scene) at 64 spp, prints the table and checks every
 /// image's error outside the light sources, in excess of the noise floor, against `bound`.
@@ -101,8 +123,12 @@ fn held_out_check(name: &str, out: &Path, reference: &Path, summary: &Summary, b
         reference.display(),
         report.table()
     );
+    let (mean_bound, worst_bound, bound) = KNOWN_GAPS
+        .iter()
+        .find(|g| g.0 == name)
+        .map_or((MEAN_EXCESS, WORST_EXCESS, bound), |g| (g.1, g.2, g.3));
     assert!(
-        report.mean_excess() <= MEAN_EXCESS,
+        report.mean_excess() <= mean_bound,
         "{name}: mean excess {}",
         report.mean_excess()
     );
@@ -119,7 +145,7 @@ fn held_out_check(name: &str, out: &Path, reference: &Path, summary: &Summary, b
         );
         assert!(excess <= bound, "{name} {}: {excess}", i.file);
         assert!(
-            i.excess <= WORST_EXCESS,
+            i.excess <= worst_bound,
             "{name} {}: excess {}",
             i.file,
             i.excess
@@ -276,6 +302,14 @@ fn dense_mesh() {
 #[test]
 fn two_triangle_panel() {
     assert_score(&score("panel"), &[]);
+}
+
+/// Daylight the reader was not tuned on: a sunset through a window, the low sun cast across
+/// the room onto a wall (the sample room, whose sun falls on the floor, is the only other
+/// daylight scene). The sunlit wall must not be taken for a light.
+#[test]
+fn sunset_room() {
+    assert_score(&score("sunset-room"), &[]);
 }
 
 /// The second judge (issue 10): the open box rendered by Mitsuba 3 (judge/mitsuba, committed

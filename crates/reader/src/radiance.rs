@@ -100,6 +100,30 @@ fn nearest(img: &sslf_model::HdrImage, info: &sslf_field::ProbeInfo, d: Vec3) ->
     img.index(i, j).map(|k| img.pixels[k])
 }
 
+/// Which probe pixels [`Resolver::resample_probes`] accepts, tried in turn: the light tier (3:
+/// the pixel sees out through its whole footprint; 2: no light in or beside it; 1: no light in
+/// it; 0: any), the sun state its whole footprint must share with the point (when a sun is
+/// known), and whether the footprint must see one surface
+/// ([`LightFieldScene::pixel_is_one_surface`]).
+type Tier = (u8, Option<bool>, bool);
+
+/// The tiers of a surface point in the sun's shadow (`[0]`) or in its light (`[1]`).
+const SUN_TIERS: [[Tier; 8]; 2] = {
+    const fn tiers(lit: bool) -> [Tier; 8] {
+        [
+            (2, Some(lit), true),
+            (2, Some(lit), false),
+            (1, Some(lit), true),
+            (1, Some(lit), false),
+            (2, None, true),
+            (2, None, false),
+            (1, None, true),
+            (1, None, false),
+        ]
+    }
+    [tiers(false), tiers(true)]
+};
+
 /// Where a ray's radiance came from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RaySource {
@@ -446,51 +470,56 @@ impl<'a> Resolver<'a> {
         // `tier` 3: pixels that see out through their whole footprint; 2: pixels with no light
         // in or beside them; 1: no light in them; 0: any. With `sun`, only pixels whose whole
         // footprint agrees with the point about the sun.
-        let select =
-            |list: &[Neighbor], kept: &mut Vec<Neighbor>, (tier, sun): (u8, Option<bool>)| {
-                kept.clear();
-                for n in list {
-                    if kept.len() >= s.k {
-                        break;
-                    }
-                    let Some(info) = scene.probes.get(n.probe as usize) else {
+        let select = |list: &[Neighbor], kept: &mut Vec<Neighbor>, (tier, sun, one): Tier| {
+            kept.clear();
+            for n in list {
+                if kept.len() >= s.k {
+                    break;
+                }
+                let Some(info) = scene.probes.get(n.probe as usize) else {
+                    continue;
+                };
+                let pos = info.pose.position;
+                // A probe whose missing cone holds the direction cannot answer: skip it here
+                // rather than after it took a place among the k.
+                let d = info.pose.dir_to_probe(dir_of(pos));
+                if sslf_model::projection::in_missing_cone(d, info.missing_cone) {
+                    continue;
+                }
+                let pixel = info.projection.dir_to_pixel(d, info.width, info.height);
+                if tier > 0
+                    && pixel.is_some_and(|(i, j)| match tier {
+                        1 => scene.pixel_holds_light(n.probe, i, j),
+                        2 => scene.pixel_is_mixed(n.probe, i, j),
+                        _ => !scene.pixel_sees_out(n.probe, i, j),
+                    })
+                {
+                    continue;
+                }
+                // A probe at the viewer sees through the viewer's own footprint: its pixel
+                // is the answer whatever the sun or a silhouette does across it.
+                let at_viewer = n.dist2 <= self.zero * self.zero;
+                if one
+                    && !at_viewer
+                    && !pixel.is_some_and(|(i, j)| scene.pixel_is_one_surface(n.probe, i, j))
+                {
+                    continue;
+                }
+                if let (Some(lit), Some((i, j)), Some(sunmap), false) =
+                    (sun, pixel, self.sun, at_viewer)
+                {
+                    let want = if lit { SunState::Lit } else { SunState::Shadow };
+                    if sunmap.pixel_state(scene, n.probe, i, j) != Some(want) {
                         continue;
-                    };
-                    let pos = info.pose.position;
-                    // A probe whose missing cone holds the direction cannot answer: skip it here
-                    // rather than after it took a place among the k.
-                    let d = info.pose.dir_to_probe(dir_of(pos));
-                    if sslf_model::projection::in_missing_cone(d, info.missing_cone) {
-                        continue;
-                    }
-                    let pixel = info.projection.dir_to_pixel(d, info.width, info.height);
-                    if tier > 0
-                        && pixel.is_some_and(|(i, j)| match tier {
-                            1 => scene.pixel_holds_light(n.probe, i, j),
-                            2 => scene.pixel_is_mixed(n.probe, i, j),
-                            _ => !scene.pixel_sees_out(n.probe, i, j),
-                        })
-                    {
-                        continue;
-                    }
-                    // A probe at the viewer sees through the viewer's own footprint: its pixel
-                    // is the answer whatever the sun does across it.
-                    let at_viewer = n.dist2 <= self.zero * self.zero;
-                    if let (Some(lit), Some((i, j)), Some(sunmap), false) =
-                        (sun, pixel, self.sun, at_viewer)
-                    {
-                        let want = if lit { SunState::Lit } else { SunState::Shadow };
-                        if sunmap.pixel_state(scene, n.probe, i, j) != Some(want) {
-                            continue;
-                        }
-                    }
-                    if !self.visibility || sees(pos) {
-                        kept.push(*n);
                     }
                 }
-            };
+                if !self.visibility || sees(pos) {
+                    kept.push(*n);
+                }
+            }
+        };
         // The nearest candidates, else every probe within d when none of them qualifies.
-        let gather = |scratch: &mut Scratch, tier: (u8, Option<bool>)| {
+        let gather = |scratch: &mut Scratch, tier: Tier| {
             tree.knn(viewer, want, s.max_distance, &mut scratch.neighbors);
             select(&scratch.neighbors, &mut scratch.kept, tier);
             if scratch.kept.is_empty() && scratch.neighbors.len() == want {
@@ -498,16 +527,17 @@ impl<'a> Resolver<'a> {
                 select(&scratch.neighbors, &mut scratch.kept, tier);
             }
         };
-        let tiers: &[(u8, Option<bool>)] = match clean {
-            Clean::Leaving { whole: true } => &[(3, None)],
-            Clean::Leaving { whole: false } => &[(0, None)],
-            Clean::Surface { sunlit: None } => &[(2, None), (1, None)],
-            Clean::Surface { sunlit: Some(true) } => {
-                &[(2, Some(true)), (1, Some(true)), (2, None), (1, None)]
-            }
-            Clean::Surface {
-                sunlit: Some(false),
-            } => &[(2, Some(false)), (1, Some(false)), (2, None), (1, None)],
+        // Within each tier, pixels that see one surface through their whole footprint first.
+        let tiers: &[Tier] = match clean {
+            Clean::Leaving { whole: true } => &[(3, None, false)],
+            Clean::Leaving { whole: false } => &[(0, None, false)],
+            Clean::Surface { sunlit: None } => &[
+                (2, None, true),
+                (2, None, false),
+                (1, None, true),
+                (1, None, false),
+            ],
+            Clean::Surface { sunlit: Some(lit) } => &SUN_TIERS[usize::from(lit)],
         };
         for &tier in tiers {
             gather(scratch, tier);
@@ -521,7 +551,7 @@ impl<'a> Resolver<'a> {
             // Every probe that sees the point sees it in a pixel holding light: use those,
             // with the light sources' share taken out.
             unmix = true;
-            gather(scratch, (0, None));
+            gather(scratch, (0, None, false));
         }
         // At most two rounds: the second without the probes that could not answer.
         for _ in 0..2 {

@@ -20,6 +20,9 @@ const FOOTPRINT_COARSE: u8 = 0;
 const FOOTPRINT_FINE: u8 = 1;
 /// [`LightFieldScene::pixel_sees_out`]'s test: the coarse test's 20 rays all leave the mesh.
 const FOOTPRINT_OPEN: u8 = 2;
+/// [`LightFieldScene::pixel_is_one_surface`]'s test: the coarse test's 20 rays all meet the
+/// plane the pixel's centre ray meets.
+const FOOTPRINT_ONE_SURFACE: u8 = 3;
 
 /// Which effects a render uses, and why (one line per decision), like the simulator's plan.
 #[derive(Clone, Debug, PartialEq)]
@@ -233,6 +236,47 @@ impl LightFieldScene {
         })
     }
 
+    /// Whether pixel `(i, j)` of probe `probe` sees one surface through its whole footprint:
+    /// all of the coarse test's 20 rays meet the plane its centre ray meets (the same triangle
+    /// or one coplanar with it). A pixel across a silhouette (a shelf's edge against the wall
+    /// behind it) averages the two; read for a point on either, it blends the other in, and
+    /// the viewer, seeing the edge from elsewhere, gets the blend a pixel or more away from
+    /// where the edge is. Kept like the light tests.
+    pub fn pixel_is_one_surface(&self, probe: u32, i: u32, j: u32) -> bool {
+        let Some(info) = self.probes.get(probe as usize) else {
+            return false;
+        };
+        if let Some(known) = self.footprint_known(probe, i, j, FOOTPRINT_ONE_SURFACE) {
+            return known;
+        }
+        let Some(centre) = info
+            .projection
+            .pixel_dir(i, j, info.width, info.height)
+            .and_then(|d| {
+                self.caster.closest_hit(
+                    info.pose.position,
+                    info.pose.dir_to_world(d),
+                    f32::INFINITY,
+                )
+            })
+        else {
+            // Nothing in the centre: kept as not one surface.
+            return self.footprint_test(probe, i, j, FOOTPRINT_ONE_SURFACE, |_, _| false);
+        };
+        let (n, c) = (centre.geometric_normal, centre.point);
+        // Coplanar within a thousandth of the centre hit's distance (about a twentieth of a
+        // pixel's footprint at the sample's 128 × 64).
+        let tol = 1e-3 * (c - info.pose.position).length();
+        self.footprint_test(probe, i, j, FOOTPRINT_ONE_SURFACE, |d, info| {
+            self.caster
+                .closest_hit(info.pose.position, info.pose.dir_to_world(d), f32::INFINITY)
+                .is_some_and(|h| {
+                    h.triangle == centre.triangle
+                        || (h.geometric_normal.dot(n) > 0.9999 && n.dot(h.point - c).abs() <= tol)
+                })
+        })
+    }
+
     /// Whether a ray of footprint test `test` ([`FOOTPRINT_COARSE`]: the 4 × 4 sub-pixel grid
     /// `Resolver`'s unmixing measures with, so a pixel it would find light in is never called
     /// clean, and the corners; [`FOOTPRINT_FINE`]: [`SAMPLE_SUB`]² rays and the corners)
@@ -255,6 +299,19 @@ impl LightFieldScene {
         };
         // Light somewhere in the footprint: not every ray misses it.
         !self.footprint_test(probe, i, j, test, |d, info| !lit(d, info))
+    }
+
+    /// Footprint test `test`'s answer for pixel `(i, j)` of probe `probe` if it was measured.
+    fn footprint_known(&self, probe: u32, i: u32, j: u32, test: u8) -> Option<bool> {
+        let info = self.probes.get(probe as usize)?;
+        if i >= info.width || j >= info.height {
+            return Some(false);
+        }
+        let cell = self.mixed[probe as usize]
+            .get()?
+            .get((j * info.width + i) as usize)?;
+        let state = cell.load(Ordering::Relaxed);
+        (state & (1u8 << (2 * test)) != 0).then_some(state & (2u8 << (2 * test)) != 0)
     }
 
     /// Whether `ray` (a probe-frame direction and the probe) holds for every ray of footprint

@@ -1,11 +1,14 @@
-//! The openings' coverage (`sslf_reader::coverage`) against an analytic case: a unit cube
-//! open on its top face, one probe at its centre.
+//! Analytic cases on a unit cube open on its top face, one probe at its centre.
 //!
-//! From viewpoints uniform in a cube, a ray leaves through any one face with probability 1/6
-//! (the six faces are alike). The centre probe sees out in the directions of the pyramid over
-//! the open face, `|dx| ≤ dz` and `|dy| ≤ dz`; a viewer's leaving ray is covered when its
-//! direction lies in it. The map holds that pyramid in cells of 0.7°, so the measured share
-//! must lie between the true shares of the pyramid shrunk and grown by one cell's diagonal.
+//! **Openings' coverage** (`sslf_reader::coverage`): from viewpoints uniform in a cube, a ray
+//! leaves through any one face with probability 1/6 (the six faces are alike). The centre
+//! probe sees out in the directions of the pyramid over the open face, `|dx| ≤ dz` and
+//! `|dy| ≤ dz`; a viewer's leaving ray is covered when its direction lies in it. The map holds
+//! that pyramid in cells of 0.7°, so the measured share must lie between the true shares of
+//! the pyramid shrunk and grown by one cell's diagonal.
+//!
+//! **One surface per pixel** (`LightFieldScene::pixel_is_one_surface`): the centre probe's
+//! pixels see one wall each except those across an edge where two faces meet.
 
 use glam::Vec3;
 use sslf_container::{Metadata, WriteOptions};
@@ -53,13 +56,11 @@ fn in_pyramid(d: Vec3, margin: f32) -> bool {
     d.z > 0.0 && d.x.abs() <= t * d.z && d.y.abs() <= t * d.z
 }
 
-#[test]
-fn an_open_cube_seen_from_its_centre() {
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("cube.sslf");
+/// The open cube with one 256 × 128 probe at its centre (every pixel 1), written to `path`.
+fn write_cube(path: &std::path::Path) {
     let mut mesh = open_cube();
     mesh.compute_vertex_normals();
-    let mut w = LightFieldWriter::create(&path, WriteOptions::default()).unwrap();
+    let mut w = LightFieldWriter::create(path, WriteOptions::default()).unwrap();
     w.write_mesh(&mesh, &vec![false; mesh.triangles.len()], None)
         .unwrap();
     w.write_tables(&[]).unwrap();
@@ -77,7 +78,41 @@ fn an_open_cube_seen_from_its_centre() {
     s.push(&info, &img).unwrap();
     s.finish().unwrap();
     w.commit(&Metadata::default()).unwrap();
+}
 
+#[test]
+fn pixels_across_an_edge_see_two_surfaces() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("cube.sslf");
+    write_cube(&path);
+    let scene = LightFieldScene::open(&path).unwrap();
+    let info = &scene.probes[0];
+    let pixel = |d: Vec3| {
+        info.projection
+            .dir_to_pixel(d.normalize(), info.width, info.height)
+            .unwrap()
+    };
+    // Towards the middle of the +x wall, and of the floor: one surface each.
+    for d in [Vec3::X, Vec3::new(0.2, 0.1, -1.0)] {
+        let (i, j) = pixel(d);
+        assert!(scene.pixel_is_one_surface(0, i, j), "{d}");
+    }
+    // Towards the vertical edge where the +x and +y walls meet, and the edge between the
+    // floor and the -y wall: the pixel each edge's direction falls in straddles two faces.
+    for d in [Vec3::new(1.0, 1.0, 0.0), Vec3::new(0.0, -1.0, -1.0)] {
+        let (i, j) = pixel(d);
+        assert!(!scene.pixel_is_one_surface(0, i, j), "{d}");
+    }
+    // Out through the open top: no surface at all.
+    let (i, j) = pixel(Vec3::Z);
+    assert!(!scene.pixel_is_one_surface(0, i, j));
+}
+
+#[test]
+fn an_open_cube_seen_from_its_centre() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("cube.sslf");
+    write_cube(&path);
     let scene = LightFieldScene::open(&path).unwrap();
     let map = scene.distant_map().unwrap().expect("the probe sees out");
     let (viewpoints, rays) = (512, 2048);
