@@ -125,7 +125,7 @@ pub struct ImageRecord {
     /// The HDR image a bracket was made from, relative to the sidecar's folder.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub source: Option<String>,
-    /// `"direct"`, `"indirect"` or `"both"` (object views).
+    /// `"direct"`, `"indirect"`, `"both"` or `"plate"` (object views).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub component: Option<String>,
     /// The simulator's noise estimate: RMS over valid pixels and channels of the standard

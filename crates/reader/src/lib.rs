@@ -13,12 +13,14 @@
 //! - [`object`]: a virtual Lambertian mesh lit by the light field (Fig. 13–14): direct,
 //!   indirect, both, and composited over the room;
 //! - [`mod@check`]: renders at a sidecar's positions and compares with its reference images;
+//!   [`composite`]: scores an object composited on a plate, region by region;
 //! - [`tonemap`] and [`output`]: EXR and tone-mapped PNG files, written atomically.
 //!
 //! Every render is deterministic per seed and independent of the thread count: each pixel
 //! and sample has its own random stream.
 
 pub mod check;
+pub mod composite;
 pub mod coverage;
 pub mod distant;
 mod error;
@@ -31,6 +33,7 @@ pub mod sun;
 pub mod tonemap;
 
 pub use check::{CheckReport, CheckSettings, ImageScore, ObjectScore, check, object_score};
+pub use composite::{CompositeScore, composite_score};
 pub use coverage::{OpeningCoverage, opening_coverage};
 pub use distant::{DistantMap, DistantSettings};
 pub use error::{ReaderError, Result};

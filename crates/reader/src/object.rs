@@ -15,11 +15,13 @@
 //!   light source give nothing (the direct pass counted it); rays that hit the object again
 //!   are shaded there recursively (up to `object_bounces` reflections on the object).
 //! - Outputs: `direct`, `indirect`, `both` (black off the object), `room` (the room alone) and
-//!   `composite`, the object over the room with its shadow: the probes hold the room without
-//!   the object, so each room pixel is scaled by the ratio of the irradiance its surface point
-//!   receives with the object to what it receives without (both estimated from the light
-//!   field with the same random numbers, direct with shadow rays plus one indirect ray) —
-//!   differential rendering in the manner of Debevec 1998, assuming diffuse room surfaces.
+//!   `composite`, the object in the room by differential rendering (Debevec 1998): the
+//!   object's samples rendered, a plate (a photograph of the empty room from the same camera,
+//!   [`ObjectRequest::plate`]; else the room rendered from the light field) for the rest of
+//!   the pixel, plus the change the object makes to the room — its radiance times the ratio
+//!   of the irradiance its surface point receives with the object to what it receives without
+//!   (estimated from the same random numbers, so equal to the bit where the object changes
+//!   nothing), less its radiance. Room surfaces are assumed diffuse.
 //!
 //! Every camera sample has its own random stream seeded from (seed, pixel, sample); rows run
 //! in parallel; the result is identical on any thread count.
@@ -138,6 +140,7 @@ impl SceneObjectView {
             light_samples: 1,
             object_bounces: 2,
             resolve,
+            plate: None,
         }
     }
 }
@@ -163,6 +166,9 @@ pub struct ObjectRequest {
     pub object_bounces: u32,
     /// Indirect resampling settings.
     pub resolve: ResolveSettings,
+    /// A photograph of the empty room from this camera (the view's size): the composite is
+    /// made on it by differential rendering. `None`: on the room rendered from the light field.
+    pub plate: Option<HdrImage>,
 }
 
 /// The rendered object.
@@ -174,8 +180,12 @@ pub struct ObjectRender {
     pub indirect: HdrImage,
     /// `direct + indirect`.
     pub both: HdrImage,
-    /// The object over the room rendered from the light field, the room darkened by the
-    /// object's shadow and occlusion (differential irradiance, with / without the object).
+    /// The object in the room: with a plate, differential rendering on it (Debevec 1998) —
+    /// per pixel, the object's share of its samples rendered, the plate for the rest, plus
+    /// the change the object makes to the room (its shadow and occlusion: the room's radiance
+    /// times the ratio of the irradiance with the object to without, less the room's
+    /// radiance), so a pixel the object changes nothing in is the plate's to the bit.
+    /// Without a plate, the same on the room rendered from the light field.
     pub composite: HdrImage,
     /// The room alone, rendered from the light field as if the object were not there.
     pub room: HdrImage,
@@ -252,7 +262,14 @@ impl Shader<'_> {
         scratch: &mut Scratch,
     ) -> (Vec3, Vec3) {
         let p = self.caster.offset_ray_origin(x, n);
-        let e = self.direct_irradiance(p, n, &self.caster, self.plan.shadow_rays, rng);
+        let e = self.direct_irradiance(
+            p,
+            n,
+            &self.caster,
+            self.plan.shadow_rays,
+            self.light_samples,
+            rng,
+        );
         let direct = self.albedo * std::f32::consts::FRAC_1_PI * e;
         let (u1, u2) = (rng.random::<f32>(), rng.random::<f32>());
         let wi = cosine_dir(n, u1, u2);
@@ -269,11 +286,12 @@ impl Shader<'_> {
         n: Vec3,
         caster: &RayCaster,
         shadow: bool,
+        samples: u32,
         rng: &mut Pcg64Mcg,
     ) -> Vec3 {
         let mut e = Vec3::ZERO;
         if self.plan.light_sources && !self.lights.pick.is_empty() {
-            for _ in 0..self.light_samples {
+            for _ in 0..samples {
                 let u: [f32; 3] = std::array::from_fn(|_| rng.random::<f32>());
                 let (k, pick) = self.lights.pick.sample(u[0]);
                 let t = self.lights.tris[k];
@@ -307,11 +325,11 @@ impl Shader<'_> {
                 let area = self.scene.mesh.triangle_area(t);
                 e += Vec3::from_array(le) * (cos_x * cos_l * area / (dist2 * pick));
             }
-            e /= self.light_samples.max(1) as f32;
+            e /= samples.max(1) as f32;
         }
         if let Some(dl) = self.distant {
             let mut ed = Vec3::ZERO;
-            for _ in 0..self.light_samples {
+            for _ in 0..samples {
                 let u: [f32; 3] = std::array::from_fn(|_| rng.random::<f32>());
                 let (wi, pdf, l) = dl.sample(u);
                 let cos_x = n.dot(wi);
@@ -324,7 +342,7 @@ impl Shader<'_> {
                 }
                 ed += Vec3::from_array(l) * (cos_x / pdf);
             }
-            e += ed / self.light_samples.max(1) as f32;
+            e += ed / samples.max(1) as f32;
         }
         e
     }
@@ -364,8 +382,12 @@ impl Shader<'_> {
     }
 
     /// Irradiance at room point `x` (normal `n` facing the viewer) with the object and without
-    /// it, from the same random numbers, so that the two agree exactly wherever the object
-    /// changes nothing. Their ratio is the object's shadow (and occlusion) on the room.
+    /// it. Without: direct light from [`SHADOW_RAYS`] samples with shadow rays, plus one cosine
+    /// ray read from the light field. With: that plus the change the object makes, estimated
+    /// apart — the direct light's samples again, from the same random numbers, with the object
+    /// in the way, and [`SHADOW_RAYS`] cosine rays of which only those that meet the object are
+    /// resolved (with the object and without): the others change nothing. Where nothing meets the object the two are equal
+    /// to the bit, so their ratio (the object's shadow on the room) is exactly 1.
     fn room_irradiance_pair(
         &self,
         x: Vec3,
@@ -375,18 +397,39 @@ impl Shader<'_> {
     ) -> (Vec3, Vec3) {
         let p = self.caster.offset_ray_origin(x, n);
         let room = &self.scene.caster;
-        let mut pair = [Vec3::ZERO; 2];
-        for (k, caster) in [&self.caster, room].into_iter().enumerate() {
-            let mut rng = rng.clone();
-            let e = self.direct_irradiance(p, n, caster, true, &mut rng);
+        let mut with_rng = rng.clone();
+        let direct_with =
+            self.direct_irradiance(p, n, &self.caster, true, SHADOW_RAYS, &mut with_rng);
+        let mut rng = rng.clone();
+        let direct_without = self.direct_irradiance(p, n, room, true, SHADOW_RAYS, &mut rng);
+        let (u1, u2) = (rng.random::<f32>(), rng.random::<f32>());
+        // Cosine sampling: E = π · L on average.
+        let without = direct_without
+            + std::f32::consts::PI
+                * self.incoming(p, cosine_dir(n, u1, u2), room, 0, &mut rng, scratch);
+        let mut change = direct_with - direct_without;
+        for _ in 0..SHADOW_RAYS {
             let (u1, u2) = (rng.random::<f32>(), rng.random::<f32>());
             let wi = cosine_dir(n, u1, u2);
-            // Cosine sampling: E = π · L on average.
-            pair[k] = e + std::f32::consts::PI * self.incoming(p, wi, caster, 0, &mut rng, scratch);
+            let meets_object = self
+                .caster
+                .closest_hit(p, wi, f32::INFINITY)
+                .is_some_and(|h| h.triangle >= self.n_scene);
+            if meets_object {
+                let l_with = self.incoming(p, wi, &self.caster, 0, &mut rng, scratch);
+                let l_without = self.incoming(p, wi, room, 0, &mut rng, scratch);
+                change += (l_with - l_without) * (std::f32::consts::PI / SHADOW_RAYS as f32);
+            }
         }
-        (pair[0], pair[1])
+        (without + change, without)
     }
 }
+
+/// Light samples and cosine rays per room sample that look for the object's shadow and
+/// occlusion ([`Shader::room_irradiance_pair`]): with one each, a floor pixel whose one sun or
+/// sky sample, or whose one indirect ray, met the object lost all of that light, a dark
+/// speckle; only the cosine rays that meet the object are resolved.
+const SHADOW_RAYS: u32 = 16;
 
 /// Per channel, irradiance with the object over irradiance without it, in [0, 2] (the object
 /// can also reflect light onto the room); 1 where nothing was estimated.
@@ -431,6 +474,26 @@ fn validate(req: &ObjectRequest) -> Result<()> {
             req.albedo
         )));
     }
+    if let Some(p) = &req.plate {
+        if (p.width, p.height) != (v.width, v.height)
+            || p.pixels.len() != (v.width * v.height) as usize
+        {
+            return Err(ReaderError::Invalid(format!(
+                "plate {}×{} for a {}×{} view",
+                p.width, p.height, v.width, v.height
+            )));
+        }
+        if !p
+            .pixels
+            .iter()
+            .flatten()
+            .all(|c| c.is_finite() && *c >= 0.0)
+        {
+            return Err(ReaderError::Invalid(
+                "plate: a pixel is negative or not finite".into(),
+            ));
+        }
+    }
     if req.mesh.triangles.is_empty() {
         return Err(ReaderError::Invalid("the object has no triangles".into()));
     }
@@ -452,10 +515,21 @@ fn interior(mask: &[bool], w: u32, h: u32) -> Vec<bool> {
         .collect()
 }
 
-/// One object-view pixel's means: direct and indirect light on the object, the room where the
-/// object is not, and the composite (the object over the room, the room darkened by its
-/// shadow); and whether the pixel's centre ray meets the object.
-type Px = (Vec3, Vec3, Vec3, Vec3, bool);
+/// One object-view pixel: the means of direct and indirect light on the object, of the room
+/// alone (as if the object were not there) and of the room where the object does not hide it;
+/// the object's samples' sum over all samples (its share of the pixel, rendered), the share of
+/// samples on the room, and the change the object makes to the room (summed over the room's
+/// samples, divided by all); and whether the pixel's centre ray meets the object.
+struct Px {
+    direct: Vec3,
+    indirect: Vec3,
+    room: Vec3,
+    room_seen: Vec3,
+    object: Vec3,
+    room_share: f32,
+    change: Vec3,
+    on_object: bool,
+}
 
 /// The random-stream key of object views.
 const OBJECT_KEY: u64 = 0x0B1E_C700;
@@ -481,6 +555,7 @@ impl Shader<'_> {
         let (mut rsum, mut e_with, mut e_without) = (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO);
         // The room alone (as if the object were not there), every sample.
         let mut bg = Vec3::ZERO;
+        let mut room_samples = 0u32;
         for s in 0..req.spp {
             let mut rng = sample_rng(req.seed, OBJECT_KEY, pixel, u64::from(s));
             let (jx, jy) = (rng.random::<f32>(), rng.random::<f32>());
@@ -495,6 +570,7 @@ impl Shader<'_> {
                     dsum += dl;
                     isum += il;
                     osum += dl + il;
+                    // The room behind the object, for the room alone.
                     let behind = self
                         .scene
                         .caster
@@ -509,6 +585,7 @@ impl Shader<'_> {
                     bg += r.radiance.map_or(Vec3::ZERO, Vec3::from_array);
                 }
                 other => {
+                    room_samples += 1;
                     let r =
                         self.resolver
                             .resolve(req.view.position, d, other.as_ref(), false, scratch);
@@ -537,13 +614,18 @@ impl Shader<'_> {
         }
         let inv = 1.0 / req.spp as f32;
         let ratio = shadow_ratio(e_with, e_without);
-        (
-            dsum * inv,
-            isum * inv,
-            rsum * inv,
-            (osum + rsum * ratio) * inv,
+        Px {
+            direct: dsum * inv,
+            indirect: isum * inv,
+            room: bg * inv,
+            room_seen: rsum * inv,
+            object: osum * inv,
+            room_share: room_samples as f32 * inv,
+            // Exactly 0 where every sample's irradiance is the same with the object and
+            // without (the ratio is then exactly 1).
+            change: (rsum * ratio - rsum) * inv,
             on_object,
-        )
+        }
     }
 }
 
@@ -625,13 +707,18 @@ pub fn render_object(
         interior: Vec::new(),
         plan: plan.clone(),
     };
-    for (k, (d, i, r, c, m)) in rows.into_iter().flatten().enumerate() {
-        out.direct.pixels[k] = d.to_array();
-        out.indirect.pixels[k] = i.to_array();
-        out.both.pixels[k] = (d + i).to_array();
-        out.room.pixels[k] = r.to_array();
-        out.composite.pixels[k] = c.to_array();
-        out.mask.push(m);
+    for (k, px) in rows.into_iter().flatten().enumerate() {
+        out.direct.pixels[k] = px.direct.to_array();
+        out.indirect.pixels[k] = px.indirect.to_array();
+        out.both.pixels[k] = (px.direct + px.indirect).to_array();
+        out.room.pixels[k] = px.room.to_array();
+        // The room under the object's samples: the plate's, or the light field's.
+        let room = match &req.plate {
+            Some(plate) => Vec3::from_array(plate.pixels[k]) * px.room_share,
+            None => px.room_seen,
+        };
+        out.composite.pixels[k] = (px.object + room + px.change).to_array();
+        out.mask.push(px.on_object);
     }
     out.interior = interior(&out.mask, w, h);
     scene.read_failure()?;

@@ -62,6 +62,7 @@ fn daylight_direct_light_and_the_bunny() {
             light_samples: 4,
             object_bounces: 1,
             resolve: ResolveSettings::default(),
+            plate: None,
         };
         let out = render_object(&lf, &req, &no_progress).unwrap();
         assert!(out.plan.distant_lights && out.mask.iter().all(|m| *m));

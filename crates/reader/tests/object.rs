@@ -100,11 +100,13 @@ fn virtual_object_agrees_with_ground_truth_direct_and_indirect() {
         "the object casts a visible shadow ({darker} pixels)"
     );
     // The camera looks at floor within a metre of the bunny, which subtends a sizeable solid
-    // angle from there: one indirect ray per sample hits it now and then, so the untouched
-    // pixels are those whose rays and light paths all pass clear of it (40 % here).
+    // angle from there: of the 16 light samples and 16 cosine rays per sample that look for
+    // its shadow, some meet it from most of the floor in view, each taking a little light
+    // away (pixels untouched to 0.1 %: 24 %, and 40 % when one ray looked). The shadow proper
+    // is the pixels darkened by more than 2 %: a few per cent of the room in view.
     assert!(
-        same > off / 4,
-        "much of the room is untouched ({same} of {off})"
+        same > 0 && darker < off / 10,
+        "{same} of {off} untouched, {darker} darker by > 2 %"
     );
     assert!(darkening > 0.0 && darkening < 0.25, "{darkening}");
     // Direct: the lamp's radiance comes from its vertex tables, the border vertices' probe
@@ -118,4 +120,58 @@ fn virtual_object_agrees_with_ground_truth_direct_and_indirect() {
     // +9.9 % when the lamp's edge pixels counted it again). Stated bound: 10 %, issue 10's for
     // indirect light.
     assert!(bi.abs() < 0.10, "indirect bias {bi}");
+
+    // On a plate (differential rendering): the same render at 4 spp with and without a
+    // plate (a uniform grey "photograph"), the same random streams. Off the object, a pixel
+    // the object changes nothing in (its composite is the room's exactly) is the plate's to
+    // the bit; one it changes gets the same change on the plate; on the object's interior the
+    // composite is the object's render alone.
+    let mut req4 = bunny.request(4, 1, ResolveSettings::default());
+    let plain = render_object(&lf, &req4, &no_progress).unwrap();
+    let grey = [0.3f32, 0.25, 0.2];
+    req4.plate = Some(sslf_model::HdrImage {
+        width: W,
+        height: H,
+        pixels: vec![grey; (W * H) as usize],
+    });
+    let on_plate = render_object(&lf, &req4, &no_progress).unwrap();
+    let (mut kept, mut changed) = (0, 0);
+    for k in 0..plain.composite.pixels.len() {
+        if near_object(k) {
+            continue;
+        }
+        let (c, r, p) = (
+            plain.composite.pixels[k],
+            plain.room.pixels[k],
+            on_plate.composite.pixels[k],
+        );
+        if c == r {
+            assert_eq!(
+                p, grey,
+                "pixel {k}: unchanged on the room, changed on the plate"
+            );
+            kept += 1;
+        } else {
+            // The same change, added to the plate instead of the room.
+            for ch in 0..3 {
+                let want = grey[ch] + (c[ch] - r[ch]);
+                assert!(
+                    (p[ch] - want).abs() <= 1e-5 * (1.0 + want.abs()),
+                    "pixel {k}: {p:?}, want {want} in channel {ch}"
+                );
+            }
+            changed += 1;
+        }
+    }
+    println!("on a plate: {kept} room pixels kept to the bit, {changed} changed");
+    assert!(kept > 0 && changed > 0, "{kept} kept, {changed} changed");
+    for k in (0..plain.composite.pixels.len()).filter(|&k| plain.interior[k]) {
+        let (p, b) = (on_plate.composite.pixels[k], plain.both.pixels[k]);
+        for ch in 0..3 {
+            assert!(
+                (p[ch] - b[ch]).abs() <= 1e-5 * (1.0 + b[ch]),
+                "pixel {k}: {p:?} vs {b:?}"
+            );
+        }
+    }
 }

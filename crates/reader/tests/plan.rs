@@ -172,6 +172,7 @@ fn object_renders_are_identical_on_any_thread_count() {
             light_samples: 2,
             object_bounces: 2,
             resolve: ResolveSettings::default(),
+            plate: None,
         };
         let a = render_object(&lf, &req, &no_progress).unwrap();
         assert_eq!(a.plan.shadow_rays, dent);

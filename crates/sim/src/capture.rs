@@ -11,7 +11,7 @@
 //! | `brackets/` | `<group>_<kk>_e<e>.ppm` (binary PPM, 8-bit) | `brackets` |
 //! | `slabs/<name>/` | `uv_<a>_<b>.exr` | `light-slab` |
 //! | `ilf/<name>/` | `p_<a>_<b>.exr` | `ilf-plane` |
-//! | `objects/<name>/` | `direct.exr`, `indirect.exr`, `both.exr`, `mask.pgm` | `object-view` |
+//! | `objects/<name>/` | `direct.exr`, `indirect.exr`, `both.exr`, `plate.exr`, `mask.pgm` | `object-view` |
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -637,6 +637,16 @@ fn object_views(ctx: &Ctx<'_>, out: &mut Written) -> Result<(), SimError> {
             settings.seed,
             key_of(&format!("object/{}", v.name)),
         );
+        // The plate: the same camera without the object (a photograph of the empty room,
+        // for differential rendering), from the same random streams.
+        let plate = render(
+            scene,
+            &vplan,
+            &cam,
+            spp,
+            settings.seed,
+            key_of(&format!("object/{}", v.name)),
+        );
         let (lo, hi) = obj.positions.iter().fold(
             (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
             |(l, h), p| (l.min(*p), h.max(*p)),
@@ -665,7 +675,7 @@ fn object_views(ctx: &Ctx<'_>, out: &mut Written) -> Result<(), SimError> {
             sidecar: sc,
             dir: dir.clone(),
             progress,
-            total: 3,
+            total: 4,
         };
         let n_scene = scene.mesh.triangles.len() as u32;
         let mask: Vec<u8> = (0..c.height)
@@ -685,12 +695,15 @@ fn object_views(ctx: &Ctx<'_>, out: &mut Written) -> Result<(), SimError> {
             ("direct", &r.direct),
             ("indirect", &r.indirect),
             ("both", &r.total),
+            ("plate", &plate.total),
         ] {
             let file = format!("{name}.exr");
             sslf_io::hdr::write_exr_image(&dir.join(&file), img)?;
             out.images += 1;
             let (mean, noise) = if name == "both" {
                 (r.mean, r.noise_rms)
+            } else if name == "plate" {
+                (plate.mean, plate.noise_rms)
             } else {
                 (image_mean(img), r.noise_rms)
             };

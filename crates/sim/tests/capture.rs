@@ -54,8 +54,9 @@ fn small_capture_writes_every_set_with_sidecars() {
         }
     })
     .unwrap();
-    // 6 + 2 probes, 8 bracket exposures, 2 slab views, 2 ILF probes, 3 object images.
-    assert_eq!(summary.images, 6 + 2 + 8 + 2 + 2 + 3);
+    // 6 + 2 probes, 8 bracket exposures, 2 slab views, 2 ILF probes, 4 object images
+    // (direct, indirect, both, plate).
+    assert_eq!(summary.images, 6 + 2 + 8 + 2 + 2 + 4);
     assert_eq!(summary.sidecars.len(), 6);
     assert!(
         lines.lock().unwrap()[0].starts_with("effects:"),
@@ -112,7 +113,7 @@ fn small_capture_writes_every_set_with_sidecars() {
     let ilf = Sidecar::read(&dir.path().join("ilf/over-table/sidecar.json")).unwrap();
     assert_eq!(ilf.images[1].grid, Some([1, 0]));
     let obj = Sidecar::read(&dir.path().join("objects/bunny/sidecar.json")).unwrap();
-    assert_eq!(obj.images.len(), 3);
+    assert_eq!(obj.images.len(), 4);
     // direct + indirect = both, pixel by pixel (same samples).
     let rd = |n: &str| {
         sslf_io::hdr::read_exr(&dir.path().join("objects/bunny").join(n))
@@ -130,6 +131,17 @@ fn small_capture_writes_every_set_with_sidecars() {
         mask.iter().rev().take(12 * 9).any(|&m| m == 255),
         "the bunny is in view"
     );
+    // The plate: the same camera and random streams without the bunny. On the bunny it
+    // differs; where no path of a pixel met the bunny it is the same to the bit.
+    let plate = rd("plate.exr");
+    // The PGM's last 12 × 9 bytes are its pixels.
+    let on_bunny = &mask[mask.len() - 12 * 9..];
+    let same = (0..both.len()).filter(|&k| plate[k] == both[k]).count();
+    assert!(
+        (0..both.len()).all(|k| on_bunny[k] == 0 || plate[k] != both[k]),
+        "the plate shows the bunny"
+    );
+    assert!(same > 0, "no pixel of the plate is the truth's");
 }
 
 #[test]
@@ -249,7 +261,7 @@ fn capture_files_are_identical_across_thread_counts() {
     let (one, two) = (run(1), run(2));
     assert_eq!(
         one.len(),
-        6 + 2 + 8 + 2 + 2 + 3 + 1 + 6,
+        6 + 2 + 8 + 2 + 2 + 4 + 1 + 6,
         "images, mask and sidecars"
     );
     for ((pa, a), (pb, b)) in one.iter().zip(&two) {

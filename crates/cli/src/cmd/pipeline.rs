@@ -165,10 +165,18 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
     let t = Instant::now();
     let lf = sslf_reader::LightFieldScene::open(&container)?;
     let bar = super::progress_bar();
+    // The object view's plate (the simulator's render of its camera without the object):
+    // the composite is made on it by differential rendering.
+    let first_view = sslf_reader::SceneObjectView::load(&args.scene, None)?;
+    let plate = capture
+        .join("objects")
+        .join(&first_view.name)
+        .join("plate.exr");
     let view = super::render::render_view(
         &lf,
         &args.scene,
         None,
+        Some(&plate),
         &args.out.join("object"),
         &args.render,
         &super::reader_progress(&bar),
@@ -200,6 +208,29 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
             s.pixels, s.mean_truth, s.bias, s.rel_rmse
         )?;
     }
+    // The composite on the plate against the truth of the room with the object.
+    let both = sslf_io::hdr::read_hdr_image(&truth_dir.join("both.exr"))?;
+    let plate_img = sslf_io::hdr::read_hdr_image(&plate)?;
+    let c = sslf_reader::composite_score(&r.composite, &both, &plate_img, &r.mask, &r.interior)?;
+    writeln!(
+        text,
+        "the composite on the plate {}, against the truth with the object:",
+        plate.display()
+    )?;
+    for (name, r) in [("object", &c.object), ("shadow", &c.shadow)] {
+        writeln!(
+            text,
+            "{name:<12} {:>8} {:>14.4} {:>+14.3} {:>10.3}",
+            r.pixels, r.mean_truth, r.bias, r.rel_rmse
+        )?;
+    }
+    writeln!(
+        text,
+        "(object: its interior pixels; shadow: pixels off the object whose truth differs from the plate by > {:.0} %); the rest of the plate: {} pixels, {} unchanged to the bit",
+        100.0 * sslf_reader::composite::SHADOW_CHANGE,
+        c.rest,
+        c.rest_unchanged
+    )?;
     step(&mut report, &text)?;
 
     let mut t = String::from("== time per stage\n");

@@ -44,6 +44,13 @@ pub struct RenderArgs {
     /// The object view's name (default: the first).
     #[arg(long, requires = "scene")]
     pub view: Option<String>,
+    /// A photograph of the empty room from the object view's camera (an HDR image, EXR or
+    /// Radiance `.hdr`, of the view's size, linear in radiance): the composite is made on it
+    /// by differential rendering (the object, and the change it makes to the room, added to
+    /// the plate) instead of on the room rendered from the container. For the simulator's
+    /// scenes, its `objects/<view>/plate.exr`.
+    #[arg(long, requires = "scene")]
+    pub plate: Option<PathBuf>,
     /// Sampling and probe-blending options.
     #[command(flatten)]
     pub render: super::RenderOptions,
@@ -102,6 +109,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
                     &lf,
                     scene_path,
                     args.view.as_deref(),
+                    args.plate.as_deref(),
                     &args.out,
                     &args.render,
                     &progress,
@@ -141,13 +149,29 @@ pub fn render_view(
     lf: &LightFieldScene,
     scene_path: &Path,
     view: Option<&str>,
+    plate: Option<&Path>,
     out_dir: &Path,
     options: &super::RenderOptions,
     progress: &(dyn Fn(Progress<'_>) + Sync),
 ) -> anyhow::Result<RenderedView> {
     let view = SceneObjectView::load(scene_path, view)?;
     let resolved = options.resolve(lf.light_field())?;
-    let req = view.request(options.spp, options.seed, resolved.settings);
+    let mut req = view.request(options.spp, options.seed, resolved.settings);
+    if let Some(p) = plate {
+        let img = sslf_io::hdr::read_hdr_image(p)
+            .with_context(|| format!("cannot read the plate {}", p.display()))?;
+        anyhow::ensure!(
+            (img.width, img.height) == (view.view.width, view.view.height),
+            "the plate {} is {}×{}; the object view {:?} is {}×{}",
+            p.display(),
+            img.width,
+            img.height,
+            view.name,
+            view.view.width,
+            view.view.height
+        );
+        req.plate = Some(img);
+    }
     let c = &view.view;
     let r = render_object(lf, &req, progress)?;
     create_dir(out_dir)?;

@@ -1,0 +1,122 @@
+//! How an object composited on a plate (differential rendering, [`crate::object`]) compares
+//! with the ground truth of the room with the object in it (the simulator's `both.exr`),
+//! region by region: the object itself, its shadow on the room, and the rest of the plate,
+//! which the composite must leave as it is.
+
+use sslf_model::HdrImage;
+use sslf_model::image::luminance;
+
+use crate::check::{ObjectScore, object_score};
+use crate::error::{ReaderError, Result};
+
+/// A pixel off the object is in its shadow when the truth with the object differs from the
+/// plate by more than this share of the plate's luminance (issue 14's definition).
+pub const SHADOW_CHANGE: f32 = 0.05;
+
+/// A composite's scores against the truth.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CompositeScore {
+    /// Over the object's interior pixels (covered whole by it).
+    pub object: ObjectScore,
+    /// Over the object's shadow: pixels neither on the object nor beside it whose truth
+    /// differs from the plate by more than [`SHADOW_CHANGE`].
+    pub shadow: ObjectScore,
+    /// The other pixels neither on the object nor beside it.
+    pub rest: usize,
+    /// Of those, the ones the composite leaves exactly as the plate.
+    pub rest_unchanged: usize,
+}
+
+/// Scores `composite` against `truth` over the regions of [`CompositeScore`]; `mask` marks the
+/// pixels whose centre ray meets the object, `interior` those covered whole (all `w × h`).
+pub fn composite_score(
+    composite: &HdrImage,
+    truth: &HdrImage,
+    plate: &HdrImage,
+    mask: &[bool],
+    interior: &[bool],
+) -> Result<CompositeScore> {
+    let (w, h) = (composite.width as usize, composite.height as usize);
+    let n = w * h;
+    if [
+        truth.pixels.len(),
+        plate.pixels.len(),
+        mask.len(),
+        interior.len(),
+    ]
+    .iter()
+    .chain([&composite.pixels.len()])
+    .any(|&l| l != n)
+        || (truth.width, truth.height) != (composite.width, composite.height)
+        || (plate.width, plate.height) != (composite.width, composite.height)
+    {
+        return Err(ReaderError::Invalid(format!(
+            "composite {w}×{h}, truth {}×{}, plate {}×{}, masks of {} and {} pixels",
+            truth.width,
+            truth.height,
+            plate.width,
+            plate.height,
+            mask.len(),
+            interior.len()
+        )));
+    }
+    // The object and the pixels beside it (its silhouette's partly covered pixels).
+    let near_object = |k: usize| {
+        let (i, j) = ((k % w) as i64, (k / w) as i64);
+        (-1..=1).any(|dj| {
+            (-1..=1).any(|di| {
+                let (x, y) = (i + di, j + dj);
+                (0..w as i64).contains(&x)
+                    && (0..h as i64).contains(&y)
+                    && mask[(y * w as i64 + x) as usize]
+            })
+        })
+    };
+    let mut shadow = vec![false; n];
+    let (mut rest, mut rest_unchanged) = (0, 0);
+    for (k, in_shadow) in shadow.iter_mut().enumerate() {
+        if near_object(k) {
+            continue;
+        }
+        let (t, p) = (luminance(truth.pixels[k]), luminance(plate.pixels[k]));
+        if (t - p).abs() > SHADOW_CHANGE * p {
+            *in_shadow = true;
+        } else {
+            rest += 1;
+            rest_unchanged += (composite.pixels[k] == plate.pixels[k]) as usize;
+        }
+    }
+    Ok(CompositeScore {
+        object: object_score(composite, truth, interior)?,
+        shadow: object_score(composite, truth, &shadow)?,
+        rest,
+        rest_unchanged,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn regions_follow_the_truth_and_the_plate() {
+        // 6 × 1: the object at pixel 0; pixel 1 beside it; pixel 2 in its shadow (truth 0.5
+        // of the plate), rendered 0.6; pixels 3–5 unchanged in truth, the composite exact at
+        // 3 and 4 and off at 5.
+        let img = |v: [f32; 6]| HdrImage {
+            width: 6,
+            height: 1,
+            pixels: v.iter().map(|&x| [x; 3]).collect(),
+        };
+        let plate = img([1.0; 6]);
+        let truth = img([2.0, 1.0, 0.5, 1.0, 1.0, 1.0]);
+        let composite = img([2.2, 1.0, 0.6, 1.0, 1.0, 1.01]);
+        let mask = [true, false, false, false, false, false];
+        let s = composite_score(&composite, &truth, &plate, &mask, &mask).unwrap();
+        assert_eq!(s.object.pixels, 1);
+        assert!((s.object.bias - 0.1).abs() < 1e-6, "{:?}", s.object);
+        assert_eq!(s.shadow.pixels, 1);
+        assert!((s.shadow.bias - 0.2).abs() < 1e-6, "{:?}", s.shadow);
+        assert_eq!((s.rest, s.rest_unchanged), (3, 2));
+    }
+}
