@@ -48,12 +48,32 @@ impl HdrImage {
         j: u32,
         keep: impl Fn(u32, u32) -> bool,
     ) -> Option<[f32; 3]> {
+        self.ring_mean(i, j, 1, keep)
+    }
+
+    /// The mean of the pixels at Chebyshev distance exactly `r` from `(i, j)` inside the image
+    /// (no wrap) for which `keep(column, row)` holds and whose values are finite and
+    /// non-negative; `None` when there is none (or `r` is 0).
+    pub fn ring_mean(
+        &self,
+        i: u32,
+        j: u32,
+        r: u32,
+        keep: impl Fn(u32, u32) -> bool,
+    ) -> Option<[f32; 3]> {
+        let r = i64::from(r);
         let mut sum = [0.0f32; 3];
         let mut n = 0u32;
-        for dj in -1i64..=1 {
-            for di in -1i64..=1 {
+        for dj in -r..=r {
+            for di in -r..=r {
                 let (x, y) = (i64::from(i) + di, i64::from(j) + dj);
-                if (di, dj) == (0, 0) || x < 0 || y < 0 {
+                if r == 0
+                    || di.abs().max(dj.abs()) != r
+                    || x < 0
+                    || y < 0
+                    || x > i64::from(u32::MAX)
+                    || y > i64::from(u32::MAX)
+                {
                     continue;
                 }
                 let (x, y) = (x as u32, y as u32);
@@ -86,6 +106,32 @@ pub fn luminance(rgb: [f32; 3]) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn ring_means_take_only_their_ring() {
+        // 7 × 7, each pixel's value its Chebyshev distance from the centre (3, 3); the ring
+        // at 2 has 16 pixels, 15 of them kept.
+        let mut img = HdrImage::new(7, 7);
+        for j in 0..7u32 {
+            for i in 0..7u32 {
+                let r = (i as i32 - 3).abs().max((j as i32 - 3).abs()) as f32;
+                img.set(i, j, [r; 3]);
+            }
+        }
+        for r in 1..=3 {
+            assert_eq!(img.ring_mean(3, 3, r, |_, _| true), Some([r as f32; 3]));
+        }
+        assert_eq!(img.ring_mean(3, 3, 0, |_, _| true), None);
+        assert_eq!(
+            img.ring_mean(3, 3, 2, |x, y| (x, y) != (1, 1)),
+            Some([2.0; 3])
+        );
+        // At a corner only the part inside counts: (2, 0), (2, 1), (2, 2), (1, 2), (0, 2), whose
+        // values are 3, 2, 1, 2, 3. Nothing kept is None.
+        assert_eq!(img.ring_mean(0, 0, 2, |_, _| true), Some([11.0 / 5.0; 3]));
+        assert_eq!(img.ring_mean(3, 3, 1, |_, _| false), None);
+        assert_eq!(img.neighbour_mean(3, 3, |_, _| true), Some([1.0; 3]));
+    }
 
     #[test]
     fn new_get_set_roundtrip_and_bounds() {

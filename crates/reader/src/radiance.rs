@@ -100,6 +100,13 @@ fn nearest(img: &sslf_model::HdrImage, info: &sslf_field::ProbeInfo, d: Vec3) ->
     img.index(i, j).map(|k| img.pixels[k])
 }
 
+/// How far (in pixels) [`Resolver::unmix_lights`] looks for pixels without light when a pixel
+/// is mostly light and no neighbour is clean: a ceiling point a few millimetres beside a lamp
+/// hung under it is seen by few probes, each through a pixel on the lamp (the sunset room's
+/// `held_01` read 10.5 for a ceiling of 0.1 there). 3 pixels: 8° at 128 × 64, a lamp's width
+/// from a few metres.
+const FAR_RING: u32 = 3;
+
 /// Which probe pixels [`Resolver::resample_probes`] accepts, tried in turn: the light tier (3:
 /// the pixel sees out through its whole footprint; 2: no light in or beside it; 1: no light in
 /// it; 0: any), the sun state its whole footprint must share with the point (when a sun is
@@ -386,9 +393,13 @@ impl<'a> Resolver<'a> {
         let f = lit as f64 / valid as f64;
         let rest: [f64; 3] = std::array::from_fn(|c| y[c] as f64 - sum[c] / valid as f64);
         // Too little surface left in the pixel, or a pixel holding less than the tables say the
-        // light sends (tables and probes disagree).
+        // light sends (tables and probes disagree): the nearest pixels that hold no light, up
+        // to FAR_RING pixels away (the surface a little further on, as this probe sees it).
         if f > 0.75 || rest.iter().any(|r| *r < 0.0) {
-            return None;
+            let img = self.scene.probe_image(probe).ok()?;
+            return (2..=FAR_RING).find_map(|r| {
+                img.ring_mean(i, j, r, |x, yy| !self.scene.pixel_holds_light(probe, x, yy))
+            });
         }
         Some(rest.map(|r| (r / (1.0 - f)) as f32))
     }
