@@ -165,7 +165,7 @@ pub struct Scratch {
 }
 
 /// Which probe pixels a lookup prefers ([`Resolver::resample_probes`]).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 enum Clean {
     /// A leaving ray's (the probe's pixel is the light itself): with `whole`, only pixels
     /// that see out through their whole footprint ([`LightFieldScene::pixel_sees_out`]).
@@ -178,6 +178,10 @@ enum Clean {
     Surface {
         /// Whether the sun falls on the point (`None`: the light field has no sun).
         sunlit: Option<bool>,
+        /// The point.
+        at: Vec3,
+        /// The surface's normal at `at`.
+        normal: Vec3,
     },
 }
 
@@ -315,7 +319,11 @@ impl<'a> Resolver<'a> {
             -h.geometric_normal
         };
         let sunlit = self.sun.map(|sun| sun.lit(caster, p, facing));
-        let clean = Clean::Surface { sunlit };
+        let clean = Clean::Surface {
+            sunlit,
+            at: p,
+            normal: h.geometric_normal,
+        };
         let mut r = self.resample_probes(viewer, sees, toward, d, clean, scratch);
         if r.is_none() && self.settings.beyond_d {
             r = self.resample_probes(viewer, sees, toward, f32::INFINITY, clean, scratch);
@@ -450,6 +458,65 @@ impl<'a> Resolver<'a> {
         Some(interpolate_over_triangle(tables, w, out))
     }
 
+    /// Probe `probe`'s image in world direction `d` read bilinearly between the four pixel
+    /// centres around it, when all four see one surface through their footprint, hold no light
+    /// in or beside them, meet the surface of the point `at` (normal `normal`: within 15° and
+    /// 2 % of their distance from its plane) and agree with it about the sun; `None`
+    /// otherwise (the pixel itself is read). The pixel alone is a step a probe pixel wide, and
+    /// a probe seen from elsewhere magnifies its pixels (a wall at a grazing angle): streaks.
+    fn bilinear_on_plane(
+        &self,
+        probe: u32,
+        img: &sslf_model::HdrImage,
+        info: &sslf_field::ProbeInfo,
+        d: Vec3,
+        (at, normal, sunlit): (Vec3, Vec3, Option<bool>),
+    ) -> Option<[f32; 3]> {
+        let scene = self.scene;
+        let (w, h) = (img.width, img.height);
+        let c = info
+            .projection
+            .dir_to_image(info.pose.dir_to_probe(d), w, h)?;
+        let (x, y) = (c.x - 0.5, c.y - 0.5);
+        let (x0, y0) = (x.floor(), y.floor());
+        let (fx, fy) = (x - x0, y - y0);
+        let wrap = info.projection == sslf_model::projection::Projection::LatLong;
+        let tol = 0.02 * (at - info.pose.position).length();
+        let want = sunlit.map(|lit| if lit { SunState::Lit } else { SunState::Shadow });
+        let mut acc = [0.0f32; 3];
+        for (dj, di) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+            let mut i = x0 as i64 + di;
+            let j = y0 as i64 + dj;
+            if wrap {
+                i = i.rem_euclid(i64::from(w));
+            }
+            if !(0..i64::from(w)).contains(&i) || !(0..i64::from(h)).contains(&j) {
+                return None;
+            }
+            let (i, j) = (i as u32, j as u32);
+            if !scene.pixel_is_one_surface(probe, i, j) || scene.pixel_is_mixed(probe, i, j) {
+                return None;
+            }
+            let (tri, p) = scene.pixel_centre_hit(probe, i, j)?;
+            if scene.mesh.geometric_normal(tri).dot(normal) < 0.966
+                || normal.dot(p - at).abs() > tol
+            {
+                return None;
+            }
+            if let (Some(want), Some(sun)) = (want, self.sun)
+                && sun.pixel_state(scene, probe, i, j) != Some(want)
+            {
+                return None;
+            }
+            let wt = if di == 1 { fx } else { 1.0 - fx } * if dj == 1 { fy } else { 1.0 - fy };
+            let v = img.pixels[img.index(i, j)?];
+            for k in 0..3 {
+                acc[k] += wt * v[k];
+            }
+        }
+        Some(acc)
+    }
+
     /// Eq. 6 over the k probes nearest `viewer` for which `sees` holds, probe i looked up in
     /// world direction `dir_of(position_i)`. Probes that cannot answer (the direction is in
     /// their missing cone) are dropped and the weights recomputed over the rest. With
@@ -542,20 +609,29 @@ impl<'a> Resolver<'a> {
         let tiers: &[Tier] = match clean {
             Clean::Leaving { whole: true } => &[(3, None, false)],
             Clean::Leaving { whole: false } => &[(0, None, false)],
-            Clean::Surface { sunlit: None } => &[
+            Clean::Surface { sunlit: None, .. } => &[
                 (2, None, true),
                 (2, None, false),
                 (1, None, true),
                 (1, None, false),
             ],
-            Clean::Surface { sunlit: Some(lit) } => &SUN_TIERS[usize::from(lit)],
+            Clean::Surface {
+                sunlit: Some(lit), ..
+            } => &SUN_TIERS[usize::from(lit)],
         };
+        let mut one_surface = false;
         for &tier in tiers {
             gather(scratch, tier);
             if !scratch.kept.is_empty() {
+                one_surface = tier.2;
                 break;
             }
         }
+        // Pixels that see one surface are read bilinearly where their neighbours do too.
+        let plane = match clean {
+            Clean::Surface { at, normal, sunlit } if one_surface => Some((at, normal, sunlit)),
+            _ => None,
+        };
         let clean = matches!(clean, Clean::Surface { .. });
         let mut unmix = false;
         if scratch.kept.is_empty() && clean {
@@ -588,7 +664,14 @@ impl<'a> Resolver<'a> {
                 let value = scene
                     .probe_image(w.probe)
                     .ok()
-                    .and_then(|img| nearest(img, info, d))
+                    .and_then(|img| {
+                        // A probe at the viewer is read at its own pixel (its footprint is
+                        // the viewer's).
+                        plane
+                            .filter(|_| !unmix && w.distance > self.zero)
+                            .and_then(|pl| self.bilinear_on_plane(w.probe, img, info, d, pl))
+                            .or_else(|| nearest(img, info, d))
+                    })
                     .map(|v| {
                         if !unmix {
                             return (v, 0);

@@ -5,7 +5,7 @@
 use std::collections::HashMap;
 use std::path::Path;
 use std::sync::OnceLock;
-use std::sync::atomic::{AtomicU8, Ordering};
+use std::sync::atomic::{AtomicU8, AtomicU64, Ordering};
 
 use glam::Vec3;
 use sslf_field::{LightField, ProbeInfo};
@@ -94,6 +94,8 @@ pub struct LightFieldScene {
     /// Per probe, per pixel: what [`Self::footprint_test`]'s three tests found, two bits each
     /// (known, holds).
     mixed: Vec<OnceLock<Vec<AtomicU8>>>,
+    /// Per probe, per pixel: where its centre ray meets the mesh ([`Self::pixel_centre_hit`]).
+    centre_hits: Vec<OnceLock<Vec<AtomicU64>>>,
     /// The distant-light map's sun, found on first use.
     sun: OnceLock<Option<crate::sun::Sun>>,
     /// Leave out probe images that cannot be read instead of failing ([`Self::set_best_effort`]).
@@ -159,6 +161,7 @@ impl LightFieldScene {
         let convex_inside = sslf_model::mesh::plane_sides(&mesh.positions, &mesh.triangles).1;
         let images = (0..probes.len()).map(|_| OnceLock::new()).collect();
         let mixed = (0..probes.len()).map(|_| OnceLock::new()).collect();
+        let centre_hits = (0..probes.len()).map(|_| OnceLock::new()).collect();
         Ok(LightFieldScene {
             lf,
             mesh,
@@ -172,6 +175,7 @@ impl LightFieldScene {
             convex_inside,
             distant: OnceLock::new(),
             mixed,
+            centre_hits,
             sun: OnceLock::new(),
             best_effort: false,
         })
@@ -249,21 +253,11 @@ impl LightFieldScene {
         if let Some(known) = self.footprint_known(probe, i, j, FOOTPRINT_ONE_SURFACE) {
             return known;
         }
-        let Some(centre) = info
-            .projection
-            .pixel_dir(i, j, info.width, info.height)
-            .and_then(|d| {
-                self.caster.closest_hit(
-                    info.pose.position,
-                    info.pose.dir_to_world(d),
-                    f32::INFINITY,
-                )
-            })
-        else {
+        let Some((tri, c)) = self.pixel_centre_hit(probe, i, j) else {
             // Nothing in the centre: kept as not one surface.
             return self.footprint_test(probe, i, j, FOOTPRINT_ONE_SURFACE, |_, _| false);
         };
-        let (n, c) = (centre.geometric_normal, centre.point);
+        let n = self.mesh.geometric_normal(tri);
         // Coplanar within a thousandth of the centre hit's distance (about a twentieth of a
         // pixel's footprint at the sample's 128 × 64).
         let tol = 1e-3 * (c - info.pose.position).length();
@@ -271,7 +265,7 @@ impl LightFieldScene {
             self.caster
                 .closest_hit(info.pose.position, info.pose.dir_to_world(d), f32::INFINITY)
                 .is_some_and(|h| {
-                    h.triangle == centre.triangle
+                    h.triangle == tri
                         || (h.geometric_normal.dot(n) > 0.9999 && n.dot(h.point - c).abs() <= tol)
                 })
         })
@@ -299,6 +293,38 @@ impl LightFieldScene {
         };
         // Light somewhere in the footprint: not every ray misses it.
         !self.footprint_test(probe, i, j, test, |d, info| !lit(d, info))
+    }
+
+    /// Where the centre ray of pixel `(i, j)` of probe `probe` first meets the mesh: the
+    /// triangle and the point; `None` where it leaves the mesh or outside the image. Cast the
+    /// first time, then kept (8 bytes per pixel of the probes asked about).
+    pub fn pixel_centre_hit(&self, probe: u32, i: u32, j: u32) -> Option<(u32, Vec3)> {
+        let info = self.probes.get(probe as usize)?;
+        let (w, h) = (info.width, info.height);
+        let d = info
+            .pose
+            .dir_to_world(info.projection.pixel_dir(i, j, w, h)?);
+        let cells = self.centre_hits[probe as usize].get_or_init(|| {
+            (0..w as usize * h as usize)
+                .map(|_| AtomicU64::new(0))
+                .collect()
+        });
+        let cell = &cells[(j * w + i) as usize];
+        // 0: not cast yet; u64::MAX: leaves the mesh; else (triangle + 1) << 32 | t's bits.
+        let mut v = cell.load(Ordering::Relaxed);
+        if v == 0 {
+            v = self
+                .caster
+                .closest_hit(info.pose.position, d, f32::INFINITY)
+                .map_or(u64::MAX, |hit| {
+                    (u64::from(hit.triangle) + 1) << 32 | u64::from(hit.t.to_bits())
+                });
+            cell.store(v, Ordering::Relaxed);
+        }
+        (v != u64::MAX).then(|| {
+            let t = f32::from_bits(v as u32);
+            (((v >> 32) - 1) as u32, info.pose.position + d * t)
+        })
     }
 
     /// Footprint test `test`'s answer for pixel `(i, j)` of probe `probe` if it was measured.
