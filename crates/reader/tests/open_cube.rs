@@ -169,3 +169,25 @@ fn an_open_cube_seen_from_its_centre() {
     // And the bracket itself is narrow enough to mean something.
     assert!(hi - lo < 0.05, "bracket [{lo}, {hi}]");
 }
+
+#[test]
+fn a_viewer_beside_the_opening_looks_through_sky_no_probe_saw() {
+    // At the probe, every direction out of the top is one the probe saw: no gap. From just
+    // under the opening's edge a viewer looks out almost horizontally, where the centre probe
+    // (which sees out only within 45° of the zenith) never did: those pixels are filled from
+    // the sky around the gap and counted, or left without an estimate beyond 22° of it. The
+    // cube is convex, so the reader tests no probe's visibility of surface points; a leaving
+    // ray's probes are tested all the same (before, the centre probe's wall pixels answered).
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("cube.sslf");
+    write_cube(&path);
+    let scene = LightFieldScene::open(&path).unwrap();
+    let render = |at: Vec3| {
+        let req = sslf_reader::PanoramaRequest::lat_long(at, 64, 32);
+        sslf_reader::render_panorama(&scene, &req, &sslf_reader::no_progress).unwrap()
+    };
+    let at_probe = render(Vec3::splat(0.5));
+    assert_eq!(at_probe.gap_filled, 0);
+    let beside = render(Vec3::new(0.05, 0.5, 0.95));
+    assert!(beside.gap_filled > 0, "{} gap pixels", beside.gap_filled);
+}

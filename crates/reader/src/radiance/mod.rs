@@ -440,7 +440,10 @@ impl<'a> Resolver<'a> {
                         continue;
                     }
                 }
-                if !self.visibility || sees(pos) {
+                // A convex room lets every probe see every surface point (no visibility test),
+                // but not see out in every direction: a leaving ray's probes are always tested.
+                let leaving = matches!(clean, Clean::Leaving { .. });
+                if !(self.visibility || leaving) || sees(pos) {
                     kept.push(*n);
                 }
             }
