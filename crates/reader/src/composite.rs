@@ -38,17 +38,17 @@ pub fn composite_score(
 ) -> Result<CompositeScore> {
     let (w, h) = (composite.width as usize, composite.height as usize);
     let n = w * h;
-    if [
+    let size = (composite.width, composite.height);
+    let lengths = [
+        composite.pixels.len(),
         truth.pixels.len(),
         plate.pixels.len(),
         mask.len(),
         interior.len(),
-    ]
-    .iter()
-    .chain([&composite.pixels.len()])
-    .any(|&l| l != n)
-        || (truth.width, truth.height) != (composite.width, composite.height)
-        || (plate.width, plate.height) != (composite.width, composite.height)
+    ];
+    if lengths.iter().any(|&l| l != n)
+        || (truth.width, truth.height) != size
+        || (plate.width, plate.height) != size
     {
         return Err(ReaderError::Invalid(format!(
             "composite {w}×{h}, truth {}×{}, plate {}×{}, masks of {} and {} pixels",

@@ -174,8 +174,7 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
         .join("plate.exr");
     let view = super::render::render_view(
         &lf,
-        &args.scene,
-        None,
+        first_view,
         Some(&plate),
         &args.out.join("object"),
         &args.render,
@@ -210,8 +209,11 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
     }
     // The composite on the plate against the truth of the room with the object.
     let both = sslf_io::hdr::read_hdr_image(&truth_dir.join("both.exr"))?;
-    let plate_img = sslf_io::hdr::read_hdr_image(&plate)?;
-    let c = sslf_reader::composite_score(&r.composite, &both, &plate_img, &r.mask, &r.interior)?;
+    let plate_img = view
+        .plate
+        .as_ref()
+        .context("the object view was rendered without its plate")?;
+    let c = sslf_reader::composite_score(&r.composite, &both, plate_img, &r.mask, &r.interior)?;
     writeln!(
         text,
         "the composite on the plate {}, against the truth with the object:",

@@ -107,8 +107,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
             written.extend(
                 render_view(
                     &lf,
-                    scene_path,
-                    args.view.as_deref(),
+                    SceneObjectView::load(scene_path, args.view.as_deref())?,
                     args.plate.as_deref(),
                     &args.out,
                     &args.render,
@@ -139,22 +138,22 @@ pub struct RenderedView {
     pub name: String,
     /// The render: direct, indirect, both, composite and the object mask.
     pub render: sslf_reader::ObjectRender,
+    /// The plate the composite was made on, if one was given.
+    pub plate: Option<sslf_model::HdrImage>,
     /// Files written.
     pub written: Vec<PathBuf>,
 }
 
-/// Renders the scene file's object view `view` (default: the first) from the container and
-/// writes its EXR/PNG files into `out_dir`.
+/// Renders the object view `view` (loaded from a scene file) from the container, composited
+/// on the image at `plate` when given, and writes its EXR/PNG files into `out_dir`.
 pub fn render_view(
     lf: &LightFieldScene,
-    scene_path: &Path,
-    view: Option<&str>,
+    view: SceneObjectView,
     plate: Option<&Path>,
     out_dir: &Path,
     options: &super::RenderOptions,
     progress: &(dyn Fn(Progress<'_>) + Sync),
 ) -> anyhow::Result<RenderedView> {
-    let view = SceneObjectView::load(scene_path, view)?;
     let resolved = options.resolve(lf.light_field())?;
     let mut req = view.request(options.spp, options.seed, resolved.settings);
     if let Some(p) = plate {
@@ -205,6 +204,7 @@ pub fn render_view(
     Ok(RenderedView {
         name: view.name,
         render: r,
+        plate: req.plate,
         written: out,
     })
 }
