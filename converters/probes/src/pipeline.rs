@@ -31,7 +31,9 @@ use crate::error::ConvertError;
 use crate::manifest::{LightSelection, Manifest, Parameters, ProbeEntry, Source};
 use crate::passes::{Loader, Tables, build_tables, count_hits, write_probes};
 use crate::report::{StageTime, Summary};
-use crate::validate::{ImageRepairs, response_curves, valid_mask, validate_capture};
+use crate::validate::{
+    ImageRepairs, ValidatedCapture, response_curves, valid_mask, validate_capture,
+};
 
 /// Overrides of the manifest's parameters (the command line's options); `None` keeps the
 /// manifest's value.
@@ -302,6 +304,16 @@ pub(crate) fn different_lights(measured: &[Option<f32>], a: u32, b: u32) -> bool
     }
 }
 
+/// Eq. 6's `d` when the manifest gives none (format-spec/manifest.md, `max_distance`): from
+/// the probes' spacing ([`sslf_model::idw_reach::capture_max_distance`]), else ¼ of the mesh's
+/// bounding-box diagonal where no point of the room is seen by a probe.
+fn default_max_distance(capture: &ValidatedCapture, caster: &RayCaster, k: u32) -> f32 {
+    let positions: Vec<glam::Vec3> = capture.probes.iter().map(|p| p.pose.position).collect();
+    let (lo, hi) = capture.mesh.bounds;
+    sslf_model::idw_reach::capture_max_distance(&positions, caster, lo, hi, k as usize)
+        .unwrap_or(0.25 * capture.mesh.diagonal())
+}
+
 fn convert_in_pool(
     manifest_path: &Path,
     out: &Path,
@@ -326,9 +338,6 @@ fn convert_in_pool(
     let capture = validate_capture(&manifest, manifest_path)?;
     let probes = &capture.probes;
     let mesh = &capture.mesh.mesh;
-    let max_distance = params
-        .max_distance
-        .unwrap_or(0.25 * capture.mesh.diagonal());
     clock.end("validate", probes.len() as u64, "probes");
 
     // 2. Response curves for the brackets.
@@ -341,6 +350,9 @@ fn convert_in_pool(
     clock.end("merge", bracketed as u64, "brackets");
 
     let caster = RayCaster::new(&mesh.positions, &mesh.triangles);
+    let max_distance = params
+        .max_distance
+        .unwrap_or_else(|| default_max_distance(&capture, &caster, params.k));
     let batch = rayon::current_num_threads().max(1);
     // Masks depend only on the format: compute once per distinct format.
     let mut mask_cache: Vec<(crate::manifest::ProbeFormat, Arc<Vec<bool>>)> = Vec::new();

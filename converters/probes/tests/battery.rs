@@ -92,21 +92,6 @@ const WORST_EXCESS: f32 = 0.10;
 /// See [`MEAN_EXCESS`].
 const MEAN_EXCESS_BOX4: f32 = 0.03;
 
-/// Scenes that do not meet [`MEAN_EXCESS`] (or [`WORST_EXCESS`], or the bound outside the
-/// light sources) yet, each with the bounds it is held to instead (mean, worst view, worst
-/// view outside the light sources): the figures measured when they were last set plus 2 % of
-/// each (the spread of the check's own Monte Carlo over seeds: `sslf check --seed 1, 2` gave
-/// 0.0521 and 0.0521 for the mean against 0.0518), rounded up at the third decimal, or the
-/// issue's bound where it is met: a guard against getting worse, not a bound met (the
-/// README's known gaps). `sunset-room` (mean 0.0518; worst view `held_02` 0.0989, 0.1178
-/// outside the light sources): daylight the reader was not tuned on; its 4 × 4 figure
-/// (0.0180) meets [`MEAN_EXCESS_BOX4`]. `held_02` stands in a corner 0.85 m from the nearest
-/// probe, and its error is spread over the walls beside it, read from probes that see them at
-/// grazing angles (their pixels' footprints seen magnified: streaks of a probe pixel's size
-/// and noise); weighting the probes by their pixels' footprint on the surface changed nothing
-/// (0.1045, 0.1047 against 0.1041 before the bilinear reads).
-const KNOWN_GAPS: &[(&str, f32, f32, f32)] = &[("sunset-room", 0.053, WORST_EXCESS, 0.121)];
-
 /// Renders the container `out` at the held-out positions of `reference` (converged
 /// references committed beside the scene) at 64 spp, prints the table and checks every
 /// image's error outside the light sources, in excess of the noise floor, against `bound`.
@@ -126,12 +111,8 @@ fn held_out_check(name: &str, out: &Path, reference: &Path, summary: &Summary, b
         reference.display(),
         report.table()
     );
-    let (mean_bound, worst_bound, bound) = KNOWN_GAPS
-        .iter()
-        .find(|g| g.0 == name)
-        .map_or((MEAN_EXCESS, WORST_EXCESS, bound), |g| (g.1, g.2, g.3));
     assert!(
-        report.mean_excess() <= mean_bound,
+        report.mean_excess() <= MEAN_EXCESS,
         "{name}: mean excess {}",
         report.mean_excess()
     );
@@ -148,7 +129,7 @@ fn held_out_check(name: &str, out: &Path, reference: &Path, summary: &Summary, b
         );
         assert!(excess <= bound, "{name} {}: {excess}", i.file);
         assert!(
-            i.excess <= worst_bound,
+            i.excess <= WORST_EXCESS,
             "{name} {}: excess {}",
             i.file,
             i.excess

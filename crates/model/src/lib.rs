@@ -8,6 +8,7 @@
 //! - [`pose`]: stage positions (Eq. 2), pose composition (Eq. 3), Bundler `bundle.out`;
 //! - [`table`]: angular radiance tables (Sec. 3.1.3; conventions.md §5);
 //! - [`kdtree`] and [`idw`]: the probe index (conventions.md §6) and indirect light (Eq. 6);
+//!   [`idw_reach`]: Eq. 6's default maximum distance from the probes' spacing;
 //! - [`lights`]: light-source extraction (Sec. 3.1.1), Otsu on log luminance;
 //! - [`light_read`]: a light source's radiance read out of the probes for its tables
 //!   (Sec. 3.1.2), pixels across its edge solved together;
@@ -23,6 +24,7 @@ pub mod camera;
 pub mod emission;
 pub mod error;
 pub mod idw;
+pub mod idw_reach;
 pub mod image;
 pub mod kdtree;
 pub mod light_read;
