@@ -122,7 +122,7 @@ fn held_out_check(name: &str, out: &Path, reference: &Path, summary: &Summary, b
         report.mean_excess_box4()
     );
     for i in &report.images {
-        let excess = sslf_reader::check::excess_over(i.rel_rmse_other, i.noise_floor);
+        let excess = sslf_reader::metrics::excess_over(i.rel_rmse_other, i.noise_floor);
         println!(
             "{name}: {}: outside the light sources {excess:.4} in excess of the floor",
             i.file

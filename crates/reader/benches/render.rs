@@ -15,7 +15,7 @@ use std::time::Instant;
 use glam::Vec3;
 use rand::{RngExt, SeedableRng};
 use sslf_model::RayCaster;
-use sslf_reader::check::score;
+use sslf_reader::metrics::score;
 use sslf_reader::{
     LightFieldScene, PanoramaRequest, ResolveSettings, no_progress, render_panorama,
 };

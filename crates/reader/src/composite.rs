@@ -6,8 +6,8 @@
 use sslf_model::HdrImage;
 use sslf_model::image::luminance;
 
-use crate::check::{ObjectScore, object_score};
 use crate::error::{ReaderError, Result};
+use crate::metrics::{ObjectScore, object_score};
 
 /// A pixel off the object is in its shadow when the truth with the object differs from the
 /// plate by more than this share of the plate's luminance (issue 14's definition).

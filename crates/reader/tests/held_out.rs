@@ -4,7 +4,7 @@
 mod common;
 
 use glam::Vec3;
-use sslf_reader::check::score;
+use sslf_reader::metrics::score;
 use sslf_reader::{LightFieldScene, PanoramaRequest, no_progress, render_panorama};
 
 const W: u32 = 48;

@@ -1,0 +1,363 @@
+//! A virtual Lambertian object placed in the room and lit by the light field (the paper's
+//! Fig. 13–14).
+//!
+//! - **Direct**: next-event estimation on the light-source triangles — a triangle picked by
+//!   area × table brightness, a point on it, the radiance its three vertex tables send
+//!   towards the shaded point blended barycentrically (Sec. 3.1.3), and a shadow ray (when the
+//!   plan says something can occlude).
+//! - **Distant light** (sky and sun through openings), also direct: a map of world
+//!   directions solved from every probe pixel that sees out of the mesh
+//!   ([`crate::distant`]), sampled by power and by solid angle, each ray cast (it must leave
+//!   the mesh). Indirect rays that leave the mesh then count nothing. This matches the
+//!   simulator's split (sun and environment reflected once are direct).
+//! - **Indirect**: Monte Carlo over the cosine-weighted hemisphere, each ray resolved by
+//!   [`Resolver`] with the shaded point as the viewer (Sec. 3.2, Fig. 11); rays that hit a
+//!   light source give nothing (the direct pass counted it); rays that hit the object again
+//!   are shaded there recursively (up to `object_bounces` reflections on the object).
+//! - Outputs: `direct`, `indirect`, `both` (black off the object), `room` (the room alone) and
+//!   `composite`, the object in the room by differential rendering (Debevec 1998): the
+//!   object's samples rendered, a plate (a photograph of the empty room from the same camera,
+//!   [`ObjectRequest::plate`]; else the room rendered from the light field) for the rest of
+//!   the pixel, plus the change the object makes to the room — its radiance times the ratio
+//!   of the irradiance its surface point receives with the object to what it receives without
+//!   (estimated from the same random numbers, so equal to the bit where the object changes
+//!   nothing), less its radiance. Room surfaces are assumed diffuse.
+//!
+//! Every camera sample has its own random stream seeded from (seed, pixel, sample); rows run
+//! in parallel; the result is identical on any thread count.
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use glam::Vec3;
+use rayon::prelude::*;
+use sslf_model::camera::Pinhole;
+use sslf_model::sampling::square_strata;
+use sslf_model::{HdrImage, Mesh, RayCaster};
+
+use crate::Progress;
+use crate::error::{ReaderError, Result};
+use crate::radiance::{ResolveSettings, Resolver, Scratch};
+use crate::scene::{LightFieldScene, ReaderPlan};
+use sslf_model::mesh::is_convex;
+
+mod shade;
+
+use shade::{LightSampler, Px, Shader};
+
+/// A pinhole camera with square pixels; the same model as the simulator's object views
+/// (world-from-camera columns right, up, backward; rows top first).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PinholeView {
+    /// Centre of projection.
+    pub position: Vec3,
+    /// A point on the view axis.
+    pub look_at: Vec3,
+    /// Up hint.
+    pub up: Vec3,
+    /// Vertical field of view, degrees, in (0, 179).
+    pub vfov_deg: f32,
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+}
+
+impl PinholeView {
+    /// The camera (the model's pinhole, the simulator's too); `None` when the view direction
+    /// is zero or parallel to `up`.
+    pub fn camera(&self) -> Option<Pinhole> {
+        Pinhole::look_at(
+            self.position,
+            self.look_at,
+            self.up,
+            self.vfov_deg.to_radians(),
+            self.width,
+            self.height,
+        )
+    }
+}
+
+/// An object view of a scene file (format-spec/scene.md `capture.object_views`), loaded: the
+/// object's mesh placed in the world, its albedo and the camera. The simulator renders the
+/// ground truth of the same view; [`SceneObjectView::request`] asks the reader for it.
+#[derive(Clone, Debug)]
+pub struct SceneObjectView {
+    /// The view's name (the simulator's output folder `objects/<name>/`).
+    pub name: String,
+    /// The object's mesh after the file's placement, as the simulator reads it.
+    pub object: sslf_io::mesh::MeshSoup,
+    /// Diffuse albedo of the whole object.
+    pub albedo: [f32; 3],
+    /// The camera.
+    pub view: PinholeView,
+}
+
+impl SceneObjectView {
+    /// Loads the view called `name` (the first when `None`) of the scene file at `scene_path`.
+    pub fn load(scene_path: &std::path::Path, name: Option<&str>) -> Result<Self> {
+        let file = sslf_io::scene::load_scene_file(scene_path)?;
+        let views = file
+            .capture
+            .as_ref()
+            .map_or(&[][..], |c| c.object_views.as_slice());
+        let v = match name {
+            Some(n) => views.iter().find(|v| v.name == n),
+            None => views.first(),
+        }
+        .ok_or_else(|| {
+            ReaderError::Invalid(format!(
+                "{}: no object view {:?}",
+                scene_path.display(),
+                name.unwrap_or("(any)")
+            ))
+        })?;
+        let mesh_path = sslf_io::scene::SceneFile::resolve(scene_path, &v.object.path);
+        let c = &v.camera;
+        Ok(SceneObjectView {
+            name: v.name.clone(),
+            object: sslf_io::scene::load_mesh_ref(&mesh_path, &v.object)?,
+            albedo: v.albedo,
+            view: PinholeView {
+                position: Vec3::from_array(c.position),
+                look_at: Vec3::from_array(c.look_at),
+                up: Vec3::from_array(c.up),
+                vfov_deg: c.vfov_deg,
+                width: c.width,
+                height: c.height,
+            },
+        })
+    }
+
+    /// The reader's request for this view at `spp` samples per pixel (one light sample, two
+    /// reflections on the object).
+    pub fn request(&self, spp: u32, seed: u64, resolve: ResolveSettings) -> ObjectRequest {
+        ObjectRequest {
+            mesh: self.object.to_model_mesh(),
+            albedo: self.albedo,
+            view: self.view,
+            spp,
+            seed,
+            light_samples: 1,
+            object_bounces: 2,
+            resolve,
+            plate: None,
+        }
+    }
+}
+
+/// A virtual object to render.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ObjectRequest {
+    /// The object's triangles in world coordinates (normals unused: shading uses the
+    /// geometric normal, both sides reflect).
+    pub mesh: Mesh,
+    /// Lambertian albedo, each channel in [0, 1).
+    pub albedo: [f32; 3],
+    /// The camera.
+    pub view: PinholeView,
+    /// Camera samples per pixel (stratified on a √spp grid when a perfect square).
+    pub spp: u32,
+    /// Seed of all random streams.
+    pub seed: u64,
+    /// Light-source samples per shading point.
+    pub light_samples: u32,
+    /// Reflections on the object itself followed by indirect rays (1 = none: an indirect ray
+    /// that hits the object again contributes nothing).
+    pub object_bounces: u32,
+    /// Indirect resampling settings.
+    pub resolve: ResolveSettings,
+    /// A photograph of the empty room from this camera (the view's size): the composite is
+    /// made on it by differential rendering. `None`: on the room rendered from the light field.
+    pub plate: Option<HdrImage>,
+}
+
+/// The rendered object.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ObjectRender {
+    /// Light reflected once from the light sources (black off the object).
+    pub direct: HdrImage,
+    /// Light reflected two or more times: from the probes and the object itself.
+    pub indirect: HdrImage,
+    /// `direct + indirect`.
+    pub both: HdrImage,
+    /// The object in the room: with a plate, differential rendering on it (Debevec 1998) —
+    /// per pixel, the object's share of its samples rendered, the plate for the rest, plus
+    /// the change the object makes to the room (its shadow and occlusion: the room's radiance
+    /// times the ratio of the irradiance with the object to without, less the room's
+    /// radiance), so a pixel the object changes nothing in is the plate's to the bit.
+    /// Without a plate, the same on the room rendered from the light field.
+    pub composite: HdrImage,
+    /// The room alone, rendered from the light field as if the object were not there.
+    pub room: HdrImage,
+    /// Pixels whose centre ray first hits the object.
+    pub mask: Vec<bool>,
+    /// Pixels of `mask` whose eight neighbours are in `mask` too: covered by the object
+    /// whole, so that no room shows through at the silhouette. Compare with a ground truth
+    /// here: `direct`, `indirect` and `both` leave the room out, a true render has it.
+    pub interior: Vec<bool>,
+    /// The effects used.
+    pub plan: ReaderPlan,
+}
+
+fn validate(req: &ObjectRequest) -> Result<()> {
+    let v = &req.view;
+    if v.width == 0 || v.height == 0 || v.width > 16384 || v.height > 16384 {
+        return Err(ReaderError::Invalid(format!(
+            "image size {}×{} (1 … 16384 each)",
+            v.width, v.height
+        )));
+    }
+    if !(v.vfov_deg > 0.0 && v.vfov_deg < 179.0) {
+        return Err(ReaderError::Invalid(format!(
+            "vertical field of view {}° (0 … 179)",
+            v.vfov_deg
+        )));
+    }
+    if !(v.position.is_finite() && v.look_at.is_finite() && v.up.is_finite()) {
+        return Err(ReaderError::Invalid("non-finite camera".into()));
+    }
+    crate::check_range("spp", req.spp, 1, crate::MAX_SPP)?;
+    crate::check_range("light samples", req.light_samples, 1, 1024)?;
+    crate::check_range("object bounces", req.object_bounces, 1, 16)?;
+    if !req.albedo.iter().all(|a| (0.0..1.0).contains(a)) {
+        return Err(ReaderError::Invalid(format!(
+            "albedo {:?}: each channel in [0, 1)",
+            req.albedo
+        )));
+    }
+    if let Some(p) = &req.plate {
+        if (p.width, p.height) != (v.width, v.height)
+            || p.pixels.len() != (v.width * v.height) as usize
+        {
+            return Err(ReaderError::Invalid(format!(
+                "plate {}×{} for a {}×{} view",
+                p.width, p.height, v.width, v.height
+            )));
+        }
+        if !p
+            .pixels
+            .iter()
+            .flatten()
+            .all(|c| c.is_finite() && *c >= 0.0)
+        {
+            return Err(ReaderError::Invalid(
+                "plate: a pixel is negative or not finite".into(),
+            ));
+        }
+    }
+    if req.mesh.triangles.is_empty() {
+        return Err(ReaderError::Invalid("the object has no triangles".into()));
+    }
+    req.mesh.validate()?;
+    req.resolve.validate()
+}
+
+/// Pixels of a `w × h` `mask` whose eight neighbours are set too (image borders count as
+/// outside).
+fn interior(mask: &[bool], w: u32, h: u32) -> Vec<bool> {
+    let at = |i: i64, j: i64| {
+        (0..w as i64).contains(&i)
+            && (0..h as i64).contains(&j)
+            && mask[(j * w as i64 + i) as usize]
+    };
+    (0..h as i64)
+        .flat_map(|j| (0..w as i64).map(move |i| (i, j)))
+        .map(|(i, j)| (-1..=1).all(|dj| (-1..=1).all(|di| at(i + di, j + dj))))
+        .collect()
+}
+
+/// Renders the object of `req` in `scene`. Parallel over rows, identical on any thread count.
+pub fn render_object(
+    scene: &LightFieldScene,
+    req: &ObjectRequest,
+    progress: &(dyn Fn(Progress<'_>) + Sync),
+) -> Result<ObjectRender> {
+    validate(req)?;
+    let cam = req
+        .view
+        .camera()
+        .ok_or_else(|| ReaderError::Invalid("degenerate camera (view parallel to up)".into()))?;
+    let convex = is_convex(&req.mesh.positions, &req.mesh.triangles);
+    let mut plan = scene.plan(Some(convex));
+    let distant = if plan.probes {
+        scene.distant_map()?
+    } else {
+        None
+    };
+    plan.distant_lights = distant.is_some();
+    plan.reasons.push(match &distant {
+        Some(d) => {
+            let (w, h) = d.size();
+            format!(
+                "{} probe pixels see out of the mesh: light through openings is a {w} × {h} distant-light map ({} cells seen, solved from them), sampled in the direct pass",
+                d.pixels,
+                d.seen_cells()
+            )
+        }
+        None => "no probe sees out of the mesh: no distant light".into(),
+    });
+    progress(Progress::Message(&plan.report()));
+    let n_scene = scene.mesh.triangles.len() as u32;
+    let base = scene.mesh.positions.len() as u32;
+    let mut positions = scene.mesh.positions.clone();
+    positions.extend_from_slice(&req.mesh.positions);
+    let mut triangles = scene.mesh.triangles.clone();
+    triangles.extend(req.mesh.triangles.iter().map(|t| t.map(|v| v + base)));
+    let shader = Shader {
+        scene,
+        resolver: Resolver::new(scene, req.resolve, &plan),
+        caster: RayCaster::new(&positions, &triangles),
+        n_scene,
+        lights: LightSampler::new(scene),
+        distant,
+        plan: &plan,
+        albedo: Vec3::from_array(req.albedo),
+        light_samples: req.light_samples,
+        object_bounces: req.object_bounces,
+    };
+    let (w, h) = (req.view.width, req.view.height);
+    let strata = square_strata(req.spp);
+    let done = AtomicUsize::new(0);
+    let rows: Vec<Vec<Px>> = (0..h)
+        .into_par_iter()
+        .map(|j| {
+            let mut scratch = Scratch::default();
+            let row = (0..w)
+                .map(|i| shader.pixel(req, &cam, (i, j), strata, &mut scratch))
+                .collect();
+            let k = done.fetch_add(1, Ordering::Relaxed) + 1;
+            progress(Progress::Step {
+                what: "object rows",
+                done: k,
+                total: h as usize,
+            });
+            row
+        })
+        .collect();
+    let mut out = ObjectRender {
+        direct: HdrImage::new(w, h),
+        indirect: HdrImage::new(w, h),
+        both: HdrImage::new(w, h),
+        composite: HdrImage::new(w, h),
+        room: HdrImage::new(w, h),
+        mask: Vec::with_capacity((w * h) as usize),
+        interior: Vec::new(),
+        plan: plan.clone(),
+    };
+    for (k, px) in rows.into_iter().flatten().enumerate() {
+        out.direct.pixels[k] = px.direct.to_array();
+        out.indirect.pixels[k] = px.indirect.to_array();
+        out.both.pixels[k] = (px.direct + px.indirect).to_array();
+        out.room.pixels[k] = px.room.to_array();
+        // The room under the object's samples: the plate's, or the light field's.
+        let room = match &req.plate {
+            Some(plate) => Vec3::from_array(plate.pixels[k]) * px.room_share,
+            None => px.room_seen,
+        };
+        out.composite.pixels[k] = (px.object + room + px.change).to_array();
+        out.mask.push(px.on_object);
+    }
+    out.interior = interior(&out.mask, w, h);
+    scene.read_failure()?;
+    Ok(out)
+}

@@ -1,0 +1,380 @@
+//! The object view's shading: one pixel's samples ([`Shader::pixel`]), the direct and
+//! indirect light an object point receives ([`Shader::shade`]), and the room's irradiance with
+//! and without the object for its shadow ([`Shader::room_irradiance_pair`]).
+
+use glam::Vec3;
+use rand::RngExt;
+use rand_pcg::Pcg64Mcg;
+use sslf_model::RayCaster;
+use sslf_model::camera::Pinhole;
+use sslf_model::image::luminance;
+use sslf_model::sampling::{Discrete, cosine_dir, stratified_offset};
+
+use super::ObjectRequest;
+use crate::distant::DistantMap;
+use crate::radiance::{Resolver, Scratch};
+use crate::sample_rng;
+use crate::scene::{LightFieldScene, ReaderPlan};
+
+/// Light-source triangles with a pick distribution.
+pub(super) struct LightSampler {
+    tris: Vec<u32>,
+    pick: Discrete,
+}
+
+impl LightSampler {
+    pub(super) fn new(scene: &LightFieldScene) -> Self {
+        let mut tris = Vec::new();
+        let mut power = Vec::new();
+        for (t, &l) in scene.light_triangle.iter().enumerate() {
+            if !l {
+                continue;
+            }
+            let area = scene.mesh.triangle_area(t as u32);
+            if area <= 0.0 {
+                continue;
+            }
+            // Mean stored luminance of the three tables: a brightness estimate for picking.
+            let tri = scene.mesh.triangles[t];
+            let mut y = 0.0f64;
+            for v in tri {
+                if let Some(tb) = scene.tables.get(&v) {
+                    let d = tb.data();
+                    let n = d.radiance.len().max(1) as f64;
+                    y += d.radiance.iter().map(|r| luminance(*r) as f64).sum::<f64>() / n;
+                }
+            }
+            tris.push(t as u32);
+            power.push(area as f64 * (y / 3.0 + 1e-9));
+        }
+        LightSampler {
+            tris,
+            pick: Discrete::new(power),
+        }
+    }
+}
+
+pub(super) struct Shader<'a> {
+    pub(super) scene: &'a LightFieldScene,
+    pub(super) resolver: Resolver<'a>,
+    pub(super) caster: RayCaster,
+    pub(super) n_scene: u32,
+    pub(super) lights: LightSampler,
+    pub(super) distant: Option<&'a DistantMap>,
+    pub(super) plan: &'a ReaderPlan,
+    pub(super) albedo: Vec3,
+    pub(super) light_samples: u32,
+    pub(super) object_bounces: u32,
+}
+
+impl Shader<'_> {
+    /// (direct, indirect) radiance leaving object point `x` (unit normal `n` on the side of
+    /// the arriving ray) after `depth` earlier reflections on the object.
+    fn shade(
+        &self,
+        x: Vec3,
+        n: Vec3,
+        depth: u32,
+        rng: &mut Pcg64Mcg,
+        scratch: &mut Scratch,
+    ) -> (Vec3, Vec3) {
+        let p = self.caster.offset_ray_origin(x, n);
+        let e = self.direct_irradiance(
+            p,
+            n,
+            &self.caster,
+            self.plan.shadow_rays,
+            self.light_samples,
+            rng,
+        );
+        let direct = self.albedo * std::f32::consts::FRAC_1_PI * e;
+        let (u1, u2) = (rng.random::<f32>(), rng.random::<f32>());
+        let wi = cosine_dir(n, u1, u2);
+        let incoming = self.incoming(p, wi, &self.caster, depth, rng, scratch);
+        // Cosine sampling: albedo/π · L · cos / (cos/π) = albedo · L.
+        (direct, self.albedo * incoming)
+    }
+
+    /// Irradiance at `p` (already offset off the surface, normal `n`) from the light-source
+    /// triangles and the distant lights, with shadow rays against `caster` when `shadow`.
+    fn direct_irradiance(
+        &self,
+        p: Vec3,
+        n: Vec3,
+        caster: &RayCaster,
+        shadow: bool,
+        samples: u32,
+        rng: &mut Pcg64Mcg,
+    ) -> Vec3 {
+        let mut e = Vec3::ZERO;
+        if self.plan.light_sources && !self.lights.pick.is_empty() {
+            for _ in 0..samples {
+                let u: [f32; 3] = std::array::from_fn(|_| rng.random::<f32>());
+                let (k, pick) = self.lights.pick.sample(u[0]);
+                let t = self.lights.tris[k];
+                let Some([a, b, c]) = self.scene.mesh.triangle_positions(t) else {
+                    continue;
+                };
+                let su = u[1].sqrt();
+                let w = [1.0 - su, su * (1.0 - u[2]), su * u[2]];
+                let q = a * w[0] + b * w[1] + c * w[2];
+                let d = q - p;
+                let dist2 = d.length_squared();
+                if dist2.is_nan() || dist2 <= 0.0 {
+                    continue;
+                }
+                let dist = dist2.sqrt();
+                let wi = d / dist;
+                let cos_x = n.dot(wi);
+                let cos_l = -self.scene.mesh.geometric_normal(t).dot(wi);
+                if cos_x <= 0.0 || cos_l <= 0.0 {
+                    continue;
+                }
+                if shadow {
+                    let end = dist - 2.0 * caster.offset_distance(q);
+                    if end > 0.0 && caster.occluded(p, wi, end) {
+                        continue;
+                    }
+                }
+                let Some(le) = self.resolver.light_radiance(t, w, -wi) else {
+                    continue;
+                };
+                let area = self.scene.mesh.triangle_area(t);
+                e += Vec3::from_array(le) * (cos_x * cos_l * area / (dist2 * pick));
+            }
+            e /= samples.max(1) as f32;
+        }
+        if let Some(dl) = self.distant {
+            let mut ed = Vec3::ZERO;
+            for _ in 0..samples {
+                let u: [f32; 3] = std::array::from_fn(|_| rng.random::<f32>());
+                let (wi, pdf, l) = dl.sample(u);
+                let cos_x = n.dot(wi);
+                if cos_x <= 0.0 || pdf <= 0.0 {
+                    continue;
+                }
+                // Distant light only along rays that leave the mesh (object included).
+                if caster.occluded(p, wi, f32::INFINITY) {
+                    continue;
+                }
+                ed += Vec3::from_array(l) * (cos_x / pdf);
+            }
+            e += ed / samples.max(1) as f32;
+        }
+        e
+    }
+
+    /// Radiance arriving at `p` along `wi`: from the object (shaded recursively, up to
+    /// `object_bounces`) when `caster` holds it and the ray hits it, else from the light field.
+    fn incoming(
+        &self,
+        p: Vec3,
+        wi: Vec3,
+        caster: &RayCaster,
+        depth: u32,
+        rng: &mut Pcg64Mcg,
+        scratch: &mut Scratch,
+    ) -> Vec3 {
+        let hit = caster.closest_hit(p, wi, f32::INFINITY);
+        match hit {
+            Some(h) if h.triangle >= self.n_scene => {
+                if depth + 1 < self.object_bounces {
+                    let ng = h.geometric_normal;
+                    let n2 = if ng.dot(wi) < 0.0 { ng } else { -ng };
+                    let (d2, i2) = self.shade(h.point, n2, depth + 1, rng, scratch);
+                    d2 + i2
+                } else {
+                    Vec3::ZERO
+                }
+            }
+            // Light through openings was sampled by the direct pass: not counted twice.
+            None if self.distant.is_some() => Vec3::ZERO,
+            other => {
+                let r =
+                    self.resolver
+                        .resolve(p, wi, other.as_ref(), self.plan.light_sources, scratch);
+                r.radiance.map_or(Vec3::ZERO, Vec3::from_array)
+            }
+        }
+    }
+
+    /// Irradiance at room point `x` (normal `n` facing the viewer) with the object and without
+    /// it. Without: direct light from [`SHADOW_RAYS`] samples with shadow rays, plus one cosine
+    /// ray read from the light field. With: that plus the change the object makes, estimated
+    /// apart — the direct light's samples again, from the same random numbers, with the object
+    /// in the way, and [`SHADOW_RAYS`] cosine rays of which only those that meet the object are
+    /// resolved (with the object and without): the others change nothing. Where nothing meets the object the two are equal
+    /// to the bit, so their ratio (the object's shadow on the room) is exactly 1.
+    fn room_irradiance_pair(
+        &self,
+        x: Vec3,
+        n: Vec3,
+        rng: &Pcg64Mcg,
+        scratch: &mut Scratch,
+    ) -> (Vec3, Vec3) {
+        let p = self.caster.offset_ray_origin(x, n);
+        let room = &self.scene.caster;
+        let mut with_rng = rng.clone();
+        let direct_with =
+            self.direct_irradiance(p, n, &self.caster, true, SHADOW_RAYS, &mut with_rng);
+        let mut rng = rng.clone();
+        let direct_without = self.direct_irradiance(p, n, room, true, SHADOW_RAYS, &mut rng);
+        let (u1, u2) = (rng.random::<f32>(), rng.random::<f32>());
+        // Cosine sampling: E = π · L on average.
+        let without = direct_without
+            + std::f32::consts::PI
+                * self.incoming(p, cosine_dir(n, u1, u2), room, 0, &mut rng, scratch);
+        let mut change = direct_with - direct_without;
+        for _ in 0..SHADOW_RAYS {
+            let (u1, u2) = (rng.random::<f32>(), rng.random::<f32>());
+            let wi = cosine_dir(n, u1, u2);
+            let meets_object = self
+                .caster
+                .closest_hit(p, wi, f32::INFINITY)
+                .is_some_and(|h| h.triangle >= self.n_scene);
+            if meets_object {
+                let l_with = self.incoming(p, wi, &self.caster, 0, &mut rng, scratch);
+                let l_without = self.incoming(p, wi, room, 0, &mut rng, scratch);
+                change += (l_with - l_without) * (std::f32::consts::PI / SHADOW_RAYS as f32);
+            }
+        }
+        (without + change, without)
+    }
+}
+
+/// Light samples and cosine rays per room sample that look for the object's shadow and
+/// occlusion ([`Shader::room_irradiance_pair`]): with one each, a floor pixel whose one sun or
+/// sky sample, or whose one indirect ray, met the object lost all of that light, a dark
+/// speckle; only the cosine rays that meet the object are resolved.
+pub(super) const SHADOW_RAYS: u32 = 16;
+
+/// Per channel, irradiance with the object over irradiance without it, in [0, 2] (the object
+/// can also reflect light onto the room); 1 where nothing was estimated.
+fn shadow_ratio(with: Vec3, without: Vec3) -> Vec3 {
+    let r = |a: f32, b: f32| {
+        if b > 0.0 && a.is_finite() {
+            (a / b).clamp(0.0, 2.0)
+        } else {
+            1.0
+        }
+    };
+    Vec3::new(
+        r(with.x, without.x),
+        r(with.y, without.y),
+        r(with.z, without.z),
+    )
+}
+
+/// One object-view pixel: the means of direct and indirect light on the object, of the room
+/// alone (as if the object were not there) and of the room where the object does not hide it;
+/// the object's samples' sum over all samples (its share of the pixel, rendered), the share of
+/// samples on the room, and the change the object makes to the room (summed over the room's
+/// samples, divided by all); and whether the pixel's centre ray meets the object.
+pub(super) struct Px {
+    pub(super) direct: Vec3,
+    pub(super) indirect: Vec3,
+    pub(super) room: Vec3,
+    pub(super) room_seen: Vec3,
+    pub(super) object: Vec3,
+    pub(super) room_share: f32,
+    pub(super) change: Vec3,
+    pub(super) on_object: bool,
+}
+
+/// The random-stream key of object views.
+const OBJECT_KEY: u64 = 0x0B1E_C700;
+
+impl Shader<'_> {
+    /// Pixel `(i, j)` of the object view `req` through `cam`: `req.spp` stratified samples.
+    pub(super) fn pixel(
+        &self,
+        req: &ObjectRequest,
+        cam: &Pinhole,
+        (i, j): (u32, u32),
+        strata: u32,
+        scratch: &mut Scratch,
+    ) -> Px {
+        let w = req.view.width;
+        let pixel = u64::from(j) * u64::from(w) + u64::from(i);
+        let centre = cam.ray_dir(i as f32 + 0.5, j as f32 + 0.5);
+        let on_object = self
+            .caster
+            .closest_hit(req.view.position, centre, f32::INFINITY)
+            .is_some_and(|h| h.triangle >= self.n_scene);
+        let (mut dsum, mut isum, mut osum) = (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO);
+        let (mut rsum, mut e_with, mut e_without) = (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO);
+        // The room alone (as if the object were not there), every sample.
+        let mut bg = Vec3::ZERO;
+        let mut room_samples = 0u32;
+        for s in 0..req.spp {
+            let mut rng = sample_rng(req.seed, OBJECT_KEY, pixel, u64::from(s));
+            let (jx, jy) = (rng.random::<f32>(), rng.random::<f32>());
+            let (fx, fy) = stratified_offset(s, strata, jx, jy);
+            let d = cam.ray_dir(i as f32 + fx, j as f32 + fy);
+            let hit = self.caster.closest_hit(req.view.position, d, f32::INFINITY);
+            match hit {
+                Some(hh) if hh.triangle >= self.n_scene => {
+                    let ng = hh.geometric_normal;
+                    let n = if ng.dot(d) < 0.0 { ng } else { -ng };
+                    let (dl, il) = self.shade(hh.point, n, 0, &mut rng, scratch);
+                    dsum += dl;
+                    isum += il;
+                    osum += dl + il;
+                    // The room behind the object, for the room alone.
+                    let behind = self
+                        .scene
+                        .caster
+                        .closest_hit(req.view.position, d, f32::INFINITY);
+                    let r = self.resolver.resolve(
+                        req.view.position,
+                        d,
+                        behind.as_ref(),
+                        false,
+                        scratch,
+                    );
+                    bg += r.radiance.map_or(Vec3::ZERO, Vec3::from_array);
+                }
+                other => {
+                    room_samples += 1;
+                    let r =
+                        self.resolver
+                            .resolve(req.view.position, d, other.as_ref(), false, scratch);
+                    let l = r.radiance.map_or(Vec3::ZERO, Vec3::from_array);
+                    rsum += l;
+                    bg += l;
+                    // The object's shadow on diffuse room surfaces (not on light
+                    // sources, which emit): differential irradiance.
+                    if let Some(hh) = other.as_ref().filter(|hh| {
+                        !self
+                            .scene
+                            .light_triangle
+                            .get(hh.triangle as usize)
+                            .copied()
+                            .unwrap_or(false)
+                    }) {
+                        let ng = hh.geometric_normal;
+                        let n = if ng.dot(d) < 0.0 { ng } else { -ng };
+                        let srng = sample_rng(req.seed, OBJECT_KEY ^ 0x5AD0, pixel, u64::from(s));
+                        let (a, b) = self.room_irradiance_pair(hh.point, n, &srng, scratch);
+                        e_with += a;
+                        e_without += b;
+                    }
+                }
+            }
+        }
+        let inv = 1.0 / req.spp as f32;
+        let ratio = shadow_ratio(e_with, e_without);
+        Px {
+            direct: dsum * inv,
+            indirect: isum * inv,
+            room: bg * inv,
+            room_seen: rsum * inv,
+            object: osum * inv,
+            room_share: room_samples as f32 * inv,
+            // Exactly 0 where every sample's irradiance is the same with the object and
+            // without (the ratio is then exactly 1).
+            change: (rsum * ratio - rsum) * inv,
+            on_object,
+        }
+    }
+}
