@@ -307,6 +307,42 @@ def main():
     # and the probes' noise was most of the held-out error.
     save("sunset-room", m, sc, images="probes")
 
+    # corridor: a scene made after the reader's last change, to judge it (never tuned on). A
+    # 7 x 2.2 x 2.6 corridor split by a partition with a 0.85 m doorway, a lamp in its west
+    # half, a window at its east end onto a courtyard (courtyard.exr) with the sun 28 degrees
+    # up casting a patch on the floor and a bench, probes on five stage lines (two of them on
+    # either side of the partition, one through the doorway) and the rule for openings.
+    m = Mesh()
+    X, Y, Z = 7.0, 2.2, 2.6
+    wy0, wy1, wz0, wz1 = 0.5, 1.7, 0.9, 2.1
+    room(m, X, Y, Z, windows=[(wy0, wy1, wz0, wz1)])
+    down_lamp(m, "lamp", 1.2, 0.8, 1.6, 1.4, Z - 0.04)
+    box(m, "partition", (3.4, 0.0, 0.0), (3.5, 1.35, Z))
+    box(m, "bench", (5.0, 1.6, 0.0), (6.0, 2.2, 0.45))
+    sc = scene(
+        {"floor": {"albedo": [0.45, 0.42, 0.4]}, "ceiling": WHITE, "walls": {"albedo": [0.75, 0.74, 0.7]},
+         "partition": {"albedo": [0.6, 0.55, 0.45]}, "bench": {"albedo": [0.35, 0.22, 0.12]},
+         "lamp": {"albedo": [0, 0, 0], "emission": [20.0, 19.0, 16.0]}},
+        [("west-low", [0.4, 0.5, 0.8], [3.0, 0.5, 0.8], 8),
+         ("west-high", [0.5, 1.7, 1.7], [3.1, 1.7, 1.7], 8),
+         ("door", [2.4, 1.8, 1.2], [4.6, 1.8, 1.2], 8),
+         ("east-low", [3.9, 0.6, 0.6], [6.6, 0.6, 0.6], 8),
+         ("east-high", [4.0, 1.5, 1.9], [6.5, 1.5, 1.9], 8),
+         ("window", [X - 0.15, wy0 + 0.2, 0.5 * (wz0 + wz1)], [X - 0.15, wy1 + 0.2, 0.5 * (wz0 + wz1)], 4)],
+        [[1.0, 0.4, 1.0], [3.0, 1.95, 1.8], [5.2, 0.4, 0.5], [6.4, 1.9, 2.2]],
+        seed=12,
+    )
+    sc["sun"] = {
+        "direction": [0.8529, -0.2285, 0.4695],
+        "radiance": [100000.0, 96000.0, 88000.0],
+        "angular_radius": 0.004653,
+    }
+    sc["environment"] = {
+        "path": "courtyard.exr", "projection": "lat-long", "scale": 1.0, "rotate_z_deg": 0.0, "clamp": 10.0,
+    }
+    # Daylight: probes committed at 256 spp, like the sunset room's.
+    save("corridor", m, sc, images="probes")
+
 
 if __name__ == "__main__":
     main()

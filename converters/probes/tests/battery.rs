@@ -1,8 +1,9 @@
 //! The light-source battery (`samples/battery`, issue 10): scenes made to trip light
 //! extraction — a box open onto black, a night room, three lamps spanning 100 : 1, a dense
-//! mesh, a two-triangle panel, a room lit by a sunset through its window — each captured by
-//! the simulator from its own scene file (128 × 64 probes at 16 spp; the sunset room's
-//! committed at 256), converted with the defaults, and scored against the scene's emitting
+//! mesh, a two-triangle panel, a room lit by a sunset through its window, a corridor with a
+//! doorway and a sunlit floor — each captured by the simulator from its own scene file
+//! (128 × 64 probes at 16 spp; the daylight scenes' committed at 256), converted with the
+//! defaults, and scored against the scene's emitting
 //! materials: precision and recall by emitting area ≥ 0.95, and each light's flux from its
 //! tables within 5 %.
 //!
@@ -294,6 +295,15 @@ fn two_triangle_panel() {
 #[test]
 fn sunset_room() {
     assert_score(&score("sunset-room"), &[]);
+}
+
+/// A scene made after the reader's last change, to judge it on what it was never tuned on
+/// (issue 10): a corridor split by a partition with a doorway, a lamp in one half, a window
+/// onto a courtyard (`courtyard.exr`) and the sun's patch on the floor in the other; probes
+/// committed at 256 spp. The sunlit floor and bench must not be taken for lights.
+#[test]
+fn corridor() {
+    assert_score(&score("corridor"), &[]);
 }
 
 /// The second judge (issue 10): the open box rendered by Mitsuba 3 (judge/mitsuba, committed
