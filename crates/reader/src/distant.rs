@@ -151,6 +151,27 @@ impl DistantMap {
     /// None where the median cell is black (an opening onto black: a few noisy cells would
     /// otherwise stand out of nothing).
     pub fn bright_cells(&self, contrast: f32, max: usize) -> Vec<(Vec3, f32)> {
+        let cells = self.bright_cell_indices(contrast, max);
+        let dir = |c: u32| Projection::LatLong.pixel_dir(c % self.w, c / self.w, self.w, self.h);
+        let mut disc: Vec<(Vec3, f32)> = cells
+            .iter()
+            .filter_map(|&c| {
+                let e = luminance(self.radiance[c as usize]) * self.solid_angle(c);
+                dir(c).map(|d| (d, e))
+            })
+            .collect();
+        let total: f32 = disc.iter().map(|(_, e)| e).sum();
+        if !(total > 0.0 && total.is_finite()) {
+            return Vec::new();
+        }
+        for (_, e) in &mut disc {
+            *e /= total;
+        }
+        disc
+    }
+
+    /// The cells of [`Self::bright_cells`], brightest first.
+    fn bright_cell_indices(&self, contrast: f32, max: usize) -> Vec<u32> {
         let mut lum: Vec<(f32, u32)> = self
             .cells
             .iter()
@@ -165,11 +186,11 @@ impl DistantMap {
             return Vec::new();
         }
         let dir = |c: u32| Projection::LatLong.pixel_dir(c % self.w, c / self.w, self.w, self.h);
-        let bright: Vec<(Vec3, f32)> = lum
+        let bright: Vec<(Vec3, u32)> = lum
             .iter()
             .take_while(|(l, _)| *l > contrast * median)
             .take(max)
-            .filter_map(|&(l, c)| dir(c).map(|d| (d, l * self.solid_angle(c))))
+            .filter_map(|&(_, c)| dir(c).map(|d| (d, c)))
             .collect();
         // One disc: the brightest cell and those within `cluster` radians of it (a cell the
         // map's solve left bright elsewhere is not a second sun).
@@ -177,18 +198,46 @@ impl DistantMap {
         let Some(&(top, _)) = bright.first() else {
             return Vec::new();
         };
-        let mut disc: Vec<(Vec3, f32)> = bright
+        bright
             .into_iter()
             .filter(|(d, _)| d.angle_between(top) <= cluster)
-            .collect();
-        let total: f32 = disc.iter().map(|(_, e)| e).sum();
-        if !(total > 0.0 && total.is_finite()) {
-            return Vec::new();
+            .map(|(_, c)| c)
+            .collect()
+    }
+
+    /// The map split into a compact bright source and the rest (the sun and the sky): the
+    /// irradiance the cells of [`Self::bright_cells`] send (per channel, radiance × solid
+    /// angle, summed: what a surface facing them receives) and a copy of the map that samples
+    /// only the other cells. A renderer then sends one shadow ray towards the sun instead of
+    /// finding it by chance among the map's samples. `None` without such cells, or when no
+    /// other cell is seen.
+    pub fn split_bright(&self, contrast: f32, max: usize) -> Option<([f32; 3], DistantMap)> {
+        let bright = self.bright_cell_indices(contrast, max);
+        if bright.is_empty() {
+            return None;
         }
-        for (_, e) in &mut disc {
-            *e /= total;
+        let mut e = [0.0f64; 3];
+        for &c in &bright {
+            let omega = f64::from(self.solid_angle(c));
+            for (ch, v) in e.iter_mut().enumerate() {
+                *v += f64::from(self.radiance[c as usize][ch]) * omega;
+            }
         }
-        disc
+        let mut seen = self.seen.clone();
+        for &c in &bright {
+            seen[c as usize] = false;
+        }
+        let (cells, pick) = cell_picker(&self.radiance, &seen, self.w, self.h)?;
+        let rest = DistantMap {
+            w: self.w,
+            h: self.h,
+            radiance: self.radiance.clone(),
+            seen,
+            cells,
+            pick,
+            pixels: self.pixels,
+        };
+        Some((e.map(|v| v as f32), rest))
     }
 
     /// Over the map cells whose centres lie within `radius` radians of `d` and satisfy
@@ -487,6 +536,59 @@ fn cell_picker(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A `w × h` map of uniform sky radiance `sky` with cell `sun` at `bright`, all seen.
+    fn map_with_sun(w: u32, h: u32, sky: f32, sun: u32, bright: f32) -> DistantMap {
+        let mut radiance = vec![[sky; 3]; (w * h) as usize];
+        radiance[sun as usize] = [bright; 3];
+        let seen = vec![true; (w * h) as usize];
+        let (cells, pick) = cell_picker(&radiance, &seen, w, h).unwrap();
+        DistantMap {
+            w,
+            h,
+            radiance,
+            seen,
+            cells,
+            pick,
+            pixels: 1,
+        }
+    }
+
+    #[test]
+    fn the_sun_splits_off_with_its_irradiance_and_is_never_sampled_again() {
+        let (w, h) = (64, 32);
+        let sun = 10 * w + 20;
+        let map = map_with_sun(w, h, 1.0, sun, 1e5);
+        let (e, rest) = map.split_bright(SUN_CONTRAST_FOR_TEST, 16).unwrap();
+        // The sun cell's radiance times its solid angle (one cell stands out).
+        let omega = Projection::LatLong.pixel_solid_angle(sun % w, sun / w, w, h);
+        for c in e {
+            assert!(
+                (c - 1e5 * omega).abs() <= 1e-4 * 1e5 * omega,
+                "{c} vs {}",
+                1e5 * omega
+            );
+        }
+        // The rest never picks the sun's cell; its samples are the uniform sky (pdf by solid
+        // angle, equal to 1/(4π) over the sphere less one cell).
+        for k in 0..2000u32 {
+            let u = [(k as f32 + 0.5) / 2000.0, 0.37, 0.61];
+            let (d, pdf, l) = rest.sample(u);
+            assert_ne!(cell_index(w, h, d), sun as usize);
+            assert_eq!(l, [1.0; 3]);
+            let want = 1.0 / (4.0 * std::f32::consts::PI - omega);
+            assert!((pdf - want).abs() <= 1e-3 * want, "{pdf} vs {want}");
+        }
+        // A uniform sky has no sun to split.
+        assert!(
+            map_with_sun(w, h, 1.0, sun, 1.0)
+                .split_bright(SUN_CONTRAST_FOR_TEST, 16)
+                .is_none()
+        );
+    }
+
+    /// `crate::sun::SUN_CONTRAST`.
+    const SUN_CONTRAST_FOR_TEST: f32 = crate::sun::SUN_CONTRAST;
 
     #[test]
     fn cells_follow_the_lat_long_layout() {

@@ -26,7 +26,7 @@ pub struct CheckArgs {
 /// and error maps under `out` when given. Returns the report for callers that summarize it.
 pub fn run(args: &CheckArgs) -> anyhow::Result<sslf_reader::CheckReport> {
     let (file, against, r) = (&args.file, &args.against, &args.render);
-    let spp = r.spp;
+    let spp = r.spp.unwrap_or(super::DEFAULT_SPP);
     let resolved = r.resolve(
         &sslf_field::LightField::open(file)
             .with_context(|| format!("cannot read {}", file.display()))?,

@@ -35,12 +35,17 @@ pub fn progress_bar() -> indicatif::ProgressBar {
     bar
 }
 
+/// Samples per pixel of `render` and `check` without `--spp` (and of an object view whose
+/// scene file gives none).
+pub const DEFAULT_SPP: u32 = 4;
+
 /// Options shared by the commands that render from a container.
 #[derive(Clone, Debug, clap::Args)]
 pub struct RenderOptions {
-    /// Samples per pixel.
-    #[arg(long, default_value_t = 4)]
-    pub spp: u32,
+    /// Samples per pixel [default: 4; an object view (`render --scene`): the view's own spp
+    /// in the scene file, else 4].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    pub spp: Option<u32>,
     /// Samples per pixel for a pixel across the edge of a lamp (its first samples found both
     /// the light and something else): rendered again with this many, so that a light far
     /// brighter than the room takes its true share; a pixel across only an opening's edge

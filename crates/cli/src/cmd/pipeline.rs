@@ -13,7 +13,8 @@ use sslf_container::Container;
 pub struct PipelineArgs {
     /// The scene file whose capture plan is simulated (the capture is written into the folder
     /// `capture/` beside the manifest; the sets committed beside the manifest, `probes/` with
-    /// its `brackets/`, are used as they are and not rendered again).
+    /// its `brackets/`, and beside the scene file, `objects/` (the object views' truth and
+    /// plates), are used as they are and not rendered again).
     #[arg(long, default_value = "samples/room/scene.json")]
     pub scene: PathBuf,
     /// The capture manifest handed to the probe converter.
@@ -31,10 +32,16 @@ pub struct PipelineArgs {
     /// otherwise the capture renders its own held-out probes at the scene's spp].
     #[arg(long)]
     pub references: Option<PathBuf>,
-    /// Sampling and probe-blending options of the check and the object view.
+    /// Sampling and probe-blending options of the check and the object view (4 and 16 spp
+    /// without `--spp`).
     #[command(flatten)]
     pub render: super::RenderOptions,
 }
+
+/// Samples per pixel of the object view without `--spp`: at 4 the mean direct light over the
+/// sample's bunny moved by ±5 % between seeds (−7.8 %, +1.6 % against its 4096-spp truth), at
+/// 16 by ±1 % (−1.3 %, +0.4 %), in 7 s.
+const OBJECT_SPP: u32 = 16;
 
 /// Appends `text` to the report and prints it.
 fn step(report: &mut String, text: &str) -> anyhow::Result<()> {
@@ -77,8 +84,26 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
         .parent()
         .map(|d| d.join("probes").join("sidecar.json"))
         .filter(|p| p.is_file());
+    // The object views' truth and plates, when committed beside the scene file
+    //    (`objects/<view>/`, rendered once at length: a 64-spp truth is too noisy to measure
+    //    the object's light to 5 %).
+    let committed_objects = args
+        .scene
+        .parent()
+        .map(|d| d.join("objects"))
+        .filter(|d| d.is_dir());
     let t = Instant::now();
     let mut sim = super::simulate::SimulateArgs::all(args.scene.clone(), capture.clone());
+    if let Some(d) = &committed_objects {
+        sim.skip.push(super::simulate::CaptureSet::Objects);
+        step(
+            &mut report,
+            &format!(
+                "== capture: the object views' truth and plates committed in {} (not rendered again)",
+                d.display()
+            ),
+        )?;
+    }
     if references.is_some() {
         sim.skip.push(super::simulate::CaptureSet::HeldOut);
     }
@@ -168,27 +193,31 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
     // The object view's plate (the simulator's render of its camera without the object):
     // the composite is made on it by differential rendering.
     let first_view = sslf_reader::SceneObjectView::load(&args.scene, None)?;
-    let plate = capture
-        .join("objects")
-        .join(&first_view.name)
-        .join("plate.exr");
+    let objects = committed_objects.unwrap_or_else(|| capture.join("objects"));
+    let plate = objects.join(&first_view.name).join("plate.exr");
+    // At the pipeline's spp, not the view's (its truth's).
+    let object_spp = args.render.spp.unwrap_or(OBJECT_SPP);
+    let options = super::RenderOptions {
+        spp: Some(object_spp),
+        ..args.render.clone()
+    };
     let view = super::render::render_view(
         &lf,
         first_view,
         Some(&plate),
         &args.out.join("object"),
-        &args.render,
+        &options,
         &super::reader_progress(&bar),
     )?;
     bar.finish_and_clear();
     times.push(("object view", t.elapsed().as_secs_f64()));
-    let truth_dir = capture.join("objects").join(&view.name);
+    let truth_dir = objects.join(&view.name);
     let mut text = format!(
         "== object view {:?} rendered from the container into {} ({} spp), against the simulator's ground truth in {}\n\
          component      pixels   mean Y truth   bias of mean   rel RMSE\n",
         view.name,
         args.out.join("object").display(),
-        args.render.spp,
+        object_spp,
         truth_dir.display()
     );
     let r = &view.render;

@@ -80,7 +80,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
                 width: args.width,
                 height: args.height,
                 missing_cone: 0.0,
-                spp: args.render.spp,
+                spp: args.render.spp.unwrap_or(super::DEFAULT_SPP),
                 edge_spp: args.render.edge_spp,
                 seed: args.render.seed,
                 resolve,
@@ -97,7 +97,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
                     args.width,
                     args.height,
                     projection.name(),
-                    args.render.spp,
+                    args.render.spp.unwrap_or(super::DEFAULT_SPP),
                     resolved.note,
                     r.uncovered
                 ) + "\n"),
@@ -155,7 +155,9 @@ pub fn render_view(
     progress: &(dyn Fn(Progress<'_>) + Sync),
 ) -> anyhow::Result<RenderedView> {
     let resolved = options.resolve(lf.light_field())?;
-    let mut req = view.request(options.spp, options.seed, resolved.settings);
+    // The view's own spp unless the command line gives one.
+    let spp = options.spp.or(view.spp).unwrap_or(super::DEFAULT_SPP);
+    let mut req = view.request(spp, options.seed, resolved.settings);
     if let Some(p) = plate {
         let img = sslf_io::hdr::read_hdr_image(p)
             .with_context(|| format!("cannot read the plate {}", p.display()))?;
@@ -196,7 +198,7 @@ pub fn render_view(
             view.object.triangles.len(),
             c.width,
             c.height,
-            options.spp,
+            spp,
             r.mask.iter().filter(|m| **m).count(),
             resolved.note
         ) + "\n"),

@@ -37,9 +37,9 @@ pub struct SimulateArgs {
     /// Leave these sets out (repeat the flag, or separate with commas).
     #[arg(long, value_enum, value_delimiter = ',')]
     pub skip: Vec<CaptureSet>,
-    /// Samples per pixel of the probe sets, replacing the scene's render.spp (e.g. converged
-    /// references: `--only held-out --spp 3136`); at most 65536, the scene file's own limit
-    /// (`max_spp`).
+    /// Samples per pixel of every set, replacing the scene's render.spp and each object
+    /// view's own spp (e.g. converged references: `--only held-out --spp 3136`); at most
+    /// 65536, the scene file's own limit (`max_spp`).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=65536))]
     pub spp: Option<u32>,
 }
@@ -94,6 +94,9 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     let mut settings = RenderSettings::from_defaults(&file.render);
     if let Some(spp) = args.spp {
         settings.spp = spp;
+        for v in &mut spec.object_views {
+            v.spp = Some(spp);
+        }
     }
     let bar = super::progress_bar();
     let progress = |p: Progress<'_>| match p {

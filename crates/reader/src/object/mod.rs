@@ -8,7 +8,11 @@
 //! - **Distant light** (sky and sun through openings), also direct: a map of world
 //!   directions solved from every probe pixel that sees out of the mesh
 //!   ([`crate::distant`]), sampled by power and by solid angle, each ray cast (it must leave
-//!   the mesh). Indirect rays that leave the mesh then count nothing. This matches the
+//!   the mesh). Where the map holds a sun ([`crate::sun`]), the sun is a light of its own —
+//!   its cells' irradiance, one shadow ray along its fitted direction per light pass — and
+//!   the map's samples are drawn from the rest: found by chance among the map's samples, the
+//!   sun left bright speckles where a sample got through (the sample's bunny: direct-light
+//!   RMSE 1.12 → 0.59 of the mean at 16 spp against its 64-spp truth). Indirect rays that leave the mesh then count nothing. This matches the
 //!   simulator's split (sun and environment reflected once are direct).
 //! - **Indirect**: Monte Carlo over the cosine-weighted hemisphere, each ray resolved by
 //!   [`Resolver`] with the shaded point as the viewer (Sec. 3.2, Fig. 11); rays that hit a
@@ -38,6 +42,8 @@ use crate::Progress;
 use crate::error::{ReaderError, Result};
 use crate::radiance::{ResolveSettings, Resolver, Scratch};
 use crate::scene::{LightFieldScene, ReaderPlan};
+use crate::sun::{MAX_SUN_CELLS, SUN_CONTRAST};
+use sslf_model::image::luminance;
 use sslf_model::mesh::is_convex;
 
 mod shade;
@@ -90,6 +96,8 @@ pub struct SceneObjectView {
     pub albedo: [f32; 3],
     /// The camera.
     pub view: PinholeView,
+    /// Samples per pixel the scene file gives the view (its truth's), if any.
+    pub spp: Option<u32>,
 }
 
 impl SceneObjectView {
@@ -125,11 +133,14 @@ impl SceneObjectView {
                 width: c.width,
                 height: c.height,
             },
+            spp: v.spp,
         })
     }
 
-    /// The reader's request for this view at `spp` samples per pixel (one light sample, two
-    /// reflections on the object).
+    /// The reader's request for this view at `spp` samples per pixel (four light samples per
+    /// shaded point, two reflections on the object). Four, not one: the sample's bunny at 16
+    /// spp against its 4096-spp truth, direct light's per-pixel RMSE 0.43 → 0.15 of the mean,
+    /// the object view's time unchanged (6.9 → 7.0 s; its room pixels cost the most).
     pub fn request(&self, spp: u32, seed: u64, resolve: ResolveSettings) -> ObjectRequest {
         ObjectRequest {
             mesh: self.object.to_model_mesh(),
@@ -137,7 +148,7 @@ impl SceneObjectView {
             view: self.view,
             spp,
             seed,
-            light_samples: 1,
+            light_samples: 4,
             object_bounces: 2,
             resolve,
             plate: None,
@@ -296,6 +307,35 @@ pub fn render_object(
         }
         None => "no probe sees out of the mesh: no distant light".into(),
     });
+    // The sun apart from the rest of the map: one shadow ray towards it per light pass,
+    // instead of the few map samples that happen to pick its cells (bright speckles where
+    // they get through, dark where they do not).
+    let split = distant.and_then(|m| {
+        let sun = scene.sun()?;
+        let (e, rest) = m.split_bright(SUN_CONTRAST, MAX_SUN_CELLS)?;
+        Some((sun, Vec3::from_array(e), rest))
+    });
+    let (distant, sun) = match &split {
+        Some((sun, e, rest)) => {
+            let dirs: Vec<(Vec3, Vec3)> = sun
+                .directions()
+                .iter()
+                .zip(sun.shares())
+                .map(|(&d, &share)| (d, *e * share))
+                .collect();
+            let towards = if dirs.len() == 1 {
+                "its fitted direction".to_string()
+            } else {
+                format!("each of its {} cells", dirs.len())
+            };
+            plan.reasons.push(format!(
+                "the map's sun (cells {SUN_CONTRAST} × its median; irradiance {:.3} facing it) is a light of its own: one shadow ray towards {towards}",
+                luminance(e.to_array()),
+            ));
+            (Some(rest), dirs)
+        }
+        None => (distant, Vec::new()),
+    };
     progress(Progress::Message(&plan.report()));
     let n_scene = scene.mesh.triangles.len() as u32;
     let base = scene.mesh.positions.len() as u32;
@@ -307,9 +347,11 @@ pub fn render_object(
         scene,
         resolver: Resolver::new(scene, req.resolve, &plan),
         caster: RayCaster::new(&positions, &triangles),
+        object: RayCaster::new(&req.mesh.positions, &req.mesh.triangles),
         n_scene,
         lights: LightSampler::new(scene),
         distant,
+        sun,
         plan: &plan,
         albedo: Vec3::from_array(req.albedo),
         light_samples: req.light_samples,

@@ -58,13 +58,48 @@ pub(super) struct Shader<'a> {
     pub(super) scene: &'a LightFieldScene,
     pub(super) resolver: Resolver<'a>,
     pub(super) caster: RayCaster,
+    /// The object alone: rays that miss its bounds cost one box test.
+    pub(super) object: RayCaster,
     pub(super) n_scene: u32,
     pub(super) lights: LightSampler,
     pub(super) distant: Option<&'a DistantMap>,
+    /// The sun, apart from `distant` (which then holds the rest of the map): per direction,
+    /// the irradiance it sends a surface facing it.
+    pub(super) sun: Vec<(Vec3, Vec3)>,
     pub(super) plan: &'a ReaderPlan,
     pub(super) albedo: Vec3,
     pub(super) light_samples: u32,
     pub(super) object_bounces: u32,
+}
+
+/// One light sample of [`Shader::light_rays`].
+enum LightRay {
+    /// A point on light-source triangle `t` (barycentric `w`), in direction `wi`, `end` along
+    /// it (short of the light by the offset distance); `geometry` = cos · cos · area / (d² ·
+    /// pick probability).
+    Triangle {
+        t: u32,
+        w: [f32; 3],
+        wi: Vec3,
+        end: f32,
+        geometry: f32,
+    },
+    /// A direction of the distant-light map and its irradiance weight `L cos / pdf`.
+    Distant { wi: Vec3, e: Vec3 },
+}
+
+impl LightRay {
+    fn is_distant(&self) -> bool {
+        matches!(self, LightRay::Distant { .. })
+    }
+
+    /// Whether `caster` holds something between `p` and the light.
+    fn blocked(&self, p: Vec3, caster: &RayCaster) -> bool {
+        match *self {
+            LightRay::Triangle { wi, end, .. } => end > 0.0 && caster.occluded(p, wi, end),
+            LightRay::Distant { wi, .. } => caster.occluded(p, wi, f32::INFINITY),
+        }
+    }
 }
 
 impl Shader<'_> {
@@ -95,18 +130,19 @@ impl Shader<'_> {
         (direct, self.albedo * incoming)
     }
 
-    /// Irradiance at `p` (already offset off the surface, normal `n`) from the light-source
-    /// triangles and the distant lights, with shadow rays against `caster` when `shadow`.
-    fn direct_irradiance(
+    /// The light samples of the direct pass at `p` (offset off the surface, normal `n`):
+    /// `samples` points on the light-source triangles (picked by area × table brightness),
+    /// one ray per sun direction, then `samples` directions of the distant-light map, each
+    /// passed to `visit` when it faces `p`. The random numbers drawn do not depend on what `visit` does, so two passes
+    /// from clones of one generator see the same rays.
+    fn light_rays(
         &self,
         p: Vec3,
         n: Vec3,
-        caster: &RayCaster,
-        shadow: bool,
         samples: u32,
         rng: &mut Pcg64Mcg,
-    ) -> Vec3 {
-        let mut e = Vec3::ZERO;
+        mut visit: impl FnMut(&LightRay),
+    ) {
         if self.plan.light_sources && !self.lights.pick.is_empty() {
             for _ in 0..samples {
                 let u: [f32; 3] = std::array::from_fn(|_| rng.random::<f32>());
@@ -130,22 +166,26 @@ impl Shader<'_> {
                 if cos_x <= 0.0 || cos_l <= 0.0 {
                     continue;
                 }
-                if shadow {
-                    let end = dist - 2.0 * caster.offset_distance(q);
-                    if end > 0.0 && caster.occluded(p, wi, end) {
-                        continue;
-                    }
-                }
-                let Some(le) = self.resolver.light_radiance(t, w, -wi) else {
-                    continue;
-                };
-                let area = self.scene.mesh.triangle_area(t);
-                e += Vec3::from_array(le) * (cos_x * cos_l * area / (dist2 * pick));
+                visit(&LightRay::Triangle {
+                    t,
+                    w,
+                    wi,
+                    end: dist - 2.0 * self.caster.offset_distance(q),
+                    geometry: cos_x * cos_l * self.scene.mesh.triangle_area(t) / (dist2 * pick),
+                });
             }
-            e /= samples.max(1) as f32;
+        }
+        for &(wi, e) in &self.sun {
+            let cos_x = n.dot(wi);
+            if cos_x > 0.0 {
+                // One ray, no random numbers: counted as all `samples` of them.
+                visit(&LightRay::Distant {
+                    wi,
+                    e: e * (cos_x * samples as f32),
+                });
+            }
         }
         if let Some(dl) = self.distant {
-            let mut ed = Vec3::ZERO;
             for _ in 0..samples {
                 let u: [f32; 3] = std::array::from_fn(|_| rng.random::<f32>());
                 let (wi, pdf, l) = dl.sample(u);
@@ -153,15 +193,50 @@ impl Shader<'_> {
                 if cos_x <= 0.0 || pdf <= 0.0 {
                     continue;
                 }
-                // Distant light only along rays that leave the mesh (object included).
-                if caster.occluded(p, wi, f32::INFINITY) {
-                    continue;
-                }
-                ed += Vec3::from_array(l) * (cos_x / pdf);
+                visit(&LightRay::Distant {
+                    wi,
+                    e: Vec3::from_array(l) * (cos_x / pdf),
+                });
             }
-            e += ed / samples.max(1) as f32;
         }
-        e
+    }
+
+    /// A light ray's irradiance (times the sample count) were nothing in its way; `None`
+    /// where its light source has no tables.
+    fn light_ray_irradiance(&self, ray: &LightRay) -> Option<Vec3> {
+        match *ray {
+            LightRay::Triangle {
+                t, w, wi, geometry, ..
+            } => {
+                let le = self.resolver.light_radiance(t, w, -wi)?;
+                Some(Vec3::from_array(le) * geometry)
+            }
+            LightRay::Distant { e, .. } => Some(e),
+        }
+    }
+
+    /// Irradiance at `p` (already offset off the surface, normal `n`) from the light-source
+    /// triangles and the distant lights, with shadow rays against `caster` when `shadow`
+    /// (distant light always: it counts only along rays that leave the mesh).
+    fn direct_irradiance(
+        &self,
+        p: Vec3,
+        n: Vec3,
+        caster: &RayCaster,
+        shadow: bool,
+        samples: u32,
+        rng: &mut Pcg64Mcg,
+    ) -> Vec3 {
+        let mut e = Vec3::ZERO;
+        self.light_rays(p, n, samples, rng, |ray| {
+            if (shadow || ray.is_distant()) && ray.blocked(p, caster) {
+                return;
+            }
+            if let Some(v) = self.light_ray_irradiance(ray) {
+                e += v;
+            }
+        });
+        e / samples.max(1) as f32
     }
 
     /// Radiance arriving at `p` along `wi`: from the object (shaded recursively, up to
@@ -198,12 +273,44 @@ impl Shader<'_> {
         }
     }
 
+    /// Whether the ray from `p` along `wi` meets the object before the room.
+    fn meets_object(&self, p: Vec3, wi: Vec3) -> bool {
+        self.object
+            .closest_hit(p, wi, f32::INFINITY)
+            .is_some_and(|h| !self.scene.caster.occluded(p, wi, h.t))
+    }
+
+    /// Whether any ray [`Self::room_irradiance_pair`] casts from room point `x` (normal `n`)
+    /// with the random stream `rng` meets the object (whatever the room holds in front of it:
+    /// a conservative test, cast against the object alone). Where none does, the pair is equal
+    /// to the bit and need not be computed.
+    fn room_sample_meets_object(&self, x: Vec3, n: Vec3, rng: &Pcg64Mcg) -> bool {
+        let p = self.caster.offset_ray_origin(x, n);
+        let mut rng = rng.clone();
+        let mut met = false;
+        self.light_rays(p, n, SHADOW_RAYS, &mut rng, |ray| {
+            met = met || ray.blocked(p, &self.object);
+        });
+        if met {
+            return true;
+        }
+        // The cosine ray of the room without the object draws its two numbers and no more
+        // (it cannot meet the object).
+        let _ = (rng.random::<f32>(), rng.random::<f32>());
+        (0..SHADOW_RAYS).any(|_| {
+            let (u1, u2) = (rng.random::<f32>(), rng.random::<f32>());
+            self.object
+                .closest_hit(p, cosine_dir(n, u1, u2), f32::INFINITY)
+                .is_some()
+        })
+    }
+
     /// Irradiance at room point `x` (normal `n` facing the viewer) with the object and without
     /// it. Without: direct light from [`SHADOW_RAYS`] samples with shadow rays, plus one cosine
     /// ray read from the light field. With: that plus the change the object makes, estimated
-    /// apart — the direct light's samples again, from the same random numbers, with the object
-    /// in the way, and [`SHADOW_RAYS`] cosine rays of which only those that meet the object are
-    /// resolved (with the object and without): the others change nothing. Where nothing meets the object the two are equal
+    /// apart — the same light samples with the object also in the way, and [`SHADOW_RAYS`]
+    /// cosine rays of which only those that meet the object are resolved (with the object and
+    /// without): the others change nothing. Where nothing meets the object the two are equal
     /// to the bit, so their ratio (the object's shadow on the room) is exactly 1.
     fn room_irradiance_pair(
         &self,
@@ -214,11 +321,22 @@ impl Shader<'_> {
     ) -> (Vec3, Vec3) {
         let p = self.caster.offset_ray_origin(x, n);
         let room = &self.scene.caster;
-        let mut with_rng = rng.clone();
-        let direct_with =
-            self.direct_irradiance(p, n, &self.caster, true, SHADOW_RAYS, &mut with_rng);
         let mut rng = rng.clone();
-        let direct_without = self.direct_irradiance(p, n, room, true, SHADOW_RAYS, &mut rng);
+        let (mut direct_with, mut direct_without) = (Vec3::ZERO, Vec3::ZERO);
+        self.light_rays(p, n, SHADOW_RAYS, &mut rng, |ray| {
+            if ray.blocked(p, room) {
+                return;
+            }
+            let Some(e) = self.light_ray_irradiance(ray) else {
+                return;
+            };
+            direct_without += e;
+            if !ray.blocked(p, &self.object) {
+                direct_with += e;
+            }
+        });
+        let k = SHADOW_RAYS as f32;
+        let (direct_with, direct_without) = (direct_with / k, direct_without / k);
         let (u1, u2) = (rng.random::<f32>(), rng.random::<f32>());
         // Cosine sampling: E = π · L on average.
         let without = direct_without
@@ -228,11 +346,7 @@ impl Shader<'_> {
         for _ in 0..SHADOW_RAYS {
             let (u1, u2) = (rng.random::<f32>(), rng.random::<f32>());
             let wi = cosine_dir(n, u1, u2);
-            let meets_object = self
-                .caster
-                .closest_hit(p, wi, f32::INFINITY)
-                .is_some_and(|h| h.triangle >= self.n_scene);
-            if meets_object {
+            if self.meets_object(p, wi) {
                 let l_with = self.incoming(p, wi, &self.caster, 0, &mut rng, scratch);
                 let l_without = self.incoming(p, wi, room, 0, &mut rng, scratch);
                 change += (l_with - l_without) * (std::f32::consts::PI / SHADOW_RAYS as f32);
@@ -306,6 +420,7 @@ impl Shader<'_> {
         // The room alone (as if the object were not there), every sample.
         let mut bg = Vec3::ZERO;
         let mut room_samples = 0u32;
+        let mut shadow_samples: Vec<(Vec3, Vec3, Pcg64Mcg)> = Vec::new();
         for s in 0..req.spp {
             let mut rng = sample_rng(req.seed, OBJECT_KEY, pixel, u64::from(s));
             let (jx, jy) = (rng.random::<f32>(), rng.random::<f32>());
@@ -355,11 +470,21 @@ impl Shader<'_> {
                         let ng = hh.geometric_normal;
                         let n = if ng.dot(d) < 0.0 { ng } else { -ng };
                         let srng = sample_rng(req.seed, OBJECT_KEY ^ 0x5AD0, pixel, u64::from(s));
-                        let (a, b) = self.room_irradiance_pair(hh.point, n, &srng, scratch);
-                        e_with += a;
-                        e_without += b;
+                        shadow_samples.push((hh.point, n, srng));
                     }
                 }
+            }
+        }
+        // The shadow: only where some sample's rays meet the object (elsewhere the ratio is
+        // exactly 1, and the pairs need not be computed).
+        if shadow_samples
+            .iter()
+            .any(|(x, n, r)| self.room_sample_meets_object(*x, *n, r))
+        {
+            for (x, n, r) in &shadow_samples {
+                let (a, b) = self.room_irradiance_pair(*x, *n, r, scratch);
+                e_with += a;
+                e_without += b;
             }
         }
         let inv = 1.0 / req.spp as f32;

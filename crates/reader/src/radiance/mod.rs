@@ -141,6 +141,11 @@ pub struct Resolved {
 #[derive(Clone, Debug, Default)]
 pub struct Scratch {
     neighbors: Vec<Neighbor>,
+    /// Per entry of `neighbors`: 0 its visibility not tested yet, 1 it sees, 2 it does not.
+    seen: Vec<u8>,
+    /// Every probe within d, and its visibility as in `seen` (filled when needed).
+    within: Vec<Neighbor>,
+    within_seen: Vec<u8>,
     kept: Vec<Neighbor>,
     weights: Vec<IdwSample>,
 }
@@ -393,13 +398,20 @@ impl<'a> Resolver<'a> {
         }
         let tree = scene.tree()?;
         let want = if self.visibility { s.candidates } else { s.k };
+        // The candidates once for every tier, each probe's visibility tested at most once.
         tree.knn(viewer, want, s.max_distance, &mut scratch.neighbors);
+        scratch.seen.clear();
+        scratch.seen.resize(scratch.neighbors.len(), 0);
+        let mut within_ready = false;
         // `tier` 3: pixels that see out through their whole footprint; 2: pixels with no light
         // in or beside them; 1: no light in them; 0: any. With `sun`, only pixels whose whole
         // footprint agrees with the point about the sun.
-        let select = |list: &[Neighbor], kept: &mut Vec<Neighbor>, (tier, sun, one): Tier| {
+        let select = |list: &[Neighbor],
+                      seen: &mut [u8],
+                      kept: &mut Vec<Neighbor>,
+                      (tier, sun, one): Tier| {
             kept.clear();
-            for n in list {
+            for (n, seen) in list.iter().zip(seen.iter_mut()) {
                 if kept.len() >= s.k {
                     break;
                 }
@@ -443,18 +455,39 @@ impl<'a> Resolver<'a> {
                 // A convex room lets every probe see every surface point (no visibility test),
                 // but not see out in every direction: a leaving ray's probes are always tested.
                 let leaving = matches!(clean, Clean::Leaving { .. });
-                if !(self.visibility || leaving) || sees(pos) {
+                if !(self.visibility || leaving) {
+                    kept.push(*n);
+                    continue;
+                }
+                if *seen == 0 {
+                    *seen = if sees(pos) { 1 } else { 2 };
+                }
+                if *seen == 1 {
                     kept.push(*n);
                 }
             }
         };
         // The nearest candidates, else every probe within d when none of them qualifies.
-        let gather = |scratch: &mut Scratch, tier: Tier| {
-            tree.knn(viewer, want, s.max_distance, &mut scratch.neighbors);
-            select(&scratch.neighbors, &mut scratch.kept, tier);
+        let mut gather = |scratch: &mut Scratch, tier: Tier| {
+            select(
+                &scratch.neighbors,
+                &mut scratch.seen,
+                &mut scratch.kept,
+                tier,
+            );
             if scratch.kept.is_empty() && scratch.neighbors.len() == want {
-                tree.within(viewer, s.max_distance, &mut scratch.neighbors);
-                select(&scratch.neighbors, &mut scratch.kept, tier);
+                if !within_ready {
+                    tree.within(viewer, s.max_distance, &mut scratch.within);
+                    scratch.within_seen.clear();
+                    scratch.within_seen.resize(scratch.within.len(), 0);
+                    within_ready = true;
+                }
+                select(
+                    &scratch.within,
+                    &mut scratch.within_seen,
+                    &mut scratch.kept,
+                    tier,
+                );
             }
         };
         // Within each tier, pixels that see one surface through their whole footprint first.

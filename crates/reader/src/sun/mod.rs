@@ -98,6 +98,11 @@ impl Sun {
         &self.dirs
     }
 
+    /// Each of [`Self::directions`]' share of the sun's light (summing to 1).
+    pub fn shares(&self) -> &[f32] {
+        &self.shares
+    }
+
     /// Whether surface point `p` of unit normal `n` (facing the side it is seen from) is
     /// sunlit: rays towards the sun cells it faces leave the mesh for at least half of the
     /// sun's light. The map cannot place a sun finer than a probe pixel and spreads it over
