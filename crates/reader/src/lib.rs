@@ -24,6 +24,7 @@ pub mod composite;
 pub mod coverage;
 pub mod distant;
 mod error;
+pub mod figure;
 pub mod metrics;
 pub mod object;
 pub mod output;

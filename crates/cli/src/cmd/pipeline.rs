@@ -195,6 +195,7 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
     let first_view = sslf_reader::SceneObjectView::load(&args.scene, None)?;
     let objects = committed_objects.unwrap_or_else(|| capture.join("objects"));
     let plate = objects.join(&first_view.name).join("plate.exr");
+    let truth = objects.join(&first_view.name).join("both.exr");
     // At the pipeline's spp, not the view's (its truth's).
     let object_spp = args.render.spp.unwrap_or(OBJECT_SPP);
     let options = super::RenderOptions {
@@ -205,6 +206,7 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
         &lf,
         first_view,
         Some(&plate),
+        Some(&truth),
         &args.out.join("object"),
         &options,
         &super::reader_progress(&bar),

@@ -51,6 +51,11 @@ pub struct RenderArgs {
     /// scenes, its `objects/<view>/plate.exr`.
     #[arg(long, requires = "scene")]
     pub plate: Option<PathBuf>,
+    /// The truth of the object view (an HDR image of the room with the object, of the view's
+    /// size; for the simulator's scenes, its `objects/<view>/both.exr`): writes
+    /// `side_by_side.png`, truth | our composite | the error map with its colour bar.
+    #[arg(long, requires = "scene")]
+    pub truth: Option<PathBuf>,
     /// Sampling and probe-blending options.
     #[command(flatten)]
     pub render: super::RenderOptions,
@@ -109,6 +114,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
                     &lf,
                     SceneObjectView::load(scene_path, args.view.as_deref())?,
                     args.plate.as_deref(),
+                    args.truth.as_deref(),
                     &args.out,
                     &args.render,
                     &progress,
@@ -150,6 +156,7 @@ pub fn render_view(
     lf: &LightFieldScene,
     view: SceneObjectView,
     plate: Option<&Path>,
+    truth: Option<&Path>,
     out_dir: &Path,
     options: &super::RenderOptions,
     progress: &(dyn Fn(Progress<'_>) + Sync),
@@ -159,19 +166,7 @@ pub fn render_view(
     let spp = options.spp.or(view.spp).unwrap_or(super::DEFAULT_SPP);
     let mut req = view.request(spp, options.seed, resolved.settings);
     if let Some(p) = plate {
-        let img = sslf_io::hdr::read_hdr_image(p)
-            .with_context(|| format!("cannot read the plate {}", p.display()))?;
-        anyhow::ensure!(
-            (img.width, img.height) == (view.view.width, view.view.height),
-            "the plate {} is {}×{}; the object view {:?} is {}×{}",
-            p.display(),
-            img.width,
-            img.height,
-            view.name,
-            view.view.width,
-            view.view.height
-        );
-        req.plate = Some(img);
+        req.plate = Some(read_view_image(p, "plate", &view)?);
     }
     let c = &view.view;
     let r = render_object(lf, &req, progress)?;
@@ -186,6 +181,14 @@ pub fn render_view(
         ("composite", &r.composite),
     ] {
         out.extend(write_image_pair(out_dir, name, img, Some(tm))?);
+    }
+    if let Some(t) = truth {
+        let truth = read_view_image(t, "truth", &view)?;
+        let ours = format!("ours ({spp} spp)");
+        let pic = sslf_reader::figure::side_by_side(&truth, &r.composite, tm, ["truth", &ours])?;
+        let p = out_dir.join("side_by_side.png");
+        sslf_reader::output::write_png_rgb(&p, pic.width, pic.height, &pic.pixels)?;
+        out.push(p);
     }
     let mask: Vec<u8> = r.mask.iter().map(|&m| if m { 255 } else { 0 }).collect();
     let p = out_dir.join("mask.png");
@@ -209,6 +212,27 @@ pub fn render_view(
         plate: req.plate,
         written: out,
     })
+}
+
+/// Reads the HDR image at `path` (the view's `what`: its plate or truth), of the view's size.
+fn read_view_image(
+    path: &Path,
+    what: &str,
+    view: &SceneObjectView,
+) -> anyhow::Result<sslf_model::HdrImage> {
+    let img = sslf_io::hdr::read_hdr_image(path)
+        .with_context(|| format!("cannot read the {what} {}", path.display()))?;
+    anyhow::ensure!(
+        (img.width, img.height) == (view.view.width, view.view.height),
+        "the {what} {} is {}×{}; the object view {:?} is {}×{}",
+        path.display(),
+        img.width,
+        img.height,
+        view.name,
+        view.view.width,
+        view.view.height
+    );
+    Ok(img)
 }
 
 /// Parses `X,Y,Z` (three finite numbers, commas between) into a point.
