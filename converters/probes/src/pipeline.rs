@@ -24,12 +24,12 @@ use std::time::Instant;
 use sslf_container::{Color, Coordinates, Metadata, Provenance, Reconstruction};
 use sslf_model::emission::{EmissionParams, EmissionTest, EmissionVerdict, ProbeFrame};
 use sslf_model::lights::{count_threshold, light_source_vertices, split_light_seams};
-use sslf_model::{HdrImage, RayCaster};
+use sslf_model::{HdrImage, Mesh, RayCaster};
 
 use crate::Progress;
 use crate::error::ConvertError;
 use crate::manifest::{LightSelection, Manifest, Parameters, ProbeEntry, Source};
-use crate::passes::{Loader, Tables, build_tables, count_hits, write_probes};
+use crate::passes::{HitCounts, Loader, Tables, build_tables, count_hits, write_probes};
 use crate::report::{StageTime, Summary};
 use crate::validate::{
     ImageRepairs, ValidatedCapture, response_curves, valid_mask, validate_capture,
@@ -314,6 +314,93 @@ fn default_max_distance(capture: &ValidatedCapture, caster: &RayCaster, k: u32) 
         .unwrap_or(0.25 * capture.mesh.diagonal())
 }
 
+/// The valid-pixel mask of each probe, computed once per distinct image format.
+fn probe_masks(probes: &[ProbeEntry]) -> Vec<Arc<Vec<bool>>> {
+    let mut cache: Vec<(crate::manifest::ProbeFormat, Arc<Vec<bool>>)> = Vec::new();
+    probes
+        .iter()
+        .map(|p| {
+            if let Some((_, m)) = cache.iter().find(|(f, _)| *f == p.format) {
+                return m.clone();
+            }
+            let m = Arc::new(valid_mask(p));
+            cache.push((p.format, m.clone()));
+            m
+        })
+        .collect()
+}
+
+/// Sec. 3.1.1 step 3 by the manifest's rule: the light-source triangles, the threshold
+/// they passed, and the energy test's verdicts (empty for the count rules).
+fn choose_lights(
+    load: &Loader<'_>,
+    mesh: &Mesh,
+    caster: &RayCaster,
+    hits: &HitCounts,
+    params: &Parameters,
+) -> Result<(Vec<u32>, f64, Vec<EmissionVerdict>), ConvertError> {
+    Ok(match params.light_selection {
+        LightSelection::Emission => {
+            let tests = emission_test(
+                mesh,
+                caster,
+                load.probes,
+                &hits.hit,
+                &hits.candidate,
+                params.emitter_threshold,
+                &|idx| load.batch(idx),
+            )?;
+            let tris = tests
+                .iter()
+                .filter(|v| v.emitter)
+                .map(|v| v.triangle)
+                .collect();
+            (tris, params.emitter_threshold as f64, tests)
+        }
+        mode => {
+            let (t, thr) = select_light_triangles(&hits.hit, &hits.seen, mode);
+            (t, thr, Vec::new())
+        }
+    })
+}
+
+/// The container's metadata: units, the provenance (converter, parameters as used, the
+/// manifest's hash, the sources) and the reconstruction settings the reader is to use.
+fn container_metadata(
+    manifest: &Manifest,
+    manifest_bytes: &[u8],
+    capture: &ValidatedCapture,
+    params: &Parameters,
+    max_distance: f32,
+) -> Metadata {
+    let parameters = manifest.parameter_strings(max_distance);
+    Metadata {
+        coordinates: Coordinates {
+            units: manifest.units.clone(),
+            ..Coordinates::default()
+        },
+        color: Color {
+            radiance_units: manifest.radiance_units.clone(),
+            ..Color::default()
+        },
+        provenance: Provenance {
+            converter: "sslf convert probes".into(),
+            converter_version: env!("CARGO_PKG_VERSION").into(),
+            parameters,
+            manifest_hash: format!(
+                "sha256:{}",
+                crate::validate::hex(&<sha2::Sha256 as sha2::Digest>::digest(manifest_bytes))
+            ),
+            sources: capture.sources.clone(),
+        },
+        reconstruction: Reconstruction {
+            idw_k: Some(params.k),
+            idw_max_distance: Some(max_distance),
+        },
+        ..Metadata::default()
+    }
+}
+
 fn convert_in_pool(
     manifest_path: &Path,
     out: &Path,
@@ -354,19 +441,7 @@ fn convert_in_pool(
         .max_distance
         .unwrap_or_else(|| default_max_distance(&capture, &caster, params.k));
     let batch = rayon::current_num_threads().max(1);
-    // Masks depend only on the format: compute once per distinct format.
-    let mut mask_cache: Vec<(crate::manifest::ProbeFormat, Arc<Vec<bool>>)> = Vec::new();
-    let masks: Vec<Arc<Vec<bool>>> = probes
-        .iter()
-        .map(|p| {
-            if let Some((_, m)) = mask_cache.iter().find(|(f, _)| *f == p.format) {
-                return m.clone();
-            }
-            let m = Arc::new(valid_mask(p));
-            mask_cache.push((p.format, m.clone()));
-            m
-        })
-        .collect();
+    let masks = probe_masks(probes);
 
     let load = Loader {
         probes,
@@ -380,29 +455,8 @@ fn convert_in_pool(
     clock.begin("extract");
     let fraction = params.light_selection == LightSelection::BrightFraction;
     let hits = count_hits(&load, &caster, mesh.triangles.len(), fraction, progress)?;
-    let (light_triangles, threshold, light_tests) = match params.light_selection {
-        LightSelection::Emission => {
-            let tests = emission_test(
-                mesh,
-                &caster,
-                probes,
-                &hits.hit,
-                &hits.candidate,
-                params.emitter_threshold,
-                &|idx| load.batch(idx),
-            )?;
-            let tris = tests
-                .iter()
-                .filter(|v| v.emitter)
-                .map(|v| v.triangle)
-                .collect();
-            (tris, params.emitter_threshold as f64, tests)
-        }
-        mode => {
-            let (t, thr) = select_light_triangles(&hits.hit, &hits.seen, mode);
-            (t, thr, Vec::new())
-        }
-    };
+    let (light_triangles, threshold, light_tests) =
+        choose_lights(&load, mesh, &caster, &hits, &params)?;
     let rays_hit: u64 = hits.hit.iter().sum();
     if light_triangles.is_empty() {
         return Err(ConvertError::Empty(
@@ -465,32 +519,7 @@ fn convert_in_pool(
 
     // 6. Provenance and commit.
     clock.begin("write");
-    let parameters = manifest.parameter_strings(max_distance);
-    let metadata = Metadata {
-        coordinates: Coordinates {
-            units: manifest.units.clone(),
-            ..Coordinates::default()
-        },
-        color: Color {
-            radiance_units: manifest.radiance_units.clone(),
-            ..Color::default()
-        },
-        provenance: Provenance {
-            converter: "sslf convert probes".into(),
-            converter_version: env!("CARGO_PKG_VERSION").into(),
-            parameters,
-            manifest_hash: format!(
-                "sha256:{}",
-                crate::validate::hex(&<sha2::Sha256 as sha2::Digest>::digest(&manifest_bytes))
-            ),
-            sources: capture.sources.clone(),
-        },
-        reconstruction: Reconstruction {
-            idw_k: Some(params.k),
-            idw_max_distance: Some(max_distance),
-        },
-        ..Metadata::default()
-    };
+    let metadata = container_metadata(&manifest, &manifest_bytes, &capture, &params, max_distance);
     writer.commit(&metadata).map_err(write_err)?;
     let output_bytes = std::fs::metadata(out).map(|m| m.len()).unwrap_or(0);
     clock.end("write", 1, "files");
