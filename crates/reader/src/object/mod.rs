@@ -39,6 +39,7 @@ use sslf_model::sampling::square_strata;
 use sslf_model::{HdrImage, Mesh, RayCaster};
 
 use crate::Progress;
+use crate::distant::DistantMap;
 use crate::error::{ReaderError, Result};
 use crate::radiance::{ResolveSettings, Resolver, Scratch};
 use crate::scene::{LightFieldScene, ReaderPlan};
@@ -277,19 +278,21 @@ fn interior(mask: &[bool], w: u32, h: u32) -> Vec<bool> {
         .collect()
 }
 
-/// Renders the object of `req` in `scene`. Parallel over rows, identical on any thread count.
-pub fn render_object(
-    scene: &LightFieldScene,
-    req: &ObjectRequest,
-    progress: &(dyn Fn(Progress<'_>) + Sync),
-) -> Result<ObjectRender> {
-    validate(req)?;
-    let cam = req
-        .view
-        .camera()
-        .ok_or_else(|| ReaderError::Invalid("degenerate camera (view parallel to up)".into()))?;
-    let convex = is_convex(&req.mesh.positions, &req.mesh.triangles);
-    let mut plan = scene.plan(Some(convex));
+/// The light through the mesh's openings an object view samples: the distant-light map
+/// (none without probes, or when no probe sees out) and, where the map holds a sun, the sun
+/// apart from it — one shadow ray towards it per light pass, instead of the few map samples
+/// that happen to pick its cells (bright speckles where they get through) — with the map then
+/// sampled over the rest. Says which in `plan`.
+struct DistantLights<'a> {
+    map: Option<std::borrow::Cow<'a, DistantMap>>,
+    /// Per sun direction, the irradiance it sends a surface facing it.
+    sun: Vec<(Vec3, Vec3)>,
+}
+
+fn distant_lights<'a>(
+    scene: &'a LightFieldScene,
+    plan: &mut ReaderPlan,
+) -> Result<DistantLights<'a>> {
     let distant = if plan.probes {
         scene.distant_map()?
     } else {
@@ -307,35 +310,53 @@ pub fn render_object(
         }
         None => "no probe sees out of the mesh: no distant light".into(),
     });
-    // The sun apart from the rest of the map: one shadow ray towards it per light pass,
-    // instead of the few map samples that happen to pick its cells (bright speckles where
-    // they get through, dark where they do not).
     let split = distant.and_then(|m| {
         let sun = scene.sun()?;
         let (e, rest) = m.split_bright(SUN_CONTRAST, MAX_SUN_CELLS)?;
         Some((sun, Vec3::from_array(e), rest))
     });
-    let (distant, sun) = match &split {
-        Some((sun, e, rest)) => {
-            let dirs: Vec<(Vec3, Vec3)> = sun
-                .directions()
-                .iter()
-                .zip(sun.shares())
-                .map(|(&d, &share)| (d, *e * share))
-                .collect();
-            let towards = if dirs.len() == 1 {
-                "its fitted direction".to_string()
-            } else {
-                format!("each of its {} cells", dirs.len())
-            };
-            plan.reasons.push(format!(
-                "the map's sun (cells {SUN_CONTRAST} × its median; irradiance {:.3} facing it) is a light of its own: one shadow ray towards {towards}",
-                luminance(e.to_array()),
-            ));
-            (Some(rest), dirs)
-        }
-        None => (distant, Vec::new()),
+    let Some((sun, e, rest)) = split else {
+        return Ok(DistantLights {
+            map: distant.map(std::borrow::Cow::Borrowed),
+            sun: Vec::new(),
+        });
     };
+    let dirs: Vec<(Vec3, Vec3)> = sun
+        .directions()
+        .iter()
+        .zip(sun.shares())
+        .map(|(&d, &share)| (d, e * share))
+        .collect();
+    let towards = if dirs.len() == 1 {
+        "its fitted direction".to_string()
+    } else {
+        format!("each of its {} cells", dirs.len())
+    };
+    plan.reasons.push(format!(
+        "the map's sun (cells {SUN_CONTRAST} × its median; irradiance {:.3} facing it) is a light of its own: one shadow ray towards {towards}",
+        luminance(e.to_array()),
+    ));
+    Ok(DistantLights {
+        map: Some(std::borrow::Cow::Owned(rest)),
+        sun: dirs,
+    })
+}
+
+/// Renders the object of `req` in `scene`. Parallel over rows, identical on any thread count.
+pub fn render_object(
+    scene: &LightFieldScene,
+    req: &ObjectRequest,
+    progress: &(dyn Fn(Progress<'_>) + Sync),
+) -> Result<ObjectRender> {
+    validate(req)?;
+    let cam = req
+        .view
+        .camera()
+        .ok_or_else(|| ReaderError::Invalid("degenerate camera (view parallel to up)".into()))?;
+    let convex = is_convex(&req.mesh.positions, &req.mesh.triangles);
+    let mut plan = scene.plan(Some(convex));
+    let lights = distant_lights(scene, &mut plan)?;
+    let (distant, sun) = (lights.map.as_deref(), lights.sun);
     progress(Progress::Message(&plan.report()));
     let n_scene = scene.mesh.triangles.len() as u32;
     let base = scene.mesh.positions.len() as u32;
