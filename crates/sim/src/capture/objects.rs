@@ -1,0 +1,141 @@
+//! The object views of a capture: the object rendered in the room (direct, indirect, both),
+//! the plate of the empty room from the same camera, and the object's mask.
+
+use glam::Vec3;
+use sslf_io::scene::SceneFile;
+use sslf_io::sidecar::{CameraRecord, ImageProjection, ImageRecord, ObjectRecord, OutputKind};
+use sslf_model::pose::mat3_to_row_major;
+
+use super::{Ctx, Progress, SetWriter, Written, image_mean, mkdir};
+use crate::SimError;
+use crate::camera::PinholeCamera;
+use crate::plan::analyse;
+use crate::render::{key_of, render};
+
+/// The virtual objects' ground truth: each view rendered with its object added.
+pub(super) fn object_views(ctx: &Ctx<'_>, out: &mut Written) -> Result<(), SimError> {
+    let Ctx {
+        scene,
+        spec,
+        settings,
+        scene_path,
+        out_dir,
+        progress,
+        ..
+    } = *ctx;
+    for v in &spec.object_views {
+        let dir = out_dir.join("objects").join(&v.name);
+        mkdir(&dir)?;
+        let file = SceneFile::resolve(scene_path, &v.object.path);
+        let obj = sslf_io::scene::load_mesh_ref(&file, &v.object)?;
+        let with = scene.with_object(&obj, v.albedo)?;
+        let c = &v.camera;
+        let vplan = analyse(&with, settings, &[Vec3::from_array(c.position)]);
+        progress(Progress::Message(&format!(
+            "object view {}: {} object triangles\n{}",
+            v.name,
+            obj.triangles.len(),
+            vplan.report()
+        )));
+        let cam = PinholeCamera::look_at(
+            Vec3::from_array(c.position),
+            Vec3::from_array(c.look_at),
+            Vec3::from_array(c.up),
+            c.vfov_deg.to_radians(),
+            c.width,
+            c.height,
+        )
+        .ok_or_else(|| SimError::Invalid(format!("object view {}: degenerate camera", v.name)))?;
+        let spp = v.spp.unwrap_or(settings.spp);
+        let r = render(
+            &with,
+            &vplan,
+            &cam,
+            spp,
+            settings.seed,
+            key_of(&format!("object/{}", v.name)),
+        );
+        // The plate: the same camera without the object (a photograph of the empty room,
+        // for differential rendering), from the same random streams.
+        let plate = render(
+            scene,
+            &vplan,
+            &cam,
+            spp,
+            settings.seed,
+            key_of(&format!("object/{}", v.name)),
+        );
+        let (lo, hi) = obj.positions.iter().fold(
+            (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+            |(l, h), p| (l.min(*p), h.max(*p)),
+        );
+        let mut sc = ctx.base(
+            OutputKind::ObjectView,
+            &v.name,
+            ImageProjection::Perspective,
+            c.width,
+            c.height,
+            0.0,
+            &vplan,
+            spp,
+        );
+        sc.camera = Some(CameraRecord {
+            vfov_deg: c.vfov_deg,
+            look_at: c.look_at,
+        });
+        sc.object = Some(ObjectRecord {
+            path: v.object.path.clone(),
+            bounds: [lo.to_array(), hi.to_array()],
+            albedo: v.albedo,
+            triangles: obj.triangles.len() as u32,
+        });
+        let mut w = SetWriter {
+            sidecar: sc,
+            dir: dir.clone(),
+            progress,
+            total: 4,
+        };
+        let n_scene = scene.mesh.triangles.len() as u32;
+        let mask: Vec<u8> = (0..c.height)
+            .flat_map(|j| (0..c.width).map(move |i| (i, j)))
+            .map(|(i, j)| {
+                let hit = crate::render::Camera::ray(&cam, i as f32 + 0.5, j as f32 + 0.5)
+                    .and_then(|(o, d)| with.caster.closest_hit(o, d, f32::INFINITY));
+                if hit.is_some_and(|h| h.triangle >= n_scene) {
+                    255
+                } else {
+                    0
+                }
+            })
+            .collect();
+        sslf_io::ldr::write_pgm(&dir.join("mask.pgm"), c.width, c.height, &mask)?;
+        for (name, img) in [
+            ("direct", &r.direct),
+            ("indirect", &r.indirect),
+            ("both", &r.total),
+            ("plate", &plate.total),
+        ] {
+            let file = format!("{name}.exr");
+            sslf_io::hdr::write_exr_image(&dir.join(&file), img)?;
+            out.images += 1;
+            let (mean, noise) = if name == "both" {
+                (r.mean, r.noise_rms)
+            } else if name == "plate" {
+                (plate.mean, plate.noise_rms)
+            } else {
+                (image_mean(img), r.noise_rms)
+            };
+            w.record(ImageRecord {
+                file,
+                position: c.position,
+                rotation: mat3_to_row_major(cam.rotation),
+                component: Some(name.into()),
+                noise_rms: noise,
+                mean,
+                ..Default::default()
+            });
+        }
+        out.sidecars.push(w.finish()?);
+    }
+    Ok(())
+}
