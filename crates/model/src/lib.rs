@@ -2,6 +2,8 @@
 //!
 //! The mathematics the converters and the reader share, with no file I/O:
 //! - [`image`]: linear HDR images in memory; [`camera`]: the pinhole camera of object views;
+//! - [`brdf`]: the glossy (GGX) reflectance of virtual objects, one definition for the
+//!   simulator's truth and the reader;
 //! - [`projection`]: probe pixel ↔ direction (Eq. 1, Eq. 5; conventions.md §2–4), bilinear
 //!   lookup, pixel solid angles;
 //! - [`mesh`] and [`raycast`]: the scene mesh and watertight ray casting over an obvhs BVH;
@@ -20,6 +22,7 @@
 //!
 //! Geometry follows `format-spec/conventions.md` (normative).
 
+pub mod brdf;
 pub mod camera;
 pub mod emission;
 pub mod error;

@@ -1,0 +1,245 @@
+//! The glossy microfacet reflectance of virtual objects (issue 14): GGX (Trowbridge–Reitz)
+//! normals, Smith's height-correlated masking–shadowing, Schlick's Fresnel, and sampling of
+//! reflected directions by the normal distribution. One definition, so that the simulator's
+//! truth and the reader's render of a glossy object mean the same material.
+//!
+//! `f(wo, wi) = D(h) · G₂(wo, wi) · F(wo · h) / (4 |n · wo| |n · wi|)`, `h` the unit half
+//! vector of `wo` and `wi` (both pointing away from the surface), for `wo` and `wi` above the
+//! surface; 0 otherwise. `α = roughness²` (Disney's remapping, so that roughness reads
+//! roughly linearly by eye).
+//!
+//! - `D(h) = α² / (π ((n·h)² (α² − 1) + 1)²)`, normalized: `∫ D(h) (n·h) dω_h = 1`;
+//! - `Λ(v) = (√(1 + α² tan²θ_v) − 1) / 2`, `G₂ = 1 / (1 + Λ(wo) + Λ(wi))`;
+//! - `F = F₀ + (1 − F₀)(1 − wo·h)⁵` per channel.
+//!
+//! Single scattering only: a rough surface loses the light that would bounce between its
+//! microfacets (up to about a third at roughness 1), as most renderers' plain GGX does.
+
+use glam::Vec3;
+
+use crate::sampling::basis;
+
+/// Roughness below which a surface is refused: the distribution becomes a spike no light
+/// sample finds and no probe pixel resolves (a mirror needs its own, delta, treatment).
+pub const MIN_ROUGHNESS: f32 = 0.05;
+
+/// A GGX reflector.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ggx {
+    /// `roughness²`.
+    alpha: f32,
+    /// Reflectance at normal incidence, per channel.
+    f0: Vec3,
+}
+
+impl Ggx {
+    /// A reflector of perceptual `roughness` in [[`MIN_ROUGHNESS`], 1] and normal-incidence
+    /// reflectance `f0` (each channel in [0, 1]); `None` outside those ranges.
+    pub fn new(roughness: f32, f0: [f32; 3]) -> Option<Self> {
+        let ok = (MIN_ROUGHNESS..=1.0).contains(&roughness)
+            && f0.iter().all(|c| (0.0..=1.0).contains(c));
+        ok.then(|| Ggx {
+            alpha: roughness * roughness,
+            f0: Vec3::from_array(f0),
+        })
+    }
+
+    /// `α = roughness²`.
+    pub fn alpha(&self) -> f32 {
+        self.alpha
+    }
+
+    /// The normal distribution `D(h)` for `cos θ_h = n · h`.
+    pub fn d(&self, cos_h: f32) -> f32 {
+        if cos_h <= 0.0 {
+            return 0.0;
+        }
+        let a2 = self.alpha * self.alpha;
+        let t = cos_h * cos_h * (a2 - 1.0) + 1.0;
+        a2 / (std::f32::consts::PI * t * t)
+    }
+
+    /// Smith's `Λ` for a direction at `cos θ` from the normal.
+    fn lambda(&self, cos: f32) -> f32 {
+        let c2 = (cos * cos).clamp(1e-12, 1.0);
+        let tan2 = (1.0 - c2) / c2;
+        0.5 * ((1.0 + self.alpha * self.alpha * tan2).sqrt() - 1.0)
+    }
+
+    /// Schlick's Fresnel at `cos = wo · h`.
+    fn fresnel(&self, cos: f32) -> Vec3 {
+        let m = (1.0 - cos.clamp(0.0, 1.0)).powi(5);
+        self.f0 + (Vec3::ONE - self.f0) * m
+    }
+
+    /// `f(wo, wi)` at a surface of unit normal `n` (all unit vectors, pointing away from the
+    /// surface): zero unless both lie above it.
+    pub fn eval(&self, n: Vec3, wo: Vec3, wi: Vec3) -> Vec3 {
+        let (co, ci) = (n.dot(wo), n.dot(wi));
+        if co <= 0.0 || ci <= 0.0 {
+            return Vec3::ZERO;
+        }
+        let Some(h) = (wo + wi).try_normalize() else {
+            return Vec3::ZERO;
+        };
+        let g2 = 1.0 / (1.0 + self.lambda(co) + self.lambda(ci));
+        self.fresnel(wo.dot(h)) * (self.d(n.dot(h)) * g2 / (4.0 * co * ci))
+    }
+
+    /// A reflected direction for `wo` from two uniforms: a half vector drawn with density
+    /// `D(h) (n·h)`, `wo` mirrored about it. Returns the direction and its density per
+    /// steradian, `D(h) (n·h) / (4 |wo · h|)`; `None` when the mirrored direction falls
+    /// below the surface (that sample carries nothing).
+    pub fn sample(&self, n: Vec3, wo: Vec3, u1: f32, u2: f32) -> Option<(Vec3, f32)> {
+        if n.dot(wo) <= 0.0 {
+            return None;
+        }
+        let a2 = self.alpha * self.alpha;
+        // Inverting the CDF of D(h) cos θ_h in cos² θ_h.
+        let cos2 = (1.0 - u1) / (1.0 + (a2 - 1.0) * u1);
+        let cos = cos2.clamp(0.0, 1.0).sqrt();
+        let sin = (1.0 - cos * cos).max(0.0).sqrt();
+        let phi = std::f32::consts::TAU * u2;
+        let (t, b) = basis(n);
+        let h = (t * (sin * phi.cos()) + b * (sin * phi.sin()) + n * cos).normalize();
+        let oh = wo.dot(h);
+        if oh <= 0.0 {
+            return None;
+        }
+        let wi = 2.0 * oh * h - wo;
+        if n.dot(wi) <= 0.0 {
+            return None;
+        }
+        Some((wi, self.d(cos) * cos / (4.0 * oh)))
+    }
+
+    /// The density [`Self::sample`] draws `wi` with, for `wo` (0 below the surface).
+    pub fn pdf(&self, n: Vec3, wo: Vec3, wi: Vec3) -> f32 {
+        if n.dot(wo) <= 0.0 || n.dot(wi) <= 0.0 {
+            return 0.0;
+        }
+        let Some(h) = (wo + wi).try_normalize() else {
+            return 0.0;
+        };
+        let cos = n.dot(h);
+        self.d(cos) * cos / (4.0 * wo.dot(h).max(1e-12))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `k`-th point of a 2-D low-discrepancy sequence (golden-ratio lattice, shifted).
+    fn point(k: u32, n: u32) -> (f32, f32) {
+        let u1 = (k as f32 + 0.5) / n as f32;
+        let u2 = ((k as f64 * 0.618_033_988_749_895) % 1.0) as f32;
+        (u1, u2)
+    }
+
+    /// A unit direction from `u1, u2`, uniform over the hemisphere around `n`, and the
+    /// density `1 / 2π`.
+    fn uniform_hemisphere(n: Vec3, u1: f32, u2: f32) -> Vec3 {
+        let cos = u1;
+        let sin = (1.0 - cos * cos).max(0.0).sqrt();
+        let phi = std::f32::consts::TAU * u2;
+        let (t, b) = basis(n);
+        t * (sin * phi.cos()) + b * (sin * phi.sin()) + n * cos
+    }
+
+    fn at(theta_deg: f32) -> Vec3 {
+        let t = theta_deg.to_radians();
+        Vec3::new(t.sin(), 0.0, t.cos())
+    }
+
+    #[test]
+    fn the_distribution_is_normalized() {
+        // ∫ D(h) (n·h) dω = 1 over the hemisphere, for smooth and rough alike.
+        let n = Vec3::Z;
+        for roughness in [0.2, 0.5, 1.0] {
+            let g = Ggx::new(roughness, [1.0; 3]).unwrap();
+            let m = 400_000;
+            let s: f64 = (0..m)
+                .map(|k| {
+                    let (u1, u2) = point(k, m);
+                    let h = uniform_hemisphere(n, u1, u2);
+                    (g.d(h.z) * h.z) as f64 * std::f64::consts::TAU
+                })
+                .sum::<f64>()
+                / m as f64;
+            assert!((s - 1.0).abs() < 0.02, "roughness {roughness}: {s}");
+        }
+    }
+
+    #[test]
+    fn reflectance_is_reciprocal_and_zero_below_the_surface() {
+        let g = Ggx::new(0.4, [0.9, 0.6, 0.3]).unwrap();
+        let (a, b) = (at(20.0), Vec3::new(-0.5, 0.3, 0.81).normalize());
+        let (ab, ba) = (g.eval(Vec3::Z, a, b), g.eval(Vec3::Z, b, a));
+        assert!(
+            (ab - ba).abs().max_element() <= 1e-5 * ab.max_element(),
+            "{ab} {ba}"
+        );
+        assert_eq!(g.eval(Vec3::Z, a, -b), Vec3::ZERO);
+        assert_eq!(g.pdf(Vec3::Z, a, -b), 0.0);
+    }
+
+    #[test]
+    fn sampling_agrees_with_its_density_and_with_uniform_sampling() {
+        // ∫ f cos dωi estimated two ways — by the BRDF's own samples (f cos / pdf) and by
+        // uniform hemisphere samples — agree; the directional albedo of a white (F₀ = 1)
+        // surface is at most 1, near 1 for a smooth one seen from above, and lower for a
+        // rough one at a grazing angle (the single-scattering loss).
+        let n = Vec3::Z;
+        let m = 200_000;
+        for (roughness, theta, lo, hi) in [
+            (0.2, 10.0, 0.97, 1.0),
+            (0.5, 45.0, 0.85, 1.0),
+            (1.0, 75.0, 0.45, 0.85),
+        ] {
+            let g = Ggx::new(roughness, [1.0; 3]).unwrap();
+            let wo = at(theta);
+            let mut by_brdf = 0.0f64;
+            for k in 0..m {
+                let (u1, u2) = point(k, m);
+                if let Some((wi, pdf)) = g.sample(n, wo, u1, u2) {
+                    assert!((pdf - g.pdf(n, wo, wi)).abs() <= 1e-3 * pdf.max(1e-3));
+                    by_brdf += (g.eval(n, wo, wi).x * wi.z / pdf) as f64;
+                }
+            }
+            // The uniform estimate by the midpoint rule on a fine grid in (cos θ, φ): the
+            // smooth lobe is a few degrees wide, which random uniform samples rarely find.
+            let grid = 1500;
+            let mut by_uniform = 0.0f64;
+            for i in 0..grid {
+                for j in 0..grid {
+                    let (v1, v2) = (
+                        (i as f32 + 0.5) / grid as f32,
+                        (j as f32 + 0.5) / grid as f32,
+                    );
+                    let wi = uniform_hemisphere(n, v1, v2);
+                    by_uniform += (g.eval(n, wo, wi).x * wi.z) as f64;
+                }
+            }
+            let by_uniform = by_uniform * std::f64::consts::TAU / (grid * grid) as f64;
+            let (a, b) = (by_brdf / m as f64, by_uniform);
+            assert!(
+                (lo..=hi).contains(&a),
+                "roughness {roughness} at {theta}°: {a}"
+            );
+            assert!(
+                (a - b).abs() < 0.03 * a,
+                "roughness {roughness}: {a} vs {b}"
+            );
+        }
+    }
+
+    #[test]
+    fn out_of_range_materials_are_refused() {
+        assert!(Ggx::new(0.01, [0.5; 3]).is_none());
+        assert!(Ggx::new(1.5, [0.5; 3]).is_none());
+        assert!(Ggx::new(0.5, [1.2, 0.5, 0.5]).is_none());
+        assert!(Ggx::new(f32::NAN, [0.5; 3]).is_none());
+        assert!(Ggx::new(0.5, [0.5; 3]).is_some());
+    }
+}
