@@ -141,13 +141,23 @@ pub struct Resolved {
 #[derive(Clone, Debug, Default)]
 pub struct Scratch {
     neighbors: Vec<Neighbor>,
-    /// Per entry of `neighbors`: 0 its visibility not tested yet, 1 it sees, 2 it does not.
-    seen: Vec<u8>,
-    /// Every probe within d, and its visibility as in `seen` (filled when needed).
+    /// Per entry of `neighbors`, what the lookup has learnt of it so far.
+    seen: Vec<Candidate>,
+    /// Every probe within d, and what was learnt of each (filled when needed).
     within: Vec<Neighbor>,
-    within_seen: Vec<u8>,
+    within_seen: Vec<Candidate>,
     kept: Vec<Neighbor>,
     weights: Vec<IdwSample>,
+}
+
+/// What one lookup has learnt of a candidate probe, kept across its tiers: whether it sees
+/// the point (`visible`: 0 not tested, 1 yes, 2 no) and where the direction falls in its
+/// image (`pixel`: 0 not computed, 1 in its missing cone, 2 outside the image, 3 at `ij`).
+#[derive(Clone, Copy, Debug, Default)]
+struct Candidate {
+    visible: u8,
+    pixel: u8,
+    ij: (u32, u32),
 }
 
 /// Which probe pixels a lookup prefers ([`Resolver::resample_probes`]).
@@ -401,13 +411,15 @@ impl<'a> Resolver<'a> {
         // The candidates once for every tier, each probe's visibility tested at most once.
         tree.knn(viewer, want, s.max_distance, &mut scratch.neighbors);
         scratch.seen.clear();
-        scratch.seen.resize(scratch.neighbors.len(), 0);
+        scratch
+            .seen
+            .resize(scratch.neighbors.len(), Candidate::default());
         let mut within_ready = false;
         // `tier` 3: pixels that see out through their whole footprint; 2: pixels with no light
         // in or beside them; 1: no light in them; 0: any. With `sun`, only pixels whose whole
         // footprint agrees with the point about the sun.
         let select = |list: &[Neighbor],
-                      seen: &mut [u8],
+                      seen: &mut [Candidate],
                       kept: &mut Vec<Neighbor>,
                       (tier, sun, one): Tier| {
             kept.clear();
@@ -421,11 +433,22 @@ impl<'a> Resolver<'a> {
                 let pos = info.pose.position;
                 // A probe whose missing cone holds the direction cannot answer: skip it here
                 // rather than after it took a place among the k.
-                let d = info.pose.dir_to_probe(dir_of(pos));
-                if sslf_model::projection::in_missing_cone(d, info.missing_cone) {
+                if seen.pixel == 0 {
+                    let d = info.pose.dir_to_probe(dir_of(pos));
+                    if sslf_model::projection::in_missing_cone(d, info.missing_cone) {
+                        seen.pixel = 1;
+                    } else if let Some(ij) =
+                        info.projection.dir_to_pixel(d, info.width, info.height)
+                    {
+                        (seen.pixel, seen.ij) = (3, ij);
+                    } else {
+                        seen.pixel = 2;
+                    }
+                }
+                if seen.pixel == 1 {
                     continue;
                 }
-                let pixel = info.projection.dir_to_pixel(d, info.width, info.height);
+                let pixel = (seen.pixel == 3).then_some(seen.ij);
                 if tier > 0
                     && pixel.is_some_and(|(i, j)| match tier {
                         1 => scene.pixel_holds_light(n.probe, i, j),
@@ -459,10 +482,10 @@ impl<'a> Resolver<'a> {
                     kept.push(*n);
                     continue;
                 }
-                if *seen == 0 {
-                    *seen = if sees(pos) { 1 } else { 2 };
+                if seen.visible == 0 {
+                    seen.visible = if sees(pos) { 1 } else { 2 };
                 }
-                if *seen == 1 {
+                if seen.visible == 1 {
                     kept.push(*n);
                 }
             }
@@ -479,7 +502,9 @@ impl<'a> Resolver<'a> {
                 if !within_ready {
                     tree.within(viewer, s.max_distance, &mut scratch.within);
                     scratch.within_seen.clear();
-                    scratch.within_seen.resize(scratch.within.len(), 0);
+                    scratch
+                        .within_seen
+                        .resize(scratch.within.len(), Candidate::default());
                     within_ready = true;
                 }
                 select(
