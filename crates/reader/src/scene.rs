@@ -5,7 +5,7 @@
 use std::collections::HashMap;
 use std::path::Path;
 use std::sync::OnceLock;
-use std::sync::atomic::{AtomicU8, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU16, AtomicU64, Ordering};
 
 use glam::Vec3;
 use sslf_field::{LightField, ProbeInfo};
@@ -23,6 +23,9 @@ const FOOTPRINT_OPEN: u8 = 2;
 /// [`LightFieldScene::pixel_is_one_surface`]'s test: the coarse test's 20 rays all meet the
 /// plane the pixel's centre ray meets.
 const FOOTPRINT_ONE_SURFACE: u8 = 3;
+/// [`LightFieldScene::pixel_is_mixed`]'s answer, kept like the footprint tests' (it reads
+/// nine of their answers).
+const PIXEL_MIXED: u8 = 4;
 
 /// Which effects a render uses, and why (one line per decision), like the simulator's plan.
 #[derive(Clone, Debug, PartialEq)]
@@ -91,9 +94,9 @@ pub struct LightFieldScene {
     tree: KdTree,
     convex_inside: bool,
     distant: OnceLock<std::result::Result<Option<DistantMap>, String>>,
-    /// Per probe, per pixel: what [`Self::footprint_test`]'s three tests found, two bits each
-    /// (known, holds).
-    mixed: Vec<OnceLock<Vec<AtomicU8>>>,
+    /// Per probe, per pixel: what [`Self::footprint_test`]'s four tests and
+    /// [`Self::pixel_is_mixed`] found, two bits each (known, holds).
+    mixed: Vec<OnceLock<Vec<AtomicU16>>>,
     /// Per probe, per pixel: where its centre ray meets the mesh ([`Self::pixel_centre_hit`]).
     centre_hits: Vec<OnceLock<Vec<AtomicU64>>>,
     /// The distant-light map's sun, found on first use.
@@ -191,7 +194,9 @@ impl LightFieldScene {
     pub fn pixel_is_mixed(&self, probe: u32, i: u32, j: u32) -> bool {
         // Beside light or not, the coarse test settles it (the fine one only tells a pixel
         // beside light whether it holds some itself).
-        self.light_in_pixel(probe, i, j, FOOTPRINT_COARSE) || self.beside_light(probe, i, j)
+        self.kept(probe, i, j, PIXEL_MIXED, || {
+            self.light_in_pixel(probe, i, j, FOOTPRINT_COARSE) || self.beside_light(probe, i, j)
+        })
     }
 
     /// Whether pixel `(i, j)` of probe `probe` holds light from a light source or an opening:
@@ -337,14 +342,14 @@ impl LightFieldScene {
             .get()?
             .get((j * info.width + i) as usize)?;
         let state = cell.load(Ordering::Relaxed);
-        (state & (1u8 << (2 * test)) != 0).then_some(state & (2u8 << (2 * test)) != 0)
+        (state & (1u16 << (2 * test)) != 0).then_some(state & (2u16 << (2 * test)) != 0)
     }
 
     /// Whether `ray` (a probe-frame direction and the probe) holds for every ray of footprint
     /// test `test` through pixel `(i, j)` of probe `probe` ([`FOOTPRINT_FINE`]:
     /// [`SAMPLE_SUB`]² sub-pixel rays, else [`UNMIX_SUB`]², and the pixel's corners). The
-    /// answer is measured the first time and kept in two bits (known, holds) of the pixel's
-    /// byte; false for a pixel outside the image.
+    /// answer is measured the first time and kept ([`Self::kept`]); false for a pixel outside
+    /// the image.
     ///
     /// [`SAMPLE_SUB`]: sslf_model::light_read::SAMPLE_SUB
     /// [`UNMIX_SUB`]: sslf_model::light_read::UNMIX_SUB
@@ -356,6 +361,29 @@ impl LightFieldScene {
         test: u8,
         ray: impl Fn(Vec3, &ProbeInfo) -> bool,
     ) -> bool {
+        self.kept(probe, i, j, test, || {
+            let Some(info) = self.probes.get(probe as usize) else {
+                return false;
+            };
+            let (w, h) = (info.width, info.height);
+            let proj = info.projection;
+            let sub = if test == FOOTPRINT_FINE {
+                sslf_model::light_read::SAMPLE_SUB
+            } else {
+                sslf_model::light_read::UNMIX_SUB
+            };
+            let grid = proj.sub_pixel_dirs(i, j, w, h, sub);
+            let corners = sslf_model::projection::PIXEL_SPOTS[1..]
+                .iter()
+                .filter_map(|&(a, b)| proj.image_to_dir(i as f32 + a, j as f32 + b, w, h));
+            grid.chain(corners).all(|d| ray(d, info))
+        })
+    }
+
+    /// The answer of per-pixel question `test` about pixel `(i, j)` of probe `probe`:
+    /// `answer()` the first time it is asked, then kept in two bits (known, holds) of the
+    /// pixel's cell; false for a pixel outside the image.
+    fn kept(&self, probe: u32, i: u32, j: u32, test: u8, answer: impl FnOnce() -> bool) -> bool {
         let Some(info) = self.probes.get(probe as usize) else {
             return false;
         };
@@ -365,28 +393,18 @@ impl LightFieldScene {
         }
         let cells = self.mixed[probe as usize].get_or_init(|| {
             (0..w as usize * h as usize)
-                .map(|_| AtomicU8::new(0))
+                .map(|_| AtomicU16::new(0))
                 .collect()
         });
         let cell = &cells[(j * w + i) as usize];
-        let (known, holds) = (1u8 << (2 * test), 2u8 << (2 * test));
+        let (known, holds) = (1u16 << (2 * test), 2u16 << (2 * test));
         let state = cell.load(Ordering::Relaxed);
         if state & known != 0 {
             return state & holds != 0;
         }
-        let proj = info.projection;
-        let sub = if test == FOOTPRINT_FINE {
-            sslf_model::light_read::SAMPLE_SUB
-        } else {
-            sslf_model::light_read::UNMIX_SUB
-        };
-        let grid = proj.sub_pixel_dirs(i, j, w, h, sub);
-        let corners = sslf_model::projection::PIXEL_SPOTS[1..]
-            .iter()
-            .filter_map(|&(a, b)| proj.image_to_dir(i as f32 + a, j as f32 + b, w, h));
-        let all = grid.chain(corners).all(|d| ray(d, info));
-        cell.fetch_or(known | if all { holds } else { 0 }, Ordering::Relaxed);
-        all
+        let yes = answer();
+        cell.fetch_or(known | if yes { holds } else { 0 }, Ordering::Relaxed);
+        yes
     }
 
     /// A best-effort read (`on`): a probe image that fails its checksum or does not decode is
