@@ -13,7 +13,8 @@
 //! - `F = F₀ + (1 − F₀)(1 − wo·h)⁵` per channel.
 //!
 //! Single scattering only: a rough surface loses the light that would bounce between its
-//! microfacets (up to about a third at roughness 1), as most renderers' plain GGX does.
+//! microfacets (a white surface of roughness 1 seen at 75° reflects 0.59 of it, the tests'
+//! figure), as most renderers' plain GGX does.
 
 use glam::Vec3;
 

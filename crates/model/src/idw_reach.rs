@@ -83,29 +83,9 @@ pub fn capture_max_distance(
 mod tests {
     use super::*;
 
-    /// A closed axis-aligned box from `lo` to `hi` (12 triangles, normals inward).
+    /// A closed axis-aligned box from `lo` to `hi`, facing inwards.
     fn boxed(lo: Vec3, hi: Vec3) -> (Vec<Vec3>, Vec<[u32; 3]>) {
-        let c = |i: u32| {
-            Vec3::new(
-                if i & 1 == 0 { lo.x } else { hi.x },
-                if i & 2 == 0 { lo.y } else { hi.y },
-                if i & 4 == 0 { lo.z } else { hi.z },
-            )
-        };
-        let v: Vec<Vec3> = (0..8).map(c).collect();
-        let faces = [
-            [0, 1, 3, 2],
-            [4, 6, 7, 5],
-            [0, 4, 5, 1],
-            [2, 3, 7, 6],
-            [0, 2, 6, 4],
-            [1, 5, 7, 3],
-        ];
-        let t = faces
-            .iter()
-            .flat_map(|f| [[f[0], f[1], f[2]], [f[0], f[2], f[3]]])
-            .collect();
-        (v, t)
+        crate::raycast::tests::box_room(lo, hi - lo)
     }
 
     /// Probes at the centres of an `n`³ lattice of cells filling the box `[0, s·n]³`.

@@ -151,13 +151,25 @@ pub struct Scratch {
 }
 
 /// What one lookup has learnt of a candidate probe, kept across its tiers: whether it sees
-/// the point (`visible`: 0 not tested, 1 yes, 2 no) and where the direction falls in its
-/// image (`pixel`: 0 not computed, 1 in its missing cone, 2 outside the image, 3 at `ij`).
+/// the point (`None`: not tested yet) and where the direction falls in its image.
 #[derive(Clone, Copy, Debug, Default)]
 struct Candidate {
-    visible: u8,
-    pixel: u8,
-    ij: (u32, u32),
+    visible: Option<bool>,
+    pixel: CandidatePixel,
+}
+
+/// Where a lookup's direction falls in a candidate probe's image.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+enum CandidatePixel {
+    /// Not computed yet.
+    #[default]
+    Unknown,
+    /// In the probe's missing cone: it cannot answer.
+    InCone,
+    /// In the cone the probe saw, outside its image (a projection's unused corners).
+    Outside,
+    /// Pixel `(i, j)`.
+    At(u32, u32),
 }
 
 /// Which probe pixels a lookup prefers ([`Resolver::resample_probes`]).
@@ -433,22 +445,21 @@ impl<'a> Resolver<'a> {
                 let pos = info.pose.position;
                 // A probe whose missing cone holds the direction cannot answer: skip it here
                 // rather than after it took a place among the k.
-                if seen.pixel == 0 {
+                if seen.pixel == CandidatePixel::Unknown {
                     let d = info.pose.dir_to_probe(dir_of(pos));
-                    if sslf_model::projection::in_missing_cone(d, info.missing_cone) {
-                        seen.pixel = 1;
-                    } else if let Some(ij) =
-                        info.projection.dir_to_pixel(d, info.width, info.height)
-                    {
-                        (seen.pixel, seen.ij) = (3, ij);
+                    seen.pixel = if sslf_model::projection::in_missing_cone(d, info.missing_cone) {
+                        CandidatePixel::InCone
                     } else {
-                        seen.pixel = 2;
-                    }
+                        info.projection
+                            .dir_to_pixel(d, info.width, info.height)
+                            .map_or(CandidatePixel::Outside, |(i, j)| CandidatePixel::At(i, j))
+                    };
                 }
-                if seen.pixel == 1 {
-                    continue;
-                }
-                let pixel = (seen.pixel == 3).then_some(seen.ij);
+                let pixel = match seen.pixel {
+                    CandidatePixel::InCone => continue,
+                    CandidatePixel::At(i, j) => Some((i, j)),
+                    _ => None,
+                };
                 if tier > 0
                     && pixel.is_some_and(|(i, j)| match tier {
                         1 => scene.pixel_holds_light(n.probe, i, j),
@@ -482,10 +493,7 @@ impl<'a> Resolver<'a> {
                     kept.push(*n);
                     continue;
                 }
-                if seen.visible == 0 {
-                    seen.visible = if sees(pos) { 1 } else { 2 };
-                }
-                if seen.visible == 1 {
+                if *seen.visible.get_or_insert_with(|| sees(pos)) {
                     kept.push(*n);
                 }
             }
