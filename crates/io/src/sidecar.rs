@@ -181,6 +181,9 @@ pub struct ObjectRecord {
     pub bounds: [[f32; 3]; 2],
     /// Diffuse albedo.
     pub albedo: [f32; 3],
+    /// The glossy lobe over it, if any (scene.md, object views).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub glossy: Option<crate::scene::Glossy>,
     /// Triangles.
     pub triangles: u32,
 }

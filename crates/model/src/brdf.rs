@@ -18,7 +18,8 @@
 
 use glam::Vec3;
 
-use crate::sampling::basis;
+use crate::image::luminance;
+use crate::sampling::{basis, cosine_dir};
 
 /// Roughness below which a surface is refused: the distribution becomes a spike no light
 /// sample finds and no probe pixel resolves (a mirror needs its own, delta, treatment).
@@ -48,6 +49,16 @@ impl Ggx {
     /// `α = roughness²`.
     pub fn alpha(&self) -> f32 {
         self.alpha
+    }
+
+    /// Perceptual roughness, `√α`.
+    pub fn roughness(&self) -> f32 {
+        self.alpha.sqrt()
+    }
+
+    /// Reflectance at normal incidence, per channel.
+    pub fn f0(&self) -> Vec3 {
+        self.f0
     }
 
     /// The normal distribution `D(h)` for `cos θ_h = n · h`.
@@ -124,6 +135,106 @@ impl Ggx {
         };
         let cos = n.dot(h);
         self.d(cos) * cos / (4.0 * wo.dot(h).max(1e-12))
+    }
+}
+
+/// A virtual object's reflectance (scene.md, object views): Lambertian `albedo`, plus a GGX
+/// lobe where `glossy` is given, `f = albedo/π + f_GGX` — a plastic or a lacquered surface (the
+/// lobe alone, with `albedo` 0, a rough metal). The simulator's truth and the reader's render
+/// shade objects through this one type.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Surface {
+    /// Diffuse reflectance per channel.
+    pub albedo: Vec3,
+    /// The glossy lobe, if any.
+    pub glossy: Option<Ggx>,
+}
+
+impl Surface {
+    /// A Lambertian surface.
+    pub fn diffuse(albedo: Vec3) -> Self {
+        Surface {
+            albedo,
+            glossy: None,
+        }
+    }
+
+    /// Whether the surface reflects nothing.
+    pub fn is_black(&self) -> bool {
+        self.albedo == Vec3::ZERO && self.glossy.is_none_or(|g| g.f0 == Vec3::ZERO)
+    }
+
+    /// The share of [`Self::sample`]'s directions drawn from the glossy lobe: its `F₀`'s
+    /// luminance over that plus the albedo's, kept in [0.1, 0.9] while both lobes reflect
+    /// (neither left without samples); 0 without a lobe, 1 with a black albedo.
+    pub fn glossy_share(&self) -> f32 {
+        let Some(g) = self.glossy else {
+            return 0.0;
+        };
+        let (s, d) = (
+            luminance(g.f0.to_array()),
+            luminance(self.albedo.to_array()),
+        );
+        if d <= 0.0 {
+            1.0
+        } else if s <= 0.0 {
+            0.0
+        } else {
+            (s / (s + d)).clamp(0.1, 0.9)
+        }
+    }
+
+    /// `f(wo, wi)` at unit normal `n` (both directions away from the surface); zero unless
+    /// both lie above it.
+    pub fn eval(&self, n: Vec3, wo: Vec3, wi: Vec3) -> Vec3 {
+        if n.dot(wi) <= 0.0 || n.dot(wo) <= 0.0 {
+            return Vec3::ZERO;
+        }
+        let d = self.albedo * std::f32::consts::FRAC_1_PI;
+        match self.glossy {
+            Some(g) => d + g.eval(n, wo, wi),
+            None => d,
+        }
+    }
+
+    /// The density per steradian with which [`Self::sample`] draws `wi` for `wo`.
+    pub fn pdf(&self, n: Vec3, wo: Vec3, wi: Vec3) -> f32 {
+        let cos = n.dot(wi);
+        if cos <= 0.0 || n.dot(wo) <= 0.0 {
+            return 0.0;
+        }
+        let ps = self.glossy_share();
+        let diffuse = (1.0 - ps) * cos * std::f32::consts::FRAC_1_PI;
+        match self.glossy {
+            Some(g) if ps > 0.0 => diffuse + ps * g.pdf(n, wo, wi),
+            _ => diffuse,
+        }
+    }
+
+    /// A reflected direction for `wo` from two uniforms and its weight `f cos / pdf`: `u1`
+    /// picks the lobe ([`Self::glossy_share`]) and, rescaled, draws within it (one pair of
+    /// numbers either way, so a caller's random streams do not depend on the material). A
+    /// Lambertian surface gives `cosine_dir(n, u1, u2)` and weight `albedo` exactly. `None`
+    /// when the direction carries nothing (below the surface).
+    pub fn sample(&self, n: Vec3, wo: Vec3, u1: f32, u2: f32) -> Option<(Vec3, Vec3)> {
+        let Some(g) = self.glossy else {
+            return Some((cosine_dir(n, u1, u2), self.albedo));
+        };
+        if n.dot(wo) <= 0.0 {
+            return None;
+        }
+        let ps = self.glossy_share();
+        let wi = if u1 < ps {
+            g.sample(n, wo, (u1 / ps).min(1.0 - f32::EPSILON), u2)?.0
+        } else {
+            let v = ((u1 - ps) / (1.0 - ps)).clamp(0.0, 1.0 - f32::EPSILON);
+            cosine_dir(n, v, u2)
+        };
+        let pdf = self.pdf(n, wo, wi);
+        if pdf <= 0.0 || !pdf.is_finite() {
+            return None;
+        }
+        Some((wi, self.eval(n, wo, wi) * (n.dot(wi) / pdf)))
     }
 }
 
@@ -233,6 +344,63 @@ mod tests {
                 "roughness {roughness}: {a} vs {b}"
             );
         }
+    }
+
+    #[test]
+    fn a_surfaces_samples_integrate_its_reflectance() {
+        // ∫ f cos dωi (the directional albedo) by the surface's own mixture samples against
+        // the midpoint rule on a fine grid, for a plastic (diffuse + lobe), a rough metal
+        // (lobe alone) and a Lambertian surface (albedo exactly, every sample).
+        let n = Vec3::Z;
+        let plastic = Surface {
+            albedo: Vec3::new(0.5, 0.3, 0.1),
+            glossy: Ggx::new(0.3, [0.04; 3]),
+        };
+        let metal = Surface {
+            albedo: Vec3::ZERO,
+            glossy: Ggx::new(0.5, [0.9, 0.6, 0.3]),
+        };
+        let m = 200_000;
+        for (s, theta) in [(plastic, 30.0), (metal, 60.0)] {
+            let wo = at(theta);
+            let mut by_samples = Vec3::ZERO;
+            for k in 0..m {
+                let (u1, u2) = point(k, m);
+                if let Some((wi, w)) = s.sample(n, wo, u1, u2) {
+                    let want = s.eval(n, wo, wi) * (wi.z / s.pdf(n, wo, wi));
+                    assert!((w - want).abs().max_element() <= 1e-4 * want.max_element());
+                    by_samples += w;
+                }
+            }
+            let by_samples = by_samples / m as f32;
+            let grid = 1500;
+            let mut by_grid = Vec3::ZERO;
+            for i in 0..grid {
+                for j in 0..grid {
+                    let (v1, v2) = (
+                        (i as f32 + 0.5) / grid as f32,
+                        (j as f32 + 0.5) / grid as f32,
+                    );
+                    let wi = uniform_hemisphere(n, v1, v2);
+                    by_grid += s.eval(n, wo, wi) * wi.z;
+                }
+            }
+            let by_grid = by_grid * (std::f32::consts::TAU / (grid * grid) as f32);
+            for c in 0..3 {
+                assert!(
+                    (by_samples[c] - by_grid[c]).abs() < 0.02 * by_grid[c],
+                    "{s:?} at {theta}°: {by_samples} vs {by_grid}"
+                );
+            }
+        }
+        let lambert = Surface::diffuse(Vec3::new(0.7, 0.6, 0.5));
+        assert_eq!(lambert.glossy_share(), 0.0);
+        for (u1, u2) in [(0.1, 0.2), (0.7, 0.9)] {
+            let (wi, w) = lambert.sample(n, at(10.0), u1, u2).unwrap();
+            assert_eq!(wi, cosine_dir(n, u1, u2));
+            assert_eq!(w, lambert.albedo);
+        }
+        assert!(Surface::diffuse(Vec3::ZERO).is_black() && !metal.is_black());
     }
 
     #[test]

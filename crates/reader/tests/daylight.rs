@@ -49,6 +49,7 @@ fn daylight_direct_light_and_the_bunny() {
         let req = ObjectRequest {
             mesh,
             albedo: [0.5; 3],
+            glossy: None,
             view: PinholeView {
                 position: c + Vec3::new(0.0, 0.0, 0.3),
                 look_at: c,

@@ -3,6 +3,9 @@
 
 mod common;
 
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
 use sslf_model::image::luminance;
 use sslf_reader::{LightFieldScene, ResolveSettings, no_progress, render_object};
 
@@ -11,6 +14,21 @@ const H: u32 = 72;
 /// Probe width (lat-long, height half of it).
 const PW: u32 = 128;
 
+/// The lamp-lit room (no sun or sky: tests/daylight.rs has them), the lamp split 6 × 6 so
+/// that its tables have interior vertices, captured once for this file's tests into the
+/// target's test folder. The probes carry light reflected up to 2 times; what the object
+/// reflects of it has been reflected up to 3 times, the cap of the ground truths.
+fn lamp_container() -> &'static Path {
+    static PATH: OnceLock<PathBuf> = OnceLock::new();
+    PATH.get_or_init(|| {
+        let path = Path::new(env!("CARGO_TARGET_TMPDIR")).join("object-lamp-room.sslf");
+        let scene = common::room(false, 6);
+        let s = common::settings(4, 2);
+        common::capture_container(&scene, &s, &common::object_test_positions(), PW, &path);
+        path
+    })
+}
+
 #[test]
 fn virtual_object_agrees_with_ground_truth_direct_and_indirect() {
     // The lamp-lit room (no sun or sky: tests/daylight.rs has them), the lamp split 6 × 6 so
@@ -18,17 +36,12 @@ fn virtual_object_agrees_with_ground_truth_direct_and_indirect() {
     // silhouette pixels mix in the room behind, which the truth has and our object passes
     // leave out.
     let scene = common::room(false, 6);
-    // The probes carry light reflected up to 2 times; what the object reflects of it has
-    // been reflected up to 3 times, the cap of the ground truth below.
-    let s = common::settings(4, 2);
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("lamp.sslf");
-    common::capture_container(&scene, &s, &common::object_test_positions(), PW, &path);
+    let path = lamp_container();
 
     // Ground truth: the simulator with the bunny in the room, 64 spp, 3 reflections.
     let bunny = common::bunny();
     let truth = common::object_truth(&scene, &bunny, 64, 3);
-    let lf = LightFieldScene::open(&path).unwrap();
+    let lf = LightFieldScene::open(path).unwrap();
     let req = bunny.request(64, 1, ResolveSettings::default());
     assert_eq!((req.view.width, req.view.height), (W, H));
     let out = render_object(&lf, &req, &no_progress).unwrap();
@@ -174,4 +187,57 @@ fn virtual_object_agrees_with_ground_truth_direct_and_indirect() {
             );
         }
     }
+}
+
+#[test]
+fn a_glossy_object_agrees_with_ground_truth_direct_and_indirect() {
+    // The bunny as a rough metal-like surface (GGX, roughness 0.3, F₀ 0.8 … 0.7 over an albedo
+    // of 0.1) in the same room: its direct light is the lamp's tables read in the directions
+    // the lobe weighs, its indirect light the probes' radiance along the lobe's samples.
+    let scene = common::room(false, 6);
+    let mut bunny = common::bunny();
+    bunny.albedo = [0.1; 3];
+    bunny.glossy = Some(sslf_io::scene::Glossy {
+        roughness: 0.3,
+        specular: [0.8, 0.75, 0.7],
+    });
+    // Ground truth at 512 spp: the lobe's direct light is small here (the lamp's highlight
+    // faces away from the camera) and at 64 or 256 spp the truth's own noise moved its mean
+    // by more than 5 % (measured +0.058 and +0.056 against ours at 64 spp; +0.032 at 512,
+    // +0.016 at 1024 against ours at 256).
+    let truth = common::object_truth(&scene, &bunny, 512, 3);
+    let lf = LightFieldScene::open(lamp_container()).unwrap();
+    let req = bunny.request(64, 1, ResolveSettings::default());
+    assert!(req.glossy.is_some());
+    let out = render_object(&lf, &req, &no_progress).unwrap();
+    let n = out.interior.iter().filter(|m| **m).count();
+    assert!(n > 100, "{n} interior object pixels");
+    let stats = |ours: &sslf_model::HdrImage, theirs: &sslf_model::HdrImage| {
+        let s = sslf_reader::object_score(ours, theirs, &out.interior).unwrap();
+        (s.bias, s.rel_rmse, s.mean_truth)
+    };
+    let (bd, rd, md) = stats(&out.direct, &truth.direct);
+    let (bi, ri, mi) = stats(&out.indirect, &truth.indirect);
+    let (bb, rb, mb) = stats(&out.both, &truth.total);
+    // The same bunny rendered as if it were Lambertian with the same total reflectance seen
+    // from above (albedo 0.1 + F₀): the glossy lobe's highlights and dark flanks are what
+    // tell the two apart, pixel by pixel.
+    let mut lambert = req.clone();
+    lambert.glossy = None;
+    lambert.albedo = [0.9, 0.85, 0.8];
+    let flat = render_object(&lf, &lambert, &no_progress).unwrap();
+    let (_, rf, _) = stats(&flat.both, &truth.total);
+    println!(
+        "glossy object vs ground truth over {n} interior pixels (mean Y of truth, bias of mean, rel RMSE):\n  direct   {md:.4}  {bd:+.3}  {rd:.3}\n  indirect {mi:.4}  {bi:+.3}  {ri:.3}\n  both     {mb:.4}  {bb:+.3}  {rb:.3}\n  a Lambertian stand-in: rel RMSE {rf:.3}\n  truth noise_rms {:.4}",
+        truth.noise_rms
+    );
+    // The bounds of the diffuse test above, for the same reasons: 5 % direct, 10 % indirect.
+    assert!(bd.abs() < 0.05, "direct bias {bd}");
+    assert!(bi.abs() < 0.10, "indirect bias {bi}");
+    // Pixel by pixel, ours follows the glossy truth more closely than the Lambertian stand-in
+    // does (which would pass a test of means alone).
+    assert!(
+        rb < rf,
+        "rel RMSE {rb} (glossy) against {rf} (Lambertian stand-in)"
+    );
 }

@@ -159,6 +159,7 @@ fn object_renders_are_identical_on_any_thread_count() {
         let req = ObjectRequest {
             mesh: tetra(Vec3::new(0.8, 0.8, 0.2), 0.5, dent),
             albedo: [0.6, 0.5, 0.4],
+            glossy: None,
             view: PinholeView {
                 position: Vec3::new(1.9, 1.8, 1.5),
                 look_at: Vec3::new(1.0, 1.0, 0.4),

@@ -22,6 +22,7 @@ use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use rayon::prelude::*;
 use sslf_model::HdrImage;
+use sslf_model::brdf::Surface;
 use sslf_model::sampling::{cone_dir, cosine_dir, splitmix};
 
 use crate::plan::EffectPlan;
@@ -63,9 +64,26 @@ pub fn key_of(name: &str) -> u64 {
 
 /// Direct irradiance (W/m²) at `p` with unit normal `n` from the lights `plan` enables, from
 /// one set of uniforms `u = [pick, a, b, sun1, sun2]`; `p` must already be offset off its
-/// surface. Returns area-light and sun parts.
+/// surface. The sum of [`direct_light`]'s samples.
 fn direct_irradiance(scene: &Scene, plan: &EffectPlan, p: Vec3, n: Vec3, u: &[f32; 5]) -> Vec3 {
     let mut e = Vec3::ZERO;
+    direct_light(scene, plan, p, n, u, |_, v| e += v);
+    e
+}
+
+/// The light samples of next-event estimation at `p` (offset off its surface, unit normal
+/// `n`) from the uniforms `u = [pick, a, b, sun1, sun2]`: one point on an area light, one
+/// direction in the sun's disc, each unoccluded one passed to `visit` with its direction
+/// `wi` and its irradiance estimate `L cos / pdf` (a surface of reflectance `f` reflects
+/// `f(wo, wi)` times it).
+fn direct_light(
+    scene: &Scene,
+    plan: &EffectPlan,
+    p: Vec3,
+    n: Vec3,
+    u: &[f32; 5],
+    mut visit: impl FnMut(Vec3, Vec3),
+) {
     if plan.area_lights && !scene.emitters.triangles.is_empty() {
         let em = &scene.emitters;
         let (k, pick) = em.pick.sample(u[0]);
@@ -83,7 +101,7 @@ fn direct_irradiance(scene: &Scene, plan: &EffectPlan, p: Vec3, n: Vec3, u: &[f3
             if cos_x > 0.0 && cos_l > 0.0 && !scene.caster.segment_occluded(p, q) {
                 let area = scene.mesh.triangle_area(t);
                 let le = Vec3::from_array(scene.material(t).emission);
-                e += le * (cos_x * cos_l * area / (dist2 * pick));
+                visit(wi, le * (cos_x * cos_l * area / (dist2 * pick)));
             }
         }
     }
@@ -93,10 +111,9 @@ fn direct_irradiance(scene: &Scene, plan: &EffectPlan, p: Vec3, n: Vec3, u: &[f3
         let wi = cone_dir(sun.dir, sun.one_minus_cos, u[3], u[4]);
         let cos_x = n.dot(wi);
         if cos_x > 0.0 && !scene.caster.occluded(p, wi, f32::INFINITY) {
-            e += sun.radiance * (cos_x * sun.solid_angle());
+            visit(wi, sun.radiance * (cos_x * sun.solid_angle()));
         }
     }
-    e
 }
 
 /// Radiance arriving at `origin` from direction `-dir` (i.e. seen looking along unit `dir`),
@@ -147,6 +164,34 @@ pub fn trace(
             break;
         }
         let albedo = Vec3::from_array(mat.albedo);
+        if let Some(g) = scene.glossy(h.triangle) {
+            // A glossy object: each light sample weighed by the reflectance towards the
+            // viewer, the path continued in a direction drawn from it.
+            let surface = Surface {
+                albedo,
+                glossy: Some(g),
+            };
+            let (p, wo) = (scene.caster.offset_ray_origin(h.point, n), -d);
+            let mut l = Vec3::ZERO;
+            let uu = [u[0], u[1], u[2], u[3], u[4]];
+            direct_light(scene, plan, p, n, &uu, |wi, e| {
+                l += surface.eval(n, wo, wi) * e;
+            });
+            if l != Vec3::ZERO {
+                add(&mut out, depth + 1, throughput * l);
+            }
+            depth += 1;
+            if depth >= plan.bounces && !plan.environment {
+                break;
+            }
+            let Some((wi, weight)) = surface.sample(n, wo, u[5], u[6]) else {
+                break;
+            };
+            throughput *= weight;
+            o = p;
+            d = wi;
+            continue;
+        }
         if albedo == Vec3::ZERO {
             break;
         }

@@ -6,6 +6,7 @@ use std::path::Path;
 
 use glam::{Mat3, Vec3};
 use sslf_io::scene::{Environment, Material, SceneFile, SceneGeometry, Sun};
+use sslf_model::brdf::{Ggx, Surface};
 use sslf_model::projection::{Projection, sample_bilinear};
 use sslf_model::sampling::Discrete;
 use sslf_model::{HdrImage, Mesh, RayCaster};
@@ -123,6 +124,9 @@ pub struct Scene {
     pub material_names: Vec<String>,
     /// Material of each triangle.
     pub triangle_materials: Vec<u32>,
+    /// Per material, the glossy lobe over its albedo (only a virtual object's has one:
+    /// [`Scene::with_object`]; scene-file surfaces are Lambertian).
+    pub glossy: Vec<Option<Ggx>>,
     /// The BVH.
     pub caster: RayCaster,
     /// The sun, if the scene has one.
@@ -194,6 +198,7 @@ impl Scene {
             topology: topology(&mesh),
             convex: is_convex(&mesh),
             mesh,
+            glossy: vec![None; geo.materials.len()],
             materials: geo.materials,
             material_names: geo.material_names,
             triangle_materials: geo.triangle_materials,
@@ -209,11 +214,12 @@ impl Scene {
     }
 
     /// The same scene with another mesh added (a virtual object), all its triangles of
-    /// material `albedo`; the BVH and topology facts are rebuilt.
+    /// reflectance `surface` (diffuse, or with a glossy lobe); the BVH and topology facts are
+    /// rebuilt.
     pub fn with_object(
         &self,
         object: &sslf_io::mesh::MeshSoup,
-        albedo: [f32; 3],
+        surface: Surface,
     ) -> Result<Scene, SimError> {
         let mut mesh = sslf_io::mesh::MeshSoup {
             positions: self.mesh.positions.clone(),
@@ -224,15 +230,17 @@ impl Scene {
         let mut tri_mat = self.triangle_materials.clone();
         let mut materials = self.materials.clone();
         let mut names = self.material_names.clone();
+        let mut glossy = self.glossy.clone();
         materials.push(Material {
-            albedo,
+            albedo: surface.albedo.to_array(),
             emission: [0.0; 3],
         });
+        glossy.push(surface.glossy);
         names.push("<object>".into());
         let k = (materials.len() - 1) as u32;
         mesh.append(object);
         tri_mat.extend(std::iter::repeat_n(k, object.triangles.len()));
-        Scene::new(
+        let mut scene = Scene::new(
             SceneGeometry {
                 mesh,
                 materials,
@@ -242,12 +250,22 @@ impl Scene {
             self.sun,
             self.environment.clone(),
             &self.units,
-        )
+        )?;
+        scene.glossy = glossy;
+        Ok(scene)
     }
 
     /// Material of triangle `t`.
     pub fn material(&self, t: u32) -> &Material {
         &self.materials[self.triangle_materials[t as usize] as usize]
+    }
+
+    /// The glossy lobe of triangle `t`'s material, if it has one.
+    pub fn glossy(&self, t: u32) -> Option<Ggx> {
+        self.glossy
+            .get(self.triangle_materials[t as usize] as usize)
+            .copied()
+            .flatten()
     }
 
     /// Largest albedo over the materials of all triangles and channels.
@@ -256,11 +274,17 @@ impl Scene {
         for &m in &self.triangle_materials {
             used[m as usize] = true;
         }
+        // A glossy lobe adds its F₀ (its reflectance seen from above; more at grazing angles,
+        // where little of the light is).
         self.materials
             .iter()
+            .zip(&self.glossy)
             .zip(used)
             .filter(|(_, u)| *u)
-            .flat_map(|(m, _)| m.albedo)
+            .flat_map(|((m, g), _)| {
+                let f0 = g.map_or(Vec3::ZERO, |g| g.f0());
+                (Vec3::from_array(m.albedo) + f0).to_array()
+            })
             .fold(0.0, f32::max)
     }
 

@@ -330,3 +330,109 @@ fn sun_seen_directly_carries_its_solid_angle() {
     let walled = black_ground(true);
     assert_eq!(integral(&lat, &walled), 0.0);
 }
+
+/// A glossy plane (diffuse albedo 0.2 under a GGX lobe of roughness 0.4, F₀ 0.6) under a
+/// white sky of radiance 1, seen from 1 m above it: each pixel shows the plane's directional
+/// reflectance `∫ f(wo, wi) cos θᵢ dωᵢ` for its view angle, which a quadrature of the BRDF
+/// over the hemisphere gives independently of the simulator's sampling (its next events
+/// towards the sky and its reflected paths).
+#[test]
+fn a_glossy_plane_under_a_white_sky_shows_its_directional_reflectance() {
+    use sslf_io::scene::Environment;
+    use sslf_model::HdrImage;
+    use sslf_model::brdf::{Ggx, Surface};
+    use sslf_sim::scene::EnvLight;
+    let mut sky = HdrImage::new(8, 4);
+    sky.pixels.iter_mut().for_each(|p| *p = [1.0; 3]);
+    let env = EnvLight::new(
+        sky,
+        &Environment {
+            path: String::new(),
+            projection: Projection::LatLong,
+            scale: 1.0,
+            rotate_z_deg: 0.0,
+            clamp: None,
+        },
+    );
+    // A black speck far below (a scene has geometry), then the plane as the virtual object.
+    let mut b = Builder::default();
+    let black = b.material(0.0, 0.0);
+    b.quad(
+        black,
+        Vec3::new(0.0, 0.0, -50.0),
+        Vec3::new(0.0, 1.0, -50.0),
+        Vec3::new(1.0, 1.0, -50.0),
+        Vec3::new(1.0, 0.0, -50.0),
+    );
+    let base = Scene::new(b.geo, None, Some(env), "m").unwrap();
+    let mut plane = Builder::default();
+    let m = plane.material(0.0, 0.0);
+    let r = 400.0;
+    plane.quad(
+        m,
+        Vec3::new(-r, -r, 0.0),
+        Vec3::new(r, -r, 0.0),
+        Vec3::new(r, r, 0.0),
+        Vec3::new(-r, r, 0.0),
+    );
+    let lobe = Ggx::new(0.4, [0.6; 3]).unwrap();
+    let surface = Surface {
+        albedo: Vec3::splat(0.2),
+        glossy: Some(lobe),
+    };
+    let scene = base.with_object(&plane.geo.mesh, surface).unwrap();
+    let p = Vec3::new(0.0, 0.0, 1.0);
+    let plan = analyse(&scene, &RenderSettings::default(), &[p]);
+    assert_eq!(
+        plan.bounces,
+        1,
+        "a flat scene reflects once: {}",
+        plan.report()
+    );
+    let (w, h) = (64u32, 32u32);
+    let rendered = render(&scene, &plan, &probe(p, w, h), 256, 5, 1);
+
+    // The quadrature: midpoints in cos θᵢ and φ (the lobe is symmetric about the plane of
+    // wo and n, so φ over [0, π], doubled). Its step, 1/800 in cos θ and π/800 in φ, is a
+    // tenth of the lobe's width (α = 0.16 rad).
+    let n = Vec3::Z;
+    let reflectance = |cos_o: f32| -> f32 {
+        let wo = Vec3::new((1.0 - cos_o * cos_o).max(0.0).sqrt(), 0.0, cos_o);
+        let (nm, nf) = (800, 800);
+        let mut s = 0.0f64;
+        for a in 0..nm {
+            let mu = (a as f32 + 0.5) / nm as f32;
+            let st = (1.0 - mu * mu).sqrt();
+            for c in 0..nf {
+                let phi = PI * (c as f32 + 0.5) / nf as f32;
+                let wi = Vec3::new(st * phi.cos(), st * phi.sin(), mu);
+                s += (lobe.eval(n, wo, wi).x * mu) as f64;
+            }
+        }
+        0.2 + (s * 2.0 * (1.0 / nm as f64) * (PI as f64 / nf as f64)) as f32
+    };
+    // Rows looking 14° … 76° below the horizon (view angles 76° … 14° from the normal; the
+    // plane's edge, 400 m away, lies past every row). A row's pixels average their
+    // elevation band uniformly, as the truth does over 8 elevations across it.
+    let mut worst = 0.0f32;
+    for j in (h / 2 + 2)..(h - 2) {
+        let band = PI / h as f32;
+        let centre = Projection::LatLong.pixel_dir(0, j, w, h).unwrap();
+        let below = (-centre.z).asin();
+        let truth = (0..8)
+            .map(|k| reflectance((below + band * ((k as f32 + 0.5) / 8.0 - 0.5)).sin()))
+            .sum::<f32>()
+            / 8.0;
+        let ours = (0..w).map(|i| rendered.total.get(i, j)[1]).sum::<f32>() / w as f32;
+        let err = (ours - truth) / truth;
+        eprintln!(
+            "{:5.1}° below the horizon: truth {truth:.4}, simulated {ours:.4} ({err:+.4})",
+            below.to_degrees()
+        );
+        worst = worst.max(err.abs());
+    }
+    // 16 384 paths a row; seeds 1–5 gave worst rows of 0.53 %, 0.44 %, 0.98 %, 0.53 % and
+    // 0.37 %. A 2 % bound: twice the worst seed; a simulator that dropped the lobe's next
+    // events or its reflected paths would miss by a large share of the lobe's 0.57 of 0.77.
+    assert!(worst < 0.02, "worst row {worst}");
+}

@@ -350,11 +350,57 @@ pub struct ObjectViewSpec {
     pub object: MeshRef,
     /// The object's diffuse albedo.
     pub albedo: [f32; 3],
+    /// A glossy (GGX) lobe over the diffuse one, if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub glossy: Option<Glossy>,
     /// The camera.
     pub camera: PerspectiveCamera,
     /// Samples per pixel (default: the capture's).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub spp: Option<u32>,
+}
+
+/// A glossy lobe of an object view (`sslf_model::brdf::Ggx`): `f = albedo/π + f_GGX`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Glossy {
+    /// Perceptual roughness, in [`sslf_model::brdf::MIN_ROUGHNESS`], 1] (`α = roughness²`).
+    pub roughness: f32,
+    /// Reflectance at normal incidence per channel (F₀; 0.04 for plastics and paints), each in
+    /// [0, 1], with `albedo + specular` below 1 in every channel.
+    pub specular: [f32; 3],
+}
+
+impl Glossy {
+    /// The model's lobe; `None` outside the ranges above.
+    pub fn ggx(&self) -> Option<sslf_model::brdf::Ggx> {
+        sslf_model::brdf::Ggx::new(self.roughness, self.specular)
+    }
+}
+
+/// The object's reflectance: `albedo` with the `glossy` lobe over it; `None` when either is out
+/// of range (the albedo in [0, 1) and `albedo + specular` below 1 per channel).
+pub fn object_surface(
+    albedo: [f32; 3],
+    glossy: Option<&Glossy>,
+) -> Option<sslf_model::brdf::Surface> {
+    if !albedo.iter().all(|a| (0.0..1.0).contains(a)) {
+        return None;
+    }
+    let glossy = match glossy {
+        Some(g) => {
+            let lobe = g.ggx()?;
+            if (0..3).any(|c| albedo[c] + g.specular[c] >= 1.0) {
+                return None;
+            }
+            Some(lobe)
+        }
+        None => None,
+    };
+    Some(sslf_model::brdf::Surface {
+        albedo: glam::Vec3::from_array(albedo),
+        glossy,
+    })
 }
 
 /// A pinhole camera.

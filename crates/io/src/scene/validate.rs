@@ -296,6 +296,14 @@ impl CaptureSpec {
             if !v.albedo.iter().all(|a| (0.0..1.0).contains(a)) || v.spp == Some(0) {
                 return bad(format!("object view {}: albedo in [0, 1), spp ≥ 1", v.name));
             }
+            if super::types::object_surface(v.albedo, v.glossy.as_ref()).is_none() {
+                return bad(format!(
+                    "object view {}: glossy roughness in [{}, 1], specular in [0, 1] and \
+                     albedo + specular below 1 in every channel",
+                    v.name,
+                    sslf_model::brdf::MIN_ROUGHNESS
+                ));
+            }
             let what = format!("capture.object_views[{k}]");
             if let Some(spp) = v.spp {
                 limits.check(path, Cap::Spp, format_args!("{what}.spp"), u64::from(spp))?;

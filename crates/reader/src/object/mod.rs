@@ -34,6 +34,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use glam::Vec3;
 use rayon::prelude::*;
+use sslf_model::brdf::{Ggx, Surface};
 use sslf_model::camera::Pinhole;
 use sslf_model::sampling::square_strata;
 use sslf_model::{HdrImage, Mesh, RayCaster};
@@ -95,6 +96,8 @@ pub struct SceneObjectView {
     pub object: sslf_io::mesh::MeshSoup,
     /// Diffuse albedo of the whole object.
     pub albedo: [f32; 3],
+    /// The glossy lobe over it, if any.
+    pub glossy: Option<sslf_io::scene::Glossy>,
     /// The camera.
     pub view: PinholeView,
     /// Samples per pixel the scene file gives the view (its truth's), if any.
@@ -126,6 +129,7 @@ impl SceneObjectView {
             name: v.name.clone(),
             object: sslf_io::scene::load_mesh_ref(&mesh_path, &v.object)?,
             albedo: v.albedo,
+            glossy: v.glossy,
             view: PinholeView {
                 position: Vec3::from_array(c.position),
                 look_at: Vec3::from_array(c.look_at),
@@ -138,6 +142,12 @@ impl SceneObjectView {
         })
     }
 
+    /// The object's reflectance (checked when the scene file was read).
+    pub fn surface(&self) -> Surface {
+        sslf_io::scene::object_surface(self.albedo, self.glossy.as_ref())
+            .unwrap_or(Surface::diffuse(Vec3::from_array(self.albedo)))
+    }
+
     /// The reader's request for this view at `spp` samples per pixel (four light samples per
     /// shaded point, two reflections on the object). Four, not one: the sample's bunny at 16
     /// spp against its 4096-spp truth, direct light's per-pixel RMSE 0.43 → 0.15 of the mean,
@@ -146,6 +156,7 @@ impl SceneObjectView {
         ObjectRequest {
             mesh: self.object.to_model_mesh(),
             albedo: self.albedo,
+            glossy: self.glossy.as_ref().and_then(|g| g.ggx()),
             view: self.view,
             spp,
             seed,
@@ -165,6 +176,8 @@ pub struct ObjectRequest {
     pub mesh: Mesh,
     /// Lambertian albedo, each channel in [0, 1).
     pub albedo: [f32; 3],
+    /// A glossy (GGX) lobe over the albedo, if any (`albedo + F₀` below 1 per channel).
+    pub glossy: Option<Ggx>,
     /// The camera.
     pub view: PinholeView,
     /// Camera samples per pixel (stratified on a √spp grid when a perfect square).
@@ -236,6 +249,16 @@ fn validate(req: &ObjectRequest) -> Result<()> {
             "albedo {:?}: each channel in [0, 1)",
             req.albedo
         )));
+    }
+    if let Some(g) = req.glossy {
+        let sum = Vec3::from_array(req.albedo) + g.f0();
+        if sum.max_element() >= 1.0 {
+            return Err(ReaderError::Invalid(format!(
+                "albedo {:?} + glossy F₀ {:?}: each channel below 1",
+                req.albedo,
+                g.f0().to_array()
+            )));
+        }
     }
     if let Some(p) = &req.plate {
         if (p.width, p.height) != (v.width, v.height)
@@ -374,7 +397,10 @@ pub fn render_object(
         distant,
         sun,
         plan: &plan,
-        albedo: Vec3::from_array(req.albedo),
+        surface: Surface {
+            albedo: Vec3::from_array(req.albedo),
+            glossy: req.glossy,
+        },
         light_samples: req.light_samples,
         object_bounces: req.object_bounces,
     };

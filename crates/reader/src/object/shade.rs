@@ -6,6 +6,7 @@ use glam::Vec3;
 use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
 use sslf_model::RayCaster;
+use sslf_model::brdf::Surface;
 use sslf_model::camera::Pinhole;
 use sslf_model::image::luminance;
 use sslf_model::sampling::{Discrete, cosine_dir, stratified_offset};
@@ -67,7 +68,8 @@ pub(super) struct Shader<'a> {
     /// the irradiance it sends a surface facing it.
     pub(super) sun: Vec<(Vec3, Vec3)>,
     pub(super) plan: &'a ReaderPlan,
-    pub(super) albedo: Vec3,
+    /// The object's reflectance.
+    pub(super) surface: Surface,
     pub(super) light_samples: u32,
     pub(super) object_bounces: u32,
 }
@@ -93,6 +95,13 @@ impl LightRay {
         matches!(self, LightRay::Distant { .. })
     }
 
+    /// The direction towards the light.
+    fn wi(&self) -> Vec3 {
+        match *self {
+            LightRay::Triangle { wi, .. } | LightRay::Distant { wi, .. } => wi,
+        }
+    }
+
     /// Whether `caster` holds something between `p` and the light.
     fn blocked(&self, p: Vec3, caster: &RayCaster) -> bool {
         match *self {
@@ -104,30 +113,57 @@ impl LightRay {
 
 impl Shader<'_> {
     /// (direct, indirect) radiance leaving object point `x` (unit normal `n` on the side of
-    /// the arriving ray) after `depth` earlier reflections on the object.
+    /// the arriving ray) towards `wo` (unit, away from the surface) after `depth` earlier
+    /// reflections on the object.
     fn shade(
         &self,
         x: Vec3,
         n: Vec3,
+        wo: Vec3,
         depth: u32,
         rng: &mut Pcg64Mcg,
         scratch: &mut Scratch,
     ) -> (Vec3, Vec3) {
         let p = self.caster.offset_ray_origin(x, n);
-        let e = self.direct_irradiance(
-            p,
-            n,
-            &self.caster,
-            self.plan.shadow_rays,
-            self.light_samples,
-            rng,
-        );
-        let direct = self.albedo * std::f32::consts::FRAC_1_PI * e;
+        let direct = match self.surface.glossy {
+            // Lambertian: albedo/π times the irradiance.
+            None => {
+                let e = self.direct_irradiance(
+                    p,
+                    n,
+                    &self.caster,
+                    self.plan.shadow_rays,
+                    self.light_samples,
+                    rng,
+                );
+                self.surface.albedo * std::f32::consts::FRAC_1_PI * e
+            }
+            Some(_) => self.direct_glossy(p, n, wo, rng),
+        };
         let (u1, u2) = (rng.random::<f32>(), rng.random::<f32>());
-        let wi = cosine_dir(n, u1, u2);
+        // The reflectance's own samples (cosine-distributed for a Lambertian surface, whose
+        // weight f cos / pdf is its albedo).
+        let Some((wi, weight)) = self.surface.sample(n, wo, u1, u2) else {
+            return (direct, Vec3::ZERO);
+        };
         let incoming = self.incoming(p, wi, &self.caster, depth, rng, scratch);
-        // Cosine sampling: albedo/π · L · cos / (cos/π) = albedo · L.
-        (direct, self.albedo * incoming)
+        (direct, weight * incoming)
+    }
+
+    /// The direct light a glossy object point at `p` (offset, normal `n`) reflects towards
+    /// `wo`: every light sample weighed by the reflectance from its direction.
+    fn direct_glossy(&self, p: Vec3, n: Vec3, wo: Vec3, rng: &mut Pcg64Mcg) -> Vec3 {
+        let mut l = Vec3::ZERO;
+        let shadow = self.plan.shadow_rays;
+        self.light_rays(p, n, self.light_samples, rng, |ray| {
+            if (shadow || ray.is_distant()) && ray.blocked(p, &self.caster) {
+                return;
+            }
+            if let Some(v) = self.light_ray_irradiance(ray) {
+                l += self.surface.eval(n, wo, ray.wi()) * v;
+            }
+        });
+        l / self.light_samples.max(1) as f32
     }
 
     /// The light samples of the direct pass at `p` (offset off the surface, normal `n`):
@@ -256,7 +292,7 @@ impl Shader<'_> {
                 if depth + 1 < self.object_bounces {
                     let ng = h.geometric_normal;
                     let n2 = if ng.dot(wi) < 0.0 { ng } else { -ng };
-                    let (d2, i2) = self.shade(h.point, n2, depth + 1, rng, scratch);
+                    let (d2, i2) = self.shade(h.point, n2, -wi, depth + 1, rng, scratch);
                     d2 + i2
                 } else {
                     Vec3::ZERO
@@ -431,7 +467,7 @@ impl Shader<'_> {
                 Some(hh) if hh.triangle >= self.n_scene => {
                     let ng = hh.geometric_normal;
                     let n = if ng.dot(d) < 0.0 { ng } else { -ng };
-                    let (dl, il) = self.shade(hh.point, n, 0, &mut rng, scratch);
+                    let (dl, il) = self.shade(hh.point, n, -d, 0, &mut rng, scratch);
                     dsum += dl;
                     isum += il;
                     osum += dl + il;

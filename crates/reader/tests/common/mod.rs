@@ -224,7 +224,7 @@ pub fn object_truth(
     spp: u32,
     bounces: u32,
 ) -> Rendered {
-    let with = scene.with_object(&view.object, view.albedo).unwrap();
+    let with = scene.with_object(&view.object, view.surface()).unwrap();
     let gs = settings(spp, bounces);
     let v = &view.view;
     let cam = view.view.camera().unwrap();

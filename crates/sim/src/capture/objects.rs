@@ -28,7 +28,9 @@ pub(super) fn object_views(ctx: &Ctx<'_>, out: &mut Written) -> Result<(), SimEr
         mkdir(&dir)?;
         let file = SceneFile::resolve(scene_path, &v.object.path);
         let obj = sslf_io::scene::load_mesh_ref(&file, &v.object)?;
-        let with = scene.with_object(&obj, v.albedo)?;
+        let surface = sslf_io::scene::object_surface(v.albedo, v.glossy.as_ref())
+            .ok_or_else(|| SimError::Invalid(format!("object view {}: material", v.name)))?;
+        let with = scene.with_object(&obj, surface)?;
         let c = &v.camera;
         let vplan = analyse(&with, settings, &[Vec3::from_array(c.position)]);
         progress(Progress::Message(&format!(
@@ -87,6 +89,7 @@ pub(super) fn object_views(ctx: &Ctx<'_>, out: &mut Written) -> Result<(), SimEr
             path: v.object.path.clone(),
             bounds: [lo.to_array(), hi.to_array()],
             albedo: v.albedo,
+            glossy: v.glossy,
             triangles: obj.triangles.len() as u32,
         });
         let mut w = SetWriter {
