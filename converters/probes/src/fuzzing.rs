@@ -23,8 +23,11 @@ pub fn manifest(data: &[u8]) {
     let Ok(mut m) = Manifest::parse(data) else {
         return;
     };
-    let total: u64 =
-        m.stages.iter().map(|s| u64::from(s.count)).sum::<u64>() + m.probes.len() as u64;
+    let grid = |n_u: u32, n_v: u32| u64::from(n_u) * u64::from(n_v);
+    let total: u64 = m.stages.iter().map(|s| u64::from(s.count)).sum::<u64>()
+        + m.planes.iter().map(|p| grid(p.n_u, p.n_v)).sum::<u64>()
+        + m.slabs.iter().map(|s| grid(s.n_u, s.n_v)).sum::<u64>()
+        + m.probes.len() as u64;
     if total > FUZZ_MAX_PROBES {
         return;
     }

@@ -77,6 +77,19 @@ fn write_seed_corpus() {
    "image":{"projection":"lat-long","width":8,"height":4}}]}"#
             .to_vec(),
     ));
+    // A light slab (two-plane cameras): a pattern in {a} and {b}, st at a finite plane; and one
+    // with st at infinity.
+    seeds.push((
+        "slabs".into(),
+        br#"{"format":"sslf-capture-manifest","version":1,"mesh":{"path":"m.obj"},
+ "slabs":[{"name":"w","uv_origin":[1,0.5,1],"uv_u":[1,0,0],"uv_v":[0,0,1],"n_u":2,"n_v":2,
+   "st_origin":[0.5,-1,0.5],"st_s":[2,0,0],"st_t":[0,0,2],"width":8,"height":8,
+   "images":"slab/w_{a}_{b}.exr"},
+  {"name":"sky","uv_origin":[0,0,0],"uv_u":[1,0,0],"uv_v":[0,1,0],"n_u":1,"n_v":2,
+   "st_origin":[-1,-1,1],"st_s":[2,0,0],"st_t":[0,2,0],"st_at_infinity":true,
+   "width":4,"height":4,"images":["a.exr","b.exr"]}]}"#
+            .to_vec(),
+    ));
     for (name, bytes) in seeds {
         std::fs::write(dir.join(format!("seed-{name}")), bytes).unwrap();
     }
