@@ -3,7 +3,8 @@
 //! queries through the reader's Rust API in one run, one thread, batches of 10 000 (issue 13
 //! asks under 5 %). On the tests' small room by default, or on any container:
 //!
-//! `cargo bench -p sslf-capi --bench capi [-- --file out/sample/sample.sslf] [--batch N]`
+//! `cargo bench -p sslf-capi --bench capi [-- --file $PWD/out/sample/sample.sslf] [--batch N]`
+//! (cargo runs benches in the crate's folder: a relative `--file` is taken from there).
 // Calling the C entry points from Rust is `unsafe`, as it is from C.
 #![allow(unsafe_code)]
 
@@ -53,7 +54,13 @@ fn main() {
     let dir = tempfile::tempdir().unwrap();
     let path = arg("--file").map_or_else(|| common::write(dir.path(), true), Into::into);
 
-    let q = LightFieldQuery::open(&path).unwrap();
+    let q = LightFieldQuery::open(&path).unwrap_or_else(|e| {
+        eprintln!(
+            "cannot open {} (relative to crates/capi): {e}",
+            path.display()
+        );
+        std::process::exit(2)
+    });
     let scene = q.scene();
     let resolver = q.resolver();
     let cpath = CString::new(path.to_str().unwrap()).unwrap();

@@ -213,6 +213,8 @@ fn expected(path: &Path, open: bool) -> PathBuf {
         o.f32s(sslf_model::pose::mat3_to_row_major(info.pose.rotation));
         o.u32s([info.projection.code(), info.width, info.height]);
         o.f32s([info.missing_cone]);
+        let window = info.projection.window().map_or([0.0; 9], |w| w.to_array());
+        o.f32s(window);
         o.triples(&lf.probe_image(i).unwrap().pixels);
     }
     let out = path.with_extension("expected");

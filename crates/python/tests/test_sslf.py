@@ -261,3 +261,44 @@ def test_a_truncated_file_is_an_error_not_a_crash(sample_path, tmp_path):
     cut.write_bytes(data[: len(data) // 2])
     with pytest.raises(sslf.Error):
         sslf.open(str(cut))
+
+
+# -- two-plane probes (format 1.1): the module against the independent reader ----------------
+
+
+def _frozen_reader():
+    """format-spec/tools/sslf_read.py: the spec's own pure-Python reader, written apart from
+    the Rust crates."""
+    import importlib.util
+    import pathlib
+
+    root = pathlib.Path(__file__).resolve().parents[3]
+    spec = importlib.util.spec_from_file_location("sslf_read", root / "format-spec/tools/sslf_read.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return root / "format-spec/samples/v1.1/tiny-two-plane.sslf", module
+
+
+def test_two_plane_window_and_image_match_the_independent_reader():
+    path, reader = _frozen_reader()
+    s = reader.Sslf(path.read_bytes())
+    layout = s.rows(0x0303)  # per probe: projection code, width, height, flags
+    windows = s.rows(0x0307)
+    scales = s.rows(0x0304)
+    offsets = [o[0] for o in s.rows(0x0305)]
+    pixels = s.rows(0x0306)
+    lf = sslf.open(str(path))
+    assert lf.probe_count == len(layout)
+    two_plane = [i for i, row in enumerate(layout) if row[0] == 5]
+    assert two_plane == [2], layout
+    for i, (code, w, h, _) in enumerate(layout):
+        rec = lf.probe(i)
+        assert (rec["projection"], rec["width"], rec["height"]) == (code, w, h)
+        if code == 5:
+            np.testing.assert_array_equal(np.float32(rec["window"]).ravel(), np.float32(windows[i]))
+        else:
+            assert "window" not in rec
+        # The image, decoded by the module, equals the stored pixels times the probe's scale.
+        img = lf.probe_image(i)
+        want = np.float32(pixels[offsets[i] : offsets[i] + w * h]) * np.float32(scales[i][0])
+        np.testing.assert_allclose(img.reshape(-1, 3), want, rtol=1e-6)

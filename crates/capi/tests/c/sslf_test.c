@@ -226,6 +226,10 @@ static void check_errors(const sslf_file *f, const sslf_info *info) {
     CHECK(sslf_ray_radiance(f, dir, dir, 2, rgb, src) == SSLF_ERR_ARGUMENT, "unknown flags");
     sslf_probe p;
     CHECK(sslf_get_probe(f, (uint32_t)info->probe_count, &p) == SSLF_ERR_OUT_OF_RANGE, "probe past the end");
+    float win[9];
+    CHECK(sslf_get_probe_window(f, (uint32_t)info->probe_count, &win) == SSLF_ERR_OUT_OF_RANGE,
+          "window past the end");
+    CHECK(sslf_get_probe_window(f, 0, NULL) == SSLF_ERR_NULL, "null window");
     CHECK(sslf_probe_image(f, 0, rgb, 6) == SSLF_ERR_BUFFER_TOO_SMALL, "a small image buffer");
     CHECK(strlen(sslf_last_error()) > 0, "a message");
 }
@@ -328,6 +332,7 @@ int main(int argc, char **argv) {
     check_knn(f, &r);
     check_knn(f, &r);
 
+    uint32_t two_plane = 0;
     for (uint32_t i = 0; i < probes; i++) {
         sslf_probe p;
         CHECK(sslf_get_probe(f, i, &p) == SSLF_OK, "probe %u", i);
@@ -339,6 +344,10 @@ int main(int argc, char **argv) {
         CHECK(memcmp(p.position, pos3, 12) == 0 && memcmp(p.rotation, rot, 36) == 0 && p.projection == proj &&
                   p.width == w && p.height == h && p.missing_cone == cone,
               "probe %u record", i);
+        float win[9], want_win[9];
+        for (int c = 0; c < 9; c++) want_win[c] = f32(&r);
+        CHECK(sslf_get_probe_window(f, i, &win) == SSLF_OK && memcmp(win, want_win, 36) == 0, "probe %u window", i);
+        if (proj == 5) two_plane++;
         float *want = array(&r, 3 * (size_t)w * h, 4);
         float *img = malloc(12 * (size_t)w * h);
         CHECK(sslf_probe_image(f, i, img, 3 * (size_t)w * h) == SSLF_OK && memcmp(img, want, 12 * (size_t)w * h) == 0,
@@ -346,6 +355,7 @@ int main(int argc, char **argv) {
         free(want);
         free(img);
     }
+    CHECK(two_plane == 1, "one two-plane probe (%u)", two_plane);
     CHECK(r.at == r.len, "the whole expected file was read");
 
     /* Four threads on one handle. */

@@ -122,6 +122,25 @@ pub const PROBES: [[f32; 3]; 6] = [
     [1.5, 1.0, 0.5],
 ];
 
+/// The probe that looks through a window (two-plane, conventions.md §4 code 5): so the C
+/// program reads a window that is not zeros.
+pub const TWO_PLANE_PROBE: usize = 4;
+
+/// Probe `n`'s projection: lat-long, except [`TWO_PLANE_PROBE`], which looks up and towards −x
+/// through a 1.2 × 0.8 window 0.3 m away (the lamp and the ceiling in view).
+fn probe_projection(n: usize) -> Projection {
+    if n != TWO_PLANE_PROBE {
+        return Projection::LatLong;
+    }
+    let w = sslf_model::projection::Window::new(
+        Vec3::new(-0.6, -0.4, 0.3),
+        Vec3::new(1.2, 0.0, 0.0),
+        Vec3::new(0.0, 0.8, 0.0),
+    )
+    .unwrap();
+    Projection::TwoPlane(w)
+}
+
 /// Writes the light field to `dir/open.sslf` or `dir/closed.sslf`.
 pub fn write(dir: &Path, open: bool) -> PathBuf {
     let (mesh, light) = room(open);
@@ -152,18 +171,19 @@ pub fn write(dir: &Path, open: bool) -> PathBuf {
     let caster = RayCaster::new(&mesh.positions, &mesh.triangles);
     let (width, height) = (32, 16);
     let mut s = w.begin_probes().unwrap();
-    for p in PROBES {
+    for (n, p) in PROBES.into_iter().enumerate() {
         let pos = Vec3::from_array(p);
+        let projection = probe_projection(n);
         let mut img = HdrImage::new(width, height);
         for j in 0..height {
             for i in 0..width {
-                let d = Projection::LatLong.pixel_dir(i, j, width, height).unwrap();
+                let d = projection.pixel_dir(i, j, width, height).unwrap();
                 img.set(i, j, seen(&caster, light, pos, d));
             }
         }
         let info = ProbeInfo {
             pose: Pose::at(pos),
-            projection: Projection::LatLong,
+            projection,
             width,
             height,
             missing_cone: 0.0,
