@@ -33,9 +33,11 @@ fn small_capture() -> (Scene, CaptureSpec, RenderSettings, std::path::PathBuf) {
     spec.ilf_planes[0].n_v = 1;
     spec.ilf_planes[0].probe.width = 8;
     spec.ilf_planes[0].probe.height = 4;
-    spec.object_views[0].camera.width = 12;
-    spec.object_views[0].camera.height = 9;
-    spec.object_views[0].spp = Some(4);
+    for v in &mut spec.object_views {
+        v.camera.width = 12;
+        v.camera.height = 9;
+        v.spp = Some(4);
+    }
     let settings = RenderSettings {
         spp: 4,
         ..RenderSettings::from_defaults(&file.render)
@@ -54,10 +56,10 @@ fn small_capture_writes_every_set_with_sidecars() {
         }
     })
     .unwrap();
-    // 6 + 2 probes, 8 bracket exposures, 2 slab views, 2 ILF probes, 4 object images
-    // (direct, indirect, both, plate).
-    assert_eq!(summary.images, 6 + 2 + 8 + 2 + 2 + 4);
-    assert_eq!(summary.sidecars.len(), 6);
+    // 6 + 2 probes, 8 bracket exposures, 2 slab views, 2 ILF probes, 4 images of each of
+    // the two object views (direct, indirect, both, plate).
+    assert_eq!(summary.images, 6 + 2 + 8 + 2 + 2 + 2 * 4);
+    assert_eq!(summary.sidecars.len(), 7);
     assert!(
         lines.lock().unwrap()[0].starts_with("effects:"),
         "the plan is printed first"
@@ -114,6 +116,11 @@ fn small_capture_writes_every_set_with_sidecars() {
     assert_eq!(ilf.images[1].grid, Some([1, 0]));
     let obj = Sidecar::read(&dir.path().join("objects/bunny/sidecar.json")).unwrap();
     assert_eq!(obj.images.len(), 4);
+    // The sidecar records the object's material: the glossy view's lobe, none for the other.
+    assert_eq!(obj.object.as_ref().unwrap().glossy, None);
+    let glossy = Sidecar::read(&dir.path().join("objects/glossy-bunny/sidecar.json")).unwrap();
+    let lobe = glossy.object.unwrap().glossy.unwrap();
+    assert_eq!((lobe.roughness, lobe.specular), (0.3, [0.8, 0.75, 0.7]));
     // direct + indirect = both, pixel by pixel (same samples).
     let rd = |n: &str| {
         sslf_io::hdr::read_exr(&dir.path().join("objects/bunny").join(n))
@@ -261,7 +268,7 @@ fn capture_files_are_identical_across_thread_counts() {
     let (one, two) = (run(1), run(2));
     assert_eq!(
         one.len(),
-        6 + 2 + 8 + 2 + 2 + 4 + 1 + 6,
+        6 + 2 + 8 + 2 + 2 + 2 * (4 + 1) + 7,
         "images, mask and sidecars"
     );
     for ((pa, a), (pb, b)) in one.iter().zip(&two) {

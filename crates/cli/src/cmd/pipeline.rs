@@ -1,5 +1,5 @@
 //! `sslf pipeline`: the main job on the bundled sample — capture, convert, validate, check
-//! against held-out ground truth, render the virtual object — with a report.
+//! against held-out ground truth, render the virtual objects — with a report.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -20,8 +20,8 @@ pub struct PipelineArgs {
     /// The capture manifest handed to the probe converter.
     #[arg(long, default_value = "samples/room/manifest.json")]
     pub manifest: PathBuf,
-    /// Folder for the container, the check's renders and error maps, the object view and
-    /// report.txt (created if missing).
+    /// Folder for the container, the check's renders and error maps, the object views
+    /// (`objects/<view>/`) and report.txt (created if missing).
     #[arg(long, default_value = "out/sample")]
     pub out: PathBuf,
     /// Store radiance as half floats where values fit.
@@ -32,7 +32,7 @@ pub struct PipelineArgs {
     /// otherwise the capture renders its own held-out probes at the scene's spp].
     #[arg(long)]
     pub references: Option<PathBuf>,
-    /// Sampling and probe-blending options of the check and the object view (4 and 16 spp
+    /// Sampling and probe-blending options of the check and the object views (4 and 16 spp
     /// without `--spp`).
     #[command(flatten)]
     pub render: super::RenderOptions,
@@ -66,7 +66,7 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
         .map_or_else(|| PathBuf::from("capture"), |d| d.join("capture"));
     let container = args.out.join("sample.sslf");
     let mut report = String::new();
-    let mut times: Vec<(&str, f64)> = Vec::new();
+    let mut times: Vec<(String, f64)> = Vec::new();
 
     // 1. Capture: ground-truth probes, brackets, the object view, and the held-out probes
     //    unless converged references are committed.
@@ -119,7 +119,7 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
         )?;
     }
     super::simulate::run(&sim)?;
-    times.push(("capture (simulator)", t.elapsed().as_secs_f64()));
+    times.push(("capture (simulator)".into(), t.elapsed().as_secs_f64()));
 
     // 2. Convert the capture (never the held-out probes) into a container.
     let t = Instant::now();
@@ -131,7 +131,7 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
             ..Default::default()
         },
     })?;
-    times.push(("convert", t.elapsed().as_secs_f64()));
+    times.push(("convert".into(), t.elapsed().as_secs_f64()));
     step(
         &mut report,
         &format!("== convert {}\n{summary}", args.manifest.display()),
@@ -144,7 +144,7 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
         .validate()
         .with_context(|| format!("{} failed validation", container.display()))?;
     let info = super::info::render_table(&super::info::describe(&c)?);
-    times.push(("validate", t.elapsed().as_secs_f64()));
+    times.push(("validate".into(), t.elapsed().as_secs_f64()));
     step(
         &mut report,
         &format!(
@@ -169,7 +169,7 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
         out: Some(args.out.join("check")),
         render: args.render.clone(),
     })?;
-    times.push(("check (held-out probes)", t.elapsed().as_secs_f64()));
+    times.push(("check (held-out probes)".into(), t.elapsed().as_secs_f64()));
     let mut text = format!(
         "== check against {} held-out probes ({})\n",
         check.images.len(),
@@ -187,40 +187,64 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
     )?;
     report.push_str(&text);
 
-    // 5. The virtual object of the scene's first object view, lit by the container alone, and
-    //    its error against the simulator's ground truth of the same object in the same room.
-    let t = Instant::now();
+    // 5. The virtual object of each of the scene's object views, lit by the container alone,
+    //    and its error against the simulator's ground truth of the same object in the same
+    //    room; the composite made on the view's plate (the simulator's render of its camera
+    //    without the object) by differential rendering.
     let lf = sslf_reader::LightFieldScene::open(&container)?;
-    let bar = super::progress_bar();
-    // The object view's plate (the simulator's render of its camera without the object):
-    // the composite is made on it by differential rendering.
-    let first_view = sslf_reader::SceneObjectView::load(&args.scene, None)?;
     let objects = committed_objects.unwrap_or_else(|| capture.join("objects"));
-    let plate = objects.join(&first_view.name).join("plate.exr");
-    let truth = objects.join(&first_view.name).join("both.exr");
-    // At the pipeline's spp, not the view's (its truth's).
-    let object_spp = args.render.spp.unwrap_or(OBJECT_SPP);
+    for view in sslf_reader::SceneObjectView::load_all(&args.scene)? {
+        let t = Instant::now();
+        let name = view.name.clone();
+        let text = object_view(&lf, view, &objects, &args.out.join("objects"), &args.render)?;
+        times.push((format!("object view {name:?}"), t.elapsed().as_secs_f64()));
+        step(&mut report, &text)?;
+    }
+
+    let mut t = String::from("== time per stage\n");
+    for (name, s) in &times {
+        writeln!(t, "{name:<26} {s:>8.2} s")?;
+    }
+    step(&mut report, &t)?;
+    let path = args.out.join("report.txt");
+    write_report(&path, &report)?;
+    super::emit(&format!("wrote {}\n", path.display()))
+}
+
+/// Renders one object view from the container into `out/<view name>/` at the pipeline's spp
+/// (not the view's, its truth's) on its plate, and scores it against the truth in
+/// `objects/<view name>/`: the report's section for it.
+fn object_view(
+    lf: &sslf_reader::LightFieldScene,
+    view: sslf_reader::SceneObjectView,
+    objects: &Path,
+    out: &Path,
+    render: &super::RenderOptions,
+) -> anyhow::Result<String> {
+    let truth_dir = objects.join(&view.name);
+    let out_dir = out.join(&view.name);
+    let plate = truth_dir.join("plate.exr");
+    let object_spp = render.spp.unwrap_or(OBJECT_SPP);
     let options = super::RenderOptions {
         spp: Some(object_spp),
-        ..args.render.clone()
+        ..render.clone()
     };
+    let bar = super::progress_bar();
     let view = super::render::render_view(
-        &lf,
-        first_view,
+        lf,
+        view,
         Some(&plate),
-        Some(&truth),
-        &args.out.join("object"),
+        Some(&truth_dir.join("both.exr")),
+        &out_dir,
         &options,
         &super::reader_progress(&bar),
     )?;
     bar.finish_and_clear();
-    times.push(("object view", t.elapsed().as_secs_f64()));
-    let truth_dir = objects.join(&view.name);
     let mut text = format!(
         "== object view {:?} rendered from the container into {} ({} spp), against the simulator's ground truth in {}\n\
          component      pixels   mean Y truth   bias of mean   rel RMSE\n",
         view.name,
-        args.out.join("object").display(),
+        out_dir.display(),
         object_spp,
         truth_dir.display()
     );
@@ -266,16 +290,7 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
         c.rest,
         c.rest_unchanged
     )?;
-    step(&mut report, &text)?;
-
-    let mut t = String::from("== time per stage\n");
-    for (name, s) in &times {
-        writeln!(t, "{name:<26} {s:>8.2} s")?;
-    }
-    step(&mut report, &t)?;
-    let path = args.out.join("report.txt");
-    write_report(&path, &report)?;
-    super::emit(&format!("wrote {}\n", path.display()))
+    Ok(text)
 }
 
 fn write_report(path: &Path, text: &str) -> anyhow::Result<()> {

@@ -108,10 +108,7 @@ impl SceneObjectView {
     /// Loads the view called `name` (the first when `None`) of the scene file at `scene_path`.
     pub fn load(scene_path: &std::path::Path, name: Option<&str>) -> Result<Self> {
         let file = sslf_io::scene::load_scene_file(scene_path)?;
-        let views = file
-            .capture
-            .as_ref()
-            .map_or(&[][..], |c| c.object_views.as_slice());
+        let views = Self::specs(&file);
         let v = match name {
             Some(n) => views.iter().find(|v| v.name == n),
             None => views.first(),
@@ -123,6 +120,26 @@ impl SceneObjectView {
                 name.unwrap_or("(any)")
             ))
         })?;
+        Self::from_spec(scene_path, v)
+    }
+
+    /// Loads every object view of the scene file at `scene_path`, in the file's order (none
+    /// when it has no capture plan or no views).
+    pub fn load_all(scene_path: &std::path::Path) -> Result<Vec<Self>> {
+        let file = sslf_io::scene::load_scene_file(scene_path)?;
+        Self::specs(&file)
+            .iter()
+            .map(|v| Self::from_spec(scene_path, v))
+            .collect()
+    }
+
+    fn specs(file: &sslf_io::scene::SceneFile) -> &[sslf_io::scene::ObjectViewSpec] {
+        file.capture
+            .as_ref()
+            .map_or(&[][..], |c| c.object_views.as_slice())
+    }
+
+    fn from_spec(scene_path: &std::path::Path, v: &sslf_io::scene::ObjectViewSpec) -> Result<Self> {
         let mesh_path = sslf_io::scene::SceneFile::resolve(scene_path, &v.object.path);
         let c = &v.camera;
         Ok(SceneObjectView {
