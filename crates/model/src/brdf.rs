@@ -296,6 +296,23 @@ mod tests {
         assert_eq!(g.pdf(Vec3::Z, a, -b), 0.0);
     }
 
+    /// `∫ f(wi) dωi` over the hemisphere about `n` by the midpoint rule on a 1500 × 1500 grid
+    /// of uniform hemisphere directions (summed in f64).
+    fn hemisphere_grid(n: Vec3, f: impl Fn(Vec3) -> Vec3) -> Vec3 {
+        let grid = 1500;
+        let mut sum = glam::DVec3::ZERO;
+        for i in 0..grid {
+            for j in 0..grid {
+                let (v1, v2) = (
+                    (i as f32 + 0.5) / grid as f32,
+                    (j as f32 + 0.5) / grid as f32,
+                );
+                sum += f(uniform_hemisphere(n, v1, v2)).as_dvec3();
+            }
+        }
+        (sum * (std::f64::consts::TAU / (grid * grid) as f64)).as_vec3()
+    }
+
     #[test]
     fn sampling_agrees_with_its_density_and_with_uniform_sampling() {
         // ∫ f cos dωi estimated two ways — by the BRDF's own samples (f cos / pdf) and by
@@ -321,19 +338,7 @@ mod tests {
             }
             // The uniform estimate by the midpoint rule on a fine grid in (cos θ, φ): the
             // smooth lobe is a few degrees wide, which random uniform samples rarely find.
-            let grid = 1500;
-            let mut by_uniform = 0.0f64;
-            for i in 0..grid {
-                for j in 0..grid {
-                    let (v1, v2) = (
-                        (i as f32 + 0.5) / grid as f32,
-                        (j as f32 + 0.5) / grid as f32,
-                    );
-                    let wi = uniform_hemisphere(n, v1, v2);
-                    by_uniform += (g.eval(n, wo, wi).x * wi.z) as f64;
-                }
-            }
-            let by_uniform = by_uniform * std::f64::consts::TAU / (grid * grid) as f64;
+            let by_uniform = hemisphere_grid(n, |wi| g.eval(n, wo, wi) * wi.z).x as f64;
             let (a, b) = (by_brdf / m as f64, by_uniform);
             assert!(
                 (lo..=hi).contains(&a),
@@ -373,19 +378,7 @@ mod tests {
                 }
             }
             let by_samples = by_samples / m as f32;
-            let grid = 1500;
-            let mut by_grid = Vec3::ZERO;
-            for i in 0..grid {
-                for j in 0..grid {
-                    let (v1, v2) = (
-                        (i as f32 + 0.5) / grid as f32,
-                        (j as f32 + 0.5) / grid as f32,
-                    );
-                    let wi = uniform_hemisphere(n, v1, v2);
-                    by_grid += s.eval(n, wo, wi) * wi.z;
-                }
-            }
-            let by_grid = by_grid * (std::f32::consts::TAU / (grid * grid) as f32);
+            let by_grid = hemisphere_grid(n, |wi| s.eval(n, wo, wi) * wi.z);
             for c in 0..3 {
                 assert!(
                     (by_samples[c] - by_grid[c]).abs() < 0.02 * by_grid[c],
