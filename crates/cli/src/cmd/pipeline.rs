@@ -241,12 +241,14 @@ fn object_view(
     )?;
     bar.finish_and_clear();
     let mut text = format!(
-        "== object view {:?} rendered from the container into {} ({} spp), against the simulator's ground truth in {}\n\
+        "== object view {:?} rendered from the container into {} ({} spp), against the simulator's ground truth in {}\n{}\n{}\
          component      pixels   mean Y truth   bias of mean   rel RMSE\n",
         view.name,
         out_dir.display(),
         object_spp,
-        truth_dir.display()
+        truth_dir.display(),
+        view.sampling,
+        view.render.plan.report()
     );
     let r = &view.render;
     for (name, ours) in [

@@ -148,6 +148,9 @@ pub struct RenderedView {
     pub plate: Option<sslf_model::HdrImage>,
     /// Files written.
     pub written: Vec<PathBuf>,
+    /// How it was sampled and shaded, for a report: samples per pixel, light samples per
+    /// shaded point, reflections on the object, its material.
+    pub sampling: String,
 }
 
 /// Renders the object view `view` (loaded from a scene file) from the container, composited
@@ -206,11 +209,23 @@ pub fn render_view(
             resolved.note
         ) + "\n"),
     )?;
+    let material = match &view.glossy {
+        Some(g) => format!(
+            "albedo {:?} under a GGX lobe of roughness {} and F₀ {:?}",
+            view.albedo, g.roughness, g.specular
+        ),
+        None => format!("Lambertian, albedo {:?}", view.albedo),
+    };
+    let sampling = format!(
+        "{spp} samples per pixel; {} light samples per shaded point (a shadow ray each); {} reflections on the object; {material}",
+        req.light_samples, req.object_bounces
+    );
     Ok(RenderedView {
         name: view.name,
         render: r,
         plate: req.plate,
         written: out,
+        sampling,
     })
 }
 
