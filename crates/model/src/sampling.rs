@@ -90,6 +90,11 @@ impl Discrete {
         self.pick.is_empty()
     }
 
+    /// The probability of index `k` (0 past the end).
+    pub fn probability(&self, k: usize) -> f32 {
+        self.pick.get(k).copied().unwrap_or(0.0)
+    }
+
     /// The index a uniform `u` in [0, 1) picks, and its probability. Panics when empty.
     pub fn sample(&self, u: f32) -> (usize, f32) {
         let k = self

@@ -356,6 +356,17 @@ impl DistantMap {
         Projection::LatLong.pixel_solid_angle(c % self.w, c / self.w, self.w, self.h)
     }
 
+    /// The density per steradian with which [`Self::sample`] draws world direction `d` (0
+    /// where its cell is not sampled), so that a renderer can weigh these samples against
+    /// directions drawn another way (multiple importance sampling).
+    pub fn pdf(&self, d: Vec3) -> f32 {
+        let c = cell_index(self.w, self.h, d) as u32;
+        match self.cells.binary_search(&c) {
+            Ok(k) => self.pick.probability(k) / self.solid_angle(c).max(f32::MIN_POSITIVE),
+            Err(_) => 0.0,
+        }
+    }
+
     /// A world direction from three uniforms: a cell picked as [`DistantMap::build`] says,
     /// uniform in solid angle within it. Returns the direction, its pdf (per steradian) and
     /// the cell's radiance.
@@ -578,7 +589,31 @@ mod tests {
             assert_eq!(l, [1.0; 3]);
             let want = 1.0 / (4.0 * std::f32::consts::PI - omega);
             assert!((pdf - want).abs() <= 1e-3 * want, "{pdf} vs {want}");
+            // The density of a direction, asked afterwards, is the one it was drawn with.
+            assert!(
+                (rest.pdf(d) - pdf).abs() <= 1e-5 * pdf,
+                "{} vs {pdf}",
+                rest.pdf(d)
+            );
         }
+        // That density integrates to 1 over the sphere; in the sun's cell it is 0 for the rest
+        // and, for the whole map, far above the sky's (half its picks go by power).
+        let integral = |m: &DistantMap| -> f64 {
+            (0..w * h)
+                .map(|c| {
+                    let d = Projection::LatLong.pixel_dir(c % w, c / w, w, h).unwrap();
+                    f64::from(m.pdf(d) * Projection::LatLong.pixel_solid_angle(c % w, c / w, w, h))
+                })
+                .sum()
+        };
+        let sun_dir = Projection::LatLong
+            .pixel_dir(sun % w, sun / w, w, h)
+            .unwrap();
+        for m in [&map, &rest] {
+            assert!((integral(m) - 1.0).abs() < 1e-4, "{}", integral(m));
+        }
+        assert_eq!(rest.pdf(sun_dir), 0.0);
+        assert!(map.pdf(sun_dir) > 1000.0 * map.pdf(-sun_dir));
         // A uniform sky has no sun to split.
         assert!(
             map_with_sun(w, h, 1.0, sun, 1.0)

@@ -158,4 +158,68 @@ fn daylight_direct_light_and_the_bunny() {
     assert!(bd.abs() < 0.10, "direct {bd}");
     assert!(bi.abs() < 0.10, "indirect {bi}");
     assert!(bb.abs() < 0.10, "both {bb}");
+
+    // (d) A glossy floor square (F₀ 0.9, roughness 0.3 over an albedo of 0.05) east of the
+    // sun patch, seen from where its lobe reflects the window: its direct light is the sky
+    // through the window, which the reader weighs between the map's samples and the lobe's
+    // (multiple importance sampling), against the simulator's truth at 4096 spp.
+    let c = Vec3::new(1.8, 1.0, 0.005);
+    assert!(
+        !sun.lit(&lf.caster, c, Vec3::Z),
+        "the square is out of the sun"
+    );
+    let towards_window = (Vec3::new(4.0, 1.6, 1.45) - c).normalize();
+    let wo = Vec3::new(-towards_window.x, -towards_window.y, towards_window.z);
+    let h = 0.1;
+    let square = sslf_io::mesh::MeshSoup {
+        positions: vec![
+            c + Vec3::new(-h, -h, 0.0),
+            c + Vec3::new(h, -h, 0.0),
+            c + Vec3::new(h, h, 0.0),
+            c + Vec3::new(-h, h, 0.0),
+        ],
+        triangles: vec![[0, 1, 2], [0, 2, 3]],
+        triangle_groups: vec![0, 0],
+        groups: vec!["square".into()],
+    };
+    let view = sslf_reader::SceneObjectView {
+        name: "glossy-square".into(),
+        object: square,
+        albedo: [0.05; 3],
+        glossy: Some(sslf_io::scene::Glossy {
+            roughness: 0.3,
+            specular: [0.9; 3],
+        }),
+        view: PinholeView {
+            position: c + 0.6 * wo,
+            look_at: c,
+            up: Vec3::Z,
+            vfov_deg: 6.0,
+            width: 8,
+            height: 8,
+        },
+        spp: None,
+    };
+    let truth = common::object_truth(&scene, &view, 4096, 3);
+    let out = render_object(
+        &lf,
+        &view.request(256, 1, ResolveSettings::default()),
+        &no_progress,
+    )
+    .unwrap();
+    assert!(out.mask.iter().all(|m| *m), "the square fills the view");
+    let mean = |img: &HdrImage| img.pixels.iter().map(|p| luminance(*p)).sum::<f32>() / 64.0;
+    let (ours, theirs) = (mean(&out.direct), mean(&truth.direct));
+    let rel = ours / theirs - 1.0;
+    let s = sslf_reader::object_score(&out.direct, &truth.direct, &[true; 64]).unwrap();
+    println!(
+        "glossy square reflecting the window: direct ours {ours:.4} truth {theirs:.4} ({rel:+.3}), rel RMSE {:.3}",
+        s.rel_rmse
+    );
+    // Measured −0.8 %, per-pixel RMSE 0.155 of the mean (−3.6 % and 0.250 with the lobe lit
+    // by the map's samples alone). At (3.5, 1.0), its lobe looking up at 62° through the
+    // window, ours is −75 % with either: not yet explained (sky no probe of this capture saw
+    // is the first suspect, as for the sample's held_08).
+    // Stated bound: 5 %, the floor squares' above.
+    assert!(rel.abs() < 0.05, "glossy square: {rel}");
 }

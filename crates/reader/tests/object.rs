@@ -203,8 +203,9 @@ fn a_glossy_object_agrees_with_ground_truth_direct_and_indirect() {
     });
     // Ground truth at 512 spp: the lobe's direct light is small here (the lamp's highlight
     // faces away from the camera) and at 64 or 256 spp the truth's own noise moved its mean
-    // by more than 5 % (measured +0.058 and +0.056 against ours at 64 spp; +0.032 at 512,
-    // +0.016 at 1024 against ours at 256).
+    // by more than 5 % (measured against ours at 64 spp, before ours weighed its light
+    // samples against the lobe's: +0.058 at 64, +0.056 at 256, +0.032 at 512; +0.016 at 1024
+    // against ours at 256). With the weighing, +0.021 at 512 (per-pixel RMSE 0.519 → 0.397).
     let truth = common::object_truth(&scene, &bunny, 512, 3);
     let lf = LightFieldScene::open(lamp_container()).unwrap();
     let req = bunny.request(64, 1, ResolveSettings::default());

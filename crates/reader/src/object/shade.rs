@@ -5,15 +5,15 @@
 use glam::Vec3;
 use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
-use sslf_model::RayCaster;
 use sslf_model::brdf::Surface;
 use sslf_model::camera::Pinhole;
 use sslf_model::image::luminance;
 use sslf_model::sampling::{Discrete, cosine_dir, stratified_offset};
+use sslf_model::{Hit, RayCaster};
 
 use super::ObjectRequest;
 use crate::distant::DistantMap;
-use crate::radiance::{Resolver, Scratch};
+use crate::radiance::{RaySource, Resolver, Scratch};
 use crate::sample_rng;
 use crate::scene::{LightFieldScene, ReaderPlan};
 
@@ -86,8 +86,9 @@ enum LightRay {
         end: f32,
         geometry: f32,
     },
-    /// A direction of the distant-light map and its irradiance weight `L cos / pdf`.
-    Distant { wi: Vec3, e: Vec3 },
+    /// A direction of the distant light and its irradiance weight `L cos / pdf`; `pdf` the
+    /// density per steradian the map drew it with, 0 for the sun's one ray (not drawn).
+    Distant { wi: Vec3, e: Vec3, pdf: f32 },
 }
 
 impl LightRay {
@@ -109,6 +110,16 @@ impl LightRay {
             LightRay::Distant { wi, .. } => caster.occluded(p, wi, f32::INFINITY),
         }
     }
+}
+
+/// What a ray of the reflectance met, among the lights the direct pass samples.
+enum Met {
+    /// A light-source triangle's front (its hit).
+    Light(Hit),
+    /// Nothing: it left through an opening into the distant-light map.
+    Opening,
+    /// Anything else.
+    Other,
 }
 
 impl Shader<'_> {
@@ -146,12 +157,68 @@ impl Shader<'_> {
         let Some((wi, weight)) = self.surface.sample(n, wo, u1, u2) else {
             return (direct, Vec3::ZERO);
         };
-        let incoming = self.incoming(p, wi, &self.caster, depth, rng, scratch);
+        let (incoming, met) = self.incoming(p, wi, &self.caster, depth, rng, scratch);
+        let mut direct = direct;
+        if self.surface.glossy.is_some() {
+            // The lobe's own sample met a light the direct pass samples: its light along it,
+            // weighed against those samples (multiple importance sampling, below).
+            let light = match met {
+                Met::Opening => self.distant.and_then(|d| {
+                    let l = d.radiance(wi)?;
+                    Some((Vec3::from_array(l), d.pdf(wi)))
+                }),
+                Met::Light(h) => self.light_hit(p, wi, &h),
+                Met::Other => None,
+            };
+            if let Some((l, p_light)) = light {
+                direct += weight * l * self.balance(n, wo, wi, p_light, false);
+            }
+        }
         (direct, weight * incoming)
     }
 
+    /// The radiance a light-source triangle's tables send along `wi` from hit `h` back to
+    /// `p`, and the density per steradian with which one light sample of the direct pass
+    /// draws that direction (`None` without tables or a pick).
+    fn light_hit(&self, p: Vec3, wi: Vec3, h: &Hit) -> Option<(Vec3, f32)> {
+        let k = self.lights.tris.binary_search(&h.triangle).ok()?;
+        let le = self
+            .resolver
+            .light_radiance(h.triangle, h.barycentric, -wi)?;
+        let cos_l = -h.geometric_normal.dot(wi);
+        let area = self.scene.mesh.triangle_area(h.triangle);
+        if cos_l <= 0.0 || area <= 0.0 {
+            return None;
+        }
+        let dist2 = (h.point - p).length_squared();
+        let pdf = self.lights.pick.probability(k) * dist2 / (area * cos_l);
+        Some((Vec3::from_array(le), pdf))
+    }
+
+    /// Multiple importance sampling of a glossy surface's direct light by the balance
+    /// heuristic, between the direct pass's `light_samples` draws of a light (`p_light`: the
+    /// density per steradian of one draw in direction `wi`) and the one draw of the
+    /// reflectance: the weight of a light draw (`light_draw`) or of the reflectance's. A sharp
+    /// lobe seeing a wide lamp or opening is then lit by the lobe's draws, a wide lobe seeing
+    /// a small bright light by the light's.
+    fn balance(&self, n: Vec3, wo: Vec3, wi: Vec3, p_light: f32, light_draw: bool) -> f32 {
+        let p_lights = self.light_samples as f32 * p_light;
+        let p_lobe = self.surface.pdf(n, wo, wi);
+        let sum = p_lights + p_lobe;
+        // Also false for NaN.
+        if sum.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+            return 0.0;
+        }
+        if light_draw {
+            p_lights / sum
+        } else {
+            p_lobe / sum
+        }
+    }
+
     /// The direct light a glossy object point at `p` (offset, normal `n`) reflects towards
-    /// `wo`: every light sample weighed by the reflectance from its direction.
+    /// `wo`: every light sample weighed by the reflectance from its direction and, where the
+    /// lobe's own sample in [`Self::shade`] could have drawn it too, by [`Self::balance`].
     fn direct_glossy(&self, p: Vec3, n: Vec3, wo: Vec3, rng: &mut Pcg64Mcg) -> Vec3 {
         let mut l = Vec3::ZERO;
         let shadow = self.plan.shadow_rays;
@@ -160,7 +227,17 @@ impl Shader<'_> {
                 return;
             }
             if let Some(v) = self.light_ray_irradiance(ray) {
-                l += self.surface.eval(n, wo, ray.wi()) * v;
+                let w = match *ray {
+                    LightRay::Distant { wi, pdf, .. } if pdf > 0.0 => {
+                        self.balance(n, wo, wi, pdf, true)
+                    }
+                    // geometry = cos θ / (density per steradian of the draw).
+                    LightRay::Triangle { wi, geometry, .. } if geometry > 0.0 => {
+                        self.balance(n, wo, wi, n.dot(wi) / geometry, true)
+                    }
+                    _ => 1.0,
+                };
+                l += self.surface.eval(n, wo, ray.wi()) * v * w;
             }
         });
         l / self.light_samples.max(1) as f32
@@ -218,6 +295,7 @@ impl Shader<'_> {
                 visit(&LightRay::Distant {
                     wi,
                     e: e * (cos_x * samples as f32),
+                    pdf: 0.0,
                 });
             }
         }
@@ -232,6 +310,7 @@ impl Shader<'_> {
                 visit(&LightRay::Distant {
                     wi,
                     e: Vec3::from_array(l) * (cos_x / pdf),
+                    pdf,
                 });
             }
         }
@@ -276,7 +355,9 @@ impl Shader<'_> {
     }
 
     /// Radiance arriving at `p` along `wi`: from the object (shaded recursively, up to
-    /// `object_bounces`) when `caster` holds it and the ray hits it, else from the light field.
+    /// `object_bounces`) when `caster` holds it and the ray hits it, else from the light field;
+    /// and what it met of the lights the direct pass samples (their light is 0 here, not
+    /// counted twice).
     fn incoming(
         &self,
         p: Vec3,
@@ -285,7 +366,7 @@ impl Shader<'_> {
         depth: u32,
         rng: &mut Pcg64Mcg,
         scratch: &mut Scratch,
-    ) -> Vec3 {
+    ) -> (Vec3, Met) {
         let hit = caster.closest_hit(p, wi, f32::INFINITY);
         match hit {
             Some(h) if h.triangle >= self.n_scene => {
@@ -293,18 +374,23 @@ impl Shader<'_> {
                     let ng = h.geometric_normal;
                     let n2 = if ng.dot(wi) < 0.0 { ng } else { -ng };
                     let (d2, i2) = self.shade(h.point, n2, -wi, depth + 1, rng, scratch);
-                    d2 + i2
+                    (d2 + i2, Met::Other)
                 } else {
-                    Vec3::ZERO
+                    (Vec3::ZERO, Met::Other)
                 }
             }
-            // Light through openings was sampled by the direct pass: not counted twice.
-            None if self.distant.is_some() => Vec3::ZERO,
+            None if self.distant.is_some() => (Vec3::ZERO, Met::Opening),
             other => {
                 let r =
                     self.resolver
                         .resolve(p, wi, other.as_ref(), self.plan.light_sources, scratch);
-                r.radiance.map_or(Vec3::ZERO, Vec3::from_array)
+                let met = match other {
+                    Some(h) if self.plan.light_sources && r.source == RaySource::LightSource => {
+                        Met::Light(h)
+                    }
+                    _ => Met::Other,
+                };
+                (r.radiance.map_or(Vec3::ZERO, Vec3::from_array), met)
             }
         }
     }
@@ -377,14 +463,16 @@ impl Shader<'_> {
         // Cosine sampling: E = π · L on average.
         let without = direct_without
             + std::f32::consts::PI
-                * self.incoming(p, cosine_dir(n, u1, u2), room, 0, &mut rng, scratch);
+                * self
+                    .incoming(p, cosine_dir(n, u1, u2), room, 0, &mut rng, scratch)
+                    .0;
         let mut change = direct_with - direct_without;
         for _ in 0..SHADOW_RAYS {
             let (u1, u2) = (rng.random::<f32>(), rng.random::<f32>());
             let wi = cosine_dir(n, u1, u2);
             if self.meets_object(p, wi) {
-                let l_with = self.incoming(p, wi, &self.caster, 0, &mut rng, scratch);
-                let l_without = self.incoming(p, wi, room, 0, &mut rng, scratch);
+                let l_with = self.incoming(p, wi, &self.caster, 0, &mut rng, scratch).0;
+                let l_without = self.incoming(p, wi, room, 0, &mut rng, scratch).0;
                 change += (l_with - l_without) * (std::f32::consts::PI / SHADOW_RAYS as f32);
             }
         }
