@@ -63,6 +63,11 @@ pub struct DistantMap {
     pub pixels: usize,
 }
 
+/// How far (in cells of the map, 0.7° each at its default size) a leaving ray that no probe
+/// answers looks for a seen cell ([`DistantMap::radiance_near`]): 32 cells, about 22°, the
+/// width of the gaps a capture on stage lines leaves in a window's sky.
+pub const GAP_CELLS: u32 = 32;
+
 /// Most map cells (4096 × 2048).
 const MAX_WIDTH: u32 = 4096;
 /// Rings of map cells beyond the nearest seen one that [`DistantMap::radiance_near`] blends:

@@ -132,11 +132,6 @@ pub fn opening_edge_spp(spp: u32, edge_spp: u32) -> u32 {
     (edge_spp / OPENING_EDGE_SHARE).max(spp.saturating_add(1))
 }
 
-/// How far (in cells of the distant-light map, 0.7° each at its default size) a leaving ray
-/// that no probe answers looks for a seen cell: 32 cells, about 22°, the width of the gaps a
-/// capture on stage lines leaves in a window's sky.
-const GAP_CELLS: u32 = 32;
-
 /// The `Estimate::sources` bit of a surface point the sun falls on ([`crate::sun`]).
 const SUNLIT_BIT: u8 = 16;
 /// The `Estimate::sources` bit of a surface point in the sun's shadow.
@@ -207,7 +202,7 @@ pub fn render_panorama(
             let mut r = resolver.resolve(req.pose.position, d, hit.as_ref(), false, scratch);
             if r.radiance.is_none() && hit.is_none() && plan.probes {
                 let far = scene.distant_map().ok().flatten();
-                if let Some(v) = far.and_then(|m| m.radiance_near(d, GAP_CELLS)) {
+                if let Some(v) = far.and_then(|m| m.radiance_near(d, crate::distant::GAP_CELLS)) {
                     r.radiance = Some(v);
                     r.source = RaySource::Leaving;
                     est.gap = true;

@@ -159,15 +159,33 @@ fn daylight_direct_light_and_the_bunny() {
     assert!(bi.abs() < 0.10, "indirect {bi}");
     assert!(bb.abs() < 0.10, "both {bb}");
 
-    // (d) A glossy floor square (F₀ 0.9, roughness 0.3 over an albedo of 0.05) east of the
-    // sun patch, seen from where its lobe reflects the window: its direct light is the sky
-    // through the window, which the reader weighs between the map's samples and the lobe's
-    // (multiple importance sampling), against the simulator's truth at 4096 spp.
-    let c = Vec3::new(1.8, 1.0, 0.005);
-    assert!(
-        !sun.lit(&lf.caster, c, Vec3::Z),
-        "the square is out of the sun"
-    );
+    // (d) A glossy floor square (F₀ 0.9, roughness 0.3 over an albedo of 0.05) out of the
+    // sun, seen from where its lobe reflects the window: its direct light is the sky through
+    // the window, which the reader weighs between the map's samples and the lobe's (multiple
+    // importance sampling), against the simulator's truth at 4096 spp. At (1.8, 1.0) every
+    // lobe direction that leaves the room falls in a map cell some probe saw; at (3.5, 1.0),
+    // the lobe looking up at 62°, 4120 of 5392 do not (a grid of the lobe's samples, measured
+    // once): there the lobe's samples read the sky around the gap, as the panorama does.
+    let mut lines = String::new();
+    for (c, what) in [
+        (Vec3::new(1.8, 1.0, 0.005), "seen sky"),
+        (Vec3::new(3.5, 1.0, 0.005), "a gap"),
+    ] {
+        assert!(!sun.lit(&lf.caster, c, Vec3::Z), "{what}: out of the sun");
+        let (rel, rmse) = glossy_square(&scene, &lf, c);
+        lines.push_str(&format!("  {what:<9} {rel:+.3}  rel RMSE {rmse:.3}\n"));
+        // Measured: seen sky −0.8 %, RMSE 0.155 (−3.6 %, 0.250 with the lobe lit by the
+        // map's samples alone); the gap +1.8 %, 0.071 (−75 % when the lobe's samples read
+        // nothing there). Stated bound: 5 %, the floor squares' above.
+        assert!(rel.abs() < 0.05, "glossy square, {what}: {rel}\n{lines}");
+    }
+    println!("glossy floor square reflecting the window, direct light (bias of mean):\n{lines}");
+}
+
+/// The direct light of a 20 cm glossy floor square centred at `c`, seen from 0.6 m along the
+/// mirror image of the window's centre: (relative bias of ours, per-pixel relative RMSE)
+/// against the simulator's 4096-spp truth.
+fn glossy_square(scene: &sslf_sim::Scene, lf: &LightFieldScene, c: Vec3) -> (f32, f32) {
     let towards_window = (Vec3::new(4.0, 1.6, 1.45) - c).normalize();
     let wo = Vec3::new(-towards_window.x, -towards_window.y, towards_window.z);
     let h = 0.1;
@@ -200,26 +218,14 @@ fn daylight_direct_light_and_the_bunny() {
         },
         spp: None,
     };
-    let truth = common::object_truth(&scene, &view, 4096, 3);
+    let truth = common::object_truth(scene, &view, 4096, 3);
     let out = render_object(
-        &lf,
+        lf,
         &view.request(256, 1, ResolveSettings::default()),
         &no_progress,
     )
     .unwrap();
     assert!(out.mask.iter().all(|m| *m), "the square fills the view");
-    let mean = |img: &HdrImage| img.pixels.iter().map(|p| luminance(*p)).sum::<f32>() / 64.0;
-    let (ours, theirs) = (mean(&out.direct), mean(&truth.direct));
-    let rel = ours / theirs - 1.0;
     let s = sslf_reader::object_score(&out.direct, &truth.direct, &[true; 64]).unwrap();
-    println!(
-        "glossy square reflecting the window: direct ours {ours:.4} truth {theirs:.4} ({rel:+.3}), rel RMSE {:.3}",
-        s.rel_rmse
-    );
-    // Measured −0.8 %, per-pixel RMSE 0.155 of the mean (−3.6 % and 0.250 with the lobe lit
-    // by the map's samples alone). At (3.5, 1.0), its lobe looking up at 62° through the
-    // window, ours is −75 % with either: not yet explained (sky no probe of this capture saw
-    // is the first suspect, as for the sample's held_08).
-    // Stated bound: 5 %, the floor squares' above.
-    assert!(rel.abs() < 0.05, "glossy square: {rel}");
+    (s.bias, s.rel_rmse)
 }

@@ -163,8 +163,11 @@ impl Shader<'_> {
             // The lobe's own sample met a light the direct pass samples: its light along it,
             // weighed against those samples (multiple importance sampling, below).
             let light = match met {
+                // Where no probe saw out that way (a gap the map's samples never draw: its
+                // density is 0 there, this sample's weight 1), the sky around the gap, as
+                // the panorama reads it.
                 Met::Opening => self.distant.and_then(|d| {
-                    let l = d.radiance(wi)?;
+                    let l = d.radiance_near(wi, crate::distant::GAP_CELLS)?;
                     Some((Vec3::from_array(l), d.pdf(wi)))
                 }),
                 Met::Light(h) => self.light_hit(p, wi, &h),
