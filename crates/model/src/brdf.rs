@@ -51,11 +51,6 @@ impl Ggx {
         self.alpha
     }
 
-    /// Perceptual roughness, `√α`.
-    pub fn roughness(&self) -> f32 {
-        self.alpha.sqrt()
-    }
-
     /// Reflectance at normal incidence, per channel.
     pub fn f0(&self) -> Vec3 {
         self.f0
@@ -157,11 +152,6 @@ impl Surface {
             albedo,
             glossy: None,
         }
-    }
-
-    /// Whether the surface reflects nothing.
-    pub fn is_black(&self) -> bool {
-        self.albedo == Vec3::ZERO && self.glossy.is_none_or(|g| g.f0 == Vec3::ZERO)
     }
 
     /// The share of [`Self::sample`]'s directions drawn from the glossy lobe: its `F₀`'s
@@ -393,7 +383,6 @@ mod tests {
             assert_eq!(wi, cosine_dir(n, u1, u2));
             assert_eq!(w, lambert.albedo);
         }
-        assert!(Surface::diffuse(Vec3::ZERO).is_black() && !metal.is_black());
     }
 
     #[test]

@@ -164,50 +164,42 @@ pub fn trace(
             break;
         }
         let albedo = Vec3::from_array(mat.albedo);
-        if let Some(g) = scene.glossy(h.triangle) {
-            // A glossy object: each light sample weighed by the reflectance towards the
-            // viewer, the path continued in a direction drawn from it.
-            let surface = Surface {
-                albedo,
-                glossy: Some(g),
-            };
-            let (p, wo) = (scene.caster.offset_ray_origin(h.point, n), -d);
-            let mut l = Vec3::ZERO;
-            let uu = [u[0], u[1], u[2], u[3], u[4]];
-            direct_light(scene, plan, p, n, &uu, |wi, e| {
-                l += surface.eval(n, wo, wi) * e;
-            });
-            if l != Vec3::ZERO {
-                add(&mut out, depth + 1, throughput * l);
-            }
-            depth += 1;
-            if depth >= plan.bounces && !plan.environment {
-                break;
-            }
-            let Some((wi, weight)) = surface.sample(n, wo, u[5], u[6]) else {
-                break;
-            };
-            throughput *= weight;
-            o = p;
-            d = wi;
-            continue;
-        }
-        if albedo == Vec3::ZERO {
+        let surface = Surface {
+            albedo,
+            glossy: scene.glossy(h.triangle),
+        };
+        if surface.glossy.is_none() && albedo == Vec3::ZERO {
             break;
         }
-        let p = scene.caster.offset_ray_origin(h.point, n);
-        let e = direct_irradiance(scene, plan, p, n, &[u[0], u[1], u[2], u[3], u[4]]);
-        let f = throughput * albedo * INV_PI;
-        if e != Vec3::ZERO {
-            add(&mut out, depth + 1, f * e);
+        let (p, wo) = (scene.caster.offset_ray_origin(h.point, n), -d);
+        let nee = [u[0], u[1], u[2], u[3], u[4]];
+        let reflected = match surface.glossy {
+            // Lambertian: albedo/π times the irradiance.
+            None => throughput * albedo * INV_PI * direct_irradiance(scene, plan, p, n, &nee),
+            // Glossy: each light sample weighed by the reflectance towards the viewer.
+            Some(_) => {
+                let mut l = Vec3::ZERO;
+                direct_light(scene, plan, p, n, &nee, |wi, e| {
+                    l += surface.eval(n, wo, wi) * e;
+                });
+                throughput * l
+            }
+        };
+        if reflected != Vec3::ZERO {
+            add(&mut out, depth + 1, reflected);
         }
         depth += 1;
         if depth >= plan.bounces && !plan.environment {
             break;
         }
-        throughput *= albedo;
+        // The path goes on in a direction the reflectance draws (cosine-distributed, weight
+        // the albedo, for a Lambertian surface).
+        let Some((wi, weight)) = surface.sample(n, wo, u[5], u[6]) else {
+            break;
+        };
+        throughput *= weight;
         o = p;
-        d = cosine_dir(n, u[5], u[6]);
+        d = wi;
     }
     out
 }

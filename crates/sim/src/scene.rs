@@ -274,8 +274,8 @@ impl Scene {
         for &m in &self.triangle_materials {
             used[m as usize] = true;
         }
-        // A glossy lobe adds its F₀ (its reflectance seen from above; more at grazing angles,
-        // where little of the light is).
+        // A glossy lobe adds its F₀: its reflectance seen from above (Fresnel raises it
+        // towards grazing angles, which this bound leaves out).
         self.materials
             .iter()
             .zip(&self.glossy)

@@ -193,8 +193,9 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
     //    without the object) by differential rendering.
     let lf = sslf_reader::LightFieldScene::open(&container)?;
     let objects = committed_objects.unwrap_or_else(|| capture.join("objects"));
-    for view in sslf_reader::SceneObjectView::load_all(&args.scene)? {
+    for view in sslf_reader::SceneObjectView::load_each(&args.scene)? {
         let t = Instant::now();
+        let view = view?;
         let name = view.name.clone();
         let text = object_view(&lf, view, &objects, &args.out.join("objects"), &args.render)?;
         times.push((format!("object view {name:?}"), t.elapsed().as_secs_f64()));

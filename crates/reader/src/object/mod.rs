@@ -123,14 +123,17 @@ impl SceneObjectView {
         Self::from_spec(scene_path, v)
     }
 
-    /// Loads every object view of the scene file at `scene_path`, in the file's order (none
-    /// when it has no capture plan or no views).
-    pub fn load_all(scene_path: &std::path::Path) -> Result<Vec<Self>> {
+    /// Every object view of the scene file at `scene_path`, in the file's order (none when it
+    /// has no capture plan or no views), the file read once and each view's mesh loaded only
+    /// when the iterator reaches it (one mesh in memory at a time).
+    pub fn load_each(
+        scene_path: &std::path::Path,
+    ) -> Result<impl Iterator<Item = Result<Self>> + '_> {
         let file = sslf_io::scene::load_scene_file(scene_path)?;
-        Self::specs(&file)
-            .iter()
-            .map(|v| Self::from_spec(scene_path, v))
-            .collect()
+        let specs = file.capture.map(|c| c.object_views).unwrap_or_default();
+        Ok(specs
+            .into_iter()
+            .map(move |v| Self::from_spec(scene_path, &v)))
     }
 
     fn specs(file: &sslf_io::scene::SceneFile) -> &[sslf_io::scene::ObjectViewSpec] {
@@ -173,7 +176,7 @@ impl SceneObjectView {
         ObjectRequest {
             mesh: self.object.to_model_mesh(),
             albedo: self.albedo,
-            glossy: self.glossy.as_ref().and_then(|g| g.ggx()),
+            glossy: self.surface().glossy,
             view: self.view,
             spp,
             seed,

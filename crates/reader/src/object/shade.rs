@@ -208,14 +208,11 @@ impl Shader<'_> {
         let p_lights = self.light_samples as f32 * p_light;
         let p_lobe = self.surface.pdf(n, wo, wi);
         let sum = p_lights + p_lobe;
-        // Also false for NaN.
-        if sum.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
-            return 0.0;
-        }
-        if light_draw {
-            p_lights / sum
-        } else {
-            p_lobe / sum
+        match (sum > 0.0, light_draw) {
+            (true, true) => p_lights / sum,
+            (true, false) => p_lobe / sum,
+            // Neither could draw it (or a density is NaN).
+            (false, _) => 0.0,
         }
     }
 
