@@ -51,11 +51,50 @@ impl Pinhole {
         let y = (1.0 - 2.0 * py / self.height as f32) * th;
         (self.rotation * Vec3::new(x, y, -1.0)).normalize()
     }
+
+    /// The continuous pixel coordinates where world point `p` is seen (the inverse of
+    /// [`Self::ray_dir`]), outside the image where it is outside the view; `None` for a
+    /// point not in front of the camera.
+    pub fn project(&self, p: Vec3) -> Option<(f32, f32)> {
+        let c = self.rotation.transpose() * (p - self.position);
+        if c.z >= 0.0 || c.z.is_nan() {
+            return None;
+        }
+        let th = (0.5 * self.vfov).tan();
+        let aspect = self.width as f32 / self.height as f32;
+        let (x, y) = (-c.x / c.z, -c.y / c.z);
+        Some((
+            (x / (th * aspect) + 1.0) * 0.5 * self.width as f32,
+            (1.0 - y / th) * 0.5 * self.height as f32,
+        ))
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn project_inverts_ray_dir() {
+        let c = Pinhole::look_at(
+            Vec3::new(0.6, 1.3, 1.1),
+            Vec3::new(2.05, 2.35, 0.18),
+            Vec3::Z,
+            32f32.to_radians(),
+            480,
+            360,
+        )
+        .unwrap();
+        for (px, py) in [(0.0, 0.0), (479.5, 12.25), (240.0, 180.0), (-30.0, 400.0)] {
+            let p = c.position + 2.5 * c.ray_dir(px, py);
+            let (x, y) = c.project(p).unwrap();
+            assert!(
+                (x - px).abs() < 1e-3 && (y - py).abs() < 1e-3,
+                "{px},{py}: {x},{y}"
+            );
+        }
+        assert_eq!(c.project(c.position - 2.0 * c.ray_dir(240.0, 180.0)), None);
+    }
 
     #[test]
     fn the_centre_ray_looks_at_the_target_and_the_corners_span_the_field_of_view() {

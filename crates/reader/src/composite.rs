@@ -7,7 +7,7 @@ use sslf_model::HdrImage;
 use sslf_model::image::luminance;
 
 use crate::error::{ReaderError, Result};
-use crate::metrics::{ObjectScore, object_score};
+use crate::metrics::{ObjectScore, SCORE_BLOCK, object_block_score, object_score};
 
 /// A pixel off the object is in its shadow when the truth with the object differs from the
 /// plate by more than this share of the plate's luminance (issue 14's definition).
@@ -21,10 +21,19 @@ pub struct CompositeScore {
     /// Over the object's shadow: pixels neither on the object nor beside it whose truth
     /// differs from the plate by more than [`SHADOW_CHANGE`].
     pub shadow: ObjectScore,
+    /// [`Self::object`] over [`SCORE_BLOCK`]² blocks (the truth's noise a fifth).
+    pub object_blocks: ObjectScore,
+    /// [`Self::shadow`] over [`SCORE_BLOCK`]² blocks.
+    pub shadow_blocks: ObjectScore,
     /// The other pixels neither on the object nor beside it.
     pub rest: usize,
     /// Of those, the ones the composite leaves exactly as the plate.
     pub rest_unchanged: usize,
+    /// Of those, the largest change the composite makes to the plate, |ΔY| / Y of the plate
+    /// (the truth changes them by up to [`SHADOW_CHANGE`]).
+    pub rest_max_change: f32,
+    /// The mean of that change over the rest.
+    pub rest_mean_change: f32,
 }
 
 /// Scores `composite` against `truth` over the regions of [`CompositeScore`]; `mask` marks the
@@ -74,6 +83,7 @@ pub fn composite_score(
     };
     let mut shadow = vec![false; n];
     let (mut rest, mut rest_unchanged) = (0, 0);
+    let (mut max_change, mut sum_change) = (0.0f32, 0.0f64);
     for (k, in_shadow) in shadow.iter_mut().enumerate() {
         if near_object(k) {
             continue;
@@ -84,13 +94,24 @@ pub fn composite_score(
         } else {
             rest += 1;
             rest_unchanged += (composite.pixels[k] == plate.pixels[k]) as usize;
+            let change = if p > 0.0 {
+                (luminance(composite.pixels[k]) - p).abs() / p
+            } else {
+                0.0
+            };
+            max_change = max_change.max(change);
+            sum_change += f64::from(change);
         }
     }
     Ok(CompositeScore {
         object: object_score(composite, truth, interior)?,
         shadow: object_score(composite, truth, &shadow)?,
+        object_blocks: object_block_score(composite, truth, interior, SCORE_BLOCK)?,
+        shadow_blocks: object_block_score(composite, truth, &shadow, SCORE_BLOCK)?,
         rest,
         rest_unchanged,
+        rest_max_change: max_change,
+        rest_mean_change: (sum_change / rest.max(1) as f64) as f32,
     })
 }
 
@@ -118,5 +139,7 @@ mod tests {
         assert_eq!(s.shadow.pixels, 1);
         assert!((s.shadow.bias - 0.2).abs() < 1e-6, "{:?}", s.shadow);
         assert_eq!((s.rest, s.rest_unchanged), (3, 2));
+        assert!((s.rest_max_change - 0.01).abs() < 1e-6, "{s:?}");
+        assert!((s.rest_mean_change - 0.01 / 3.0).abs() < 1e-6, "{s:?}");
     }
 }

@@ -138,6 +138,71 @@ pub fn object_score(ours: &HdrImage, truth: &HdrImage, mask: &[bool]) -> Result<
     })
 }
 
+/// Side of the blocks [`object_block_score`] averages over: 5 pixels, so a truth rendered
+/// at N spp is scored as if at 25 N (its noise a fifth), at the cost of detail under 5 pixels.
+pub const SCORE_BLOCK: u32 = 5;
+
+/// [`object_score`] over `block` × `block` blocks instead of pixels: each block whose pixels
+/// are at least half in `mask` counts once, with the means of `ours` and `truth` over its
+/// pixels in `mask`; `pixels` is then the number of blocks. Where the truth's noise hides
+/// the per-pixel error, this shows the error of what is left (shading, shadows) apart.
+pub fn object_block_score(
+    ours: &HdrImage,
+    truth: &HdrImage,
+    mask: &[bool],
+    block: u32,
+) -> Result<ObjectScore> {
+    let (w, h) = (ours.width as usize, ours.height as usize);
+    if ours.pixels.len() != w * h
+        || (truth.width, truth.height) != (ours.width, ours.height)
+        || truth.pixels.len() != w * h
+        || mask.len() != w * h
+        || block == 0
+    {
+        return Err(ReaderError::Invalid(format!(
+            "object render {}×{}, truth {}×{}, mask of {} pixels, blocks of {block}",
+            ours.width,
+            ours.height,
+            truth.width,
+            truth.height,
+            mask.len()
+        )));
+    }
+    let b = block as usize;
+    let (mut a, mut t, mut e2, mut n) = (0.0f64, 0.0f64, 0.0f64, 0usize);
+    for by in (0..h).step_by(b) {
+        for bx in (0..w).step_by(b) {
+            let (mut so, mut st, mut count, mut all) = (0.0f64, 0.0f64, 0usize, 0usize);
+            for y in by..(by + b).min(h) {
+                for x in bx..(bx + b).min(w) {
+                    all += 1;
+                    let k = y * w + x;
+                    if mask[k] {
+                        so += f64::from(luminance(ours.pixels[k]));
+                        st += f64::from(luminance(truth.pixels[k]));
+                        count += 1;
+                    }
+                }
+            }
+            if count == 0 || 2 * count < all {
+                continue;
+            }
+            let (mo, mt) = (so / count as f64, st / count as f64);
+            a += mo;
+            t += mt;
+            e2 += (mo - mt) * (mo - mt);
+            n += 1;
+        }
+    }
+    let nf = n.max(1) as f64;
+    Ok(ObjectScore {
+        pixels: n,
+        mean_truth: (t / nf) as f32,
+        bias: (a / t - 1.0) as f32,
+        rel_rmse: ((e2 / nf).sqrt() / (t / nf)) as f32,
+    })
+}
+
 /// Scores `render` against `reference` (same size) with the reference's `noise_rms`; the
 /// per-pixel absolute luminance error relative to mean(Y_ref) is returned as the error map.
 pub fn score(
@@ -263,6 +328,38 @@ mod tests {
     use super::*;
     use crate::radiance::RaySource;
     use crate::scene::ReaderPlan;
+
+    #[test]
+    fn block_scores_average_away_zero_mean_noise() {
+        // 4 × 2 in blocks of 2: truth 1 everywhere; ours 1 ± 0.5 alternating within each
+        // block (per-pixel RMSE 0.5, block means exact) except the last block, 1.5 whole; the
+        // first block only a quarter in the mask (left out).
+        let truth = HdrImage {
+            width: 4,
+            height: 2,
+            pixels: vec![[1.0; 3]; 8],
+        };
+        let v = [0.5, 1.5, 1.5, 1.5, 1.5, 0.5, 1.5, 1.5];
+        let ours = HdrImage {
+            width: 4,
+            height: 2,
+            pixels: v.iter().map(|&x| [x; 3]).collect(),
+        };
+        let mut mask = [true; 8];
+        (mask[1], mask[4], mask[5]) = (false, false, false);
+        let s = object_block_score(&ours, &truth, &mask, 2).unwrap();
+        assert_eq!(s.pixels, 1);
+        assert!(
+            (s.bias - 0.5).abs() < 1e-6 && (s.rel_rmse - 0.5).abs() < 1e-6,
+            "{s:?}"
+        );
+        let s = object_block_score(&ours, &truth, &[true; 8], 2).unwrap();
+        // Blocks: (0.5 + 1.5 + 1.5 + 0.5) / 4 = 1 and 1.5: bias 0.25, RMSE sqrt(0.125).
+        assert_eq!(s.pixels, 2);
+        assert!((s.bias - 0.25).abs() < 1e-6, "{s:?}");
+        assert!((s.rel_rmse - 0.125f32.sqrt()).abs() < 1e-6, "{s:?}");
+        assert!(object_block_score(&ours, &truth, &[true; 8], 0).is_err());
+    }
 
     fn pano(w: u32, h: u32, v: f32) -> RenderedPanorama {
         let mut image = HdrImage::new(w, h);

@@ -80,13 +80,14 @@ fn virtual_object_agrees_with_ground_truth_direct_and_indirect() {
     };
     let (mut room_y, mut comp_y, mut darker, mut same, mut off) =
         (0.0f64, 0.0f64, 0usize, 0usize, 0usize);
-    for k in 0..out.room.pixels.len() {
+    let room = out.room.as_ref().expect("the room, without a plate");
+    for k in 0..room.pixels.len() {
         if near_object(k) {
             continue;
         }
         off += 1;
         let (r, c) = (
-            luminance(out.room.pixels[k]),
+            luminance(room.pixels[k]),
             luminance(out.composite.pixels[k]),
         );
         assert!(
@@ -137,8 +138,9 @@ fn virtual_object_agrees_with_ground_truth_direct_and_indirect() {
     // On a plate (differential rendering): the same render at 4 spp with and without a
     // plate (a uniform grey "photograph"), the same random streams. Off the object, a pixel
     // the object changes nothing in (its composite is the room's exactly) is the plate's to
-    // the bit; one it changes gets the same change on the plate; on the object's interior the
-    // composite is the object's render alone.
+    // the bit; one it changes gets the same shadow (composite / room) on the plate; on the
+    // object's interior the composite is the object's render alone. On the plate no room is
+    // rendered.
     let mut req4 = bunny.request(4, 1, ResolveSettings::default());
     let plain = render_object(&lf, &req4, &no_progress).unwrap();
     let grey = [0.3f32, 0.25, 0.2];
@@ -148,6 +150,8 @@ fn virtual_object_agrees_with_ground_truth_direct_and_indirect() {
         pixels: vec![grey; (W * H) as usize],
     });
     let on_plate = render_object(&lf, &req4, &no_progress).unwrap();
+    assert!(on_plate.room.is_none());
+    let room = plain.room.as_ref().expect("the room, without a plate");
     let (mut kept, mut changed) = (0, 0);
     for k in 0..plain.composite.pixels.len() {
         if near_object(k) {
@@ -155,7 +159,7 @@ fn virtual_object_agrees_with_ground_truth_direct_and_indirect() {
         }
         let (c, r, p) = (
             plain.composite.pixels[k],
-            plain.room.pixels[k],
+            room.pixels[k],
             on_plate.composite.pixels[k],
         );
         if c == r {
@@ -165,9 +169,14 @@ fn virtual_object_agrees_with_ground_truth_direct_and_indirect() {
             );
             kept += 1;
         } else {
-            // The same change, added to the plate instead of the room.
+            // The same shadow, on the plate instead of the room (f32 rounding of the
+            // ratio computed twice: 1e-5).
             for ch in 0..3 {
-                let want = grey[ch] + (c[ch] - r[ch]);
+                let want = if r[ch] > 0.0 {
+                    grey[ch] * c[ch] / r[ch]
+                } else {
+                    grey[ch]
+                };
                 assert!(
                     (p[ch] - want).abs() <= 1e-5 * (1.0 + want.abs()),
                     "pixel {k}: {p:?}, want {want} in channel {ch}"

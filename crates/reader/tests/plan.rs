@@ -200,7 +200,15 @@ fn object_renders_are_identical_on_any_thread_count() {
         };
         // Off the object the room alone is exactly that; the composite is the room darkened by
         // the object's shadow (never brighter than twice the room, never negative).
-        for (k, (r, c)) in a.room.pixels.iter().zip(&a.composite.pixels).enumerate() {
+        for (k, (r, c)) in a
+            .room
+            .as_ref()
+            .unwrap()
+            .pixels
+            .iter()
+            .zip(&a.composite.pixels)
+            .enumerate()
+        {
             if !near(k) {
                 assert!(
                     r.iter().all(|v| *v >= 0.5 - 1e-4 && *v <= 5.0 + 1e-4),

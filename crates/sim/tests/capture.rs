@@ -121,19 +121,45 @@ fn small_capture_writes_every_set_with_sidecars() {
     let glossy = Sidecar::read(&dir.path().join("objects/glossy-bunny/sidecar.json")).unwrap();
     let lobe = glossy.object.unwrap().glossy.unwrap();
     assert_eq!((lobe.roughness, lobe.specular), (0.3, [0.8, 0.75, 0.7]));
-    // direct + indirect = both, pixel by pixel (same samples).
+    // direct + indirect = both, pixel by pixel (same samples), on the object and beside it;
+    // black elsewhere.
     let rd = |n: &str| {
         sslf_io::hdr::read_exr(&dir.path().join("objects/bunny").join(n))
             .unwrap()
             .2
     };
     let (d, i, both) = (rd("direct.exr"), rd("indirect.exr"), rd("both.exr"));
+    let mask = std::fs::read(dir.path().join("objects/bunny/mask.pgm")).unwrap();
+    let m = &mask[mask.len() - 12 * 9..];
+    let near = |k: usize| {
+        let (x, y) = ((k % 12) as i64, (k / 12) as i64);
+        (-1..=1).any(|dy| {
+            (-1..=1).any(|dx| {
+                let (a, b) = (x + dx, y + dy);
+                (0..12).contains(&a) && (0..9).contains(&b) && m[(b * 12 + a) as usize] == 255
+            })
+        })
+    };
+    let (mut on, mut off) = (0, 0);
     for k in 0..both.len() {
-        for c in 0..3 {
-            assert!((d[k][c] + i[k][c] - both[k][c]).abs() <= 1e-5 * both[k][c].abs().max(1.0));
+        if near(k) {
+            on += 1;
+            for c in 0..3 {
+                assert!((d[k][c] + i[k][c] - both[k][c]).abs() <= 1e-5 * both[k][c].abs().max(1.0));
+            }
+        } else {
+            off += 1;
+            assert_eq!(
+                (d[k], i[k]),
+                ([0.0; 3], [0.0; 3]),
+                "pixel {k} off the object"
+            );
         }
     }
-    let mask = std::fs::read(dir.path().join("objects/bunny/mask.pgm")).unwrap();
+    assert!(
+        on > 0 && off > 0,
+        "{on} pixels near the object, {off} off it"
+    );
     assert!(
         mask.iter().rev().take(12 * 9).any(|&m| m == 255),
         "the bunny is in view"

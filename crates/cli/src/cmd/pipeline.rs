@@ -241,9 +241,10 @@ fn object_view(
         &super::reader_progress(&bar),
     )?;
     bar.finish_and_clear();
+    let b = sslf_reader::SCORE_BLOCK;
     let mut text = format!(
         "== object view {:?} rendered from the container into {} ({} spp), against the simulator's ground truth in {}\n{}\n{}\
-         component      pixels   mean Y truth   bias of mean   rel RMSE\n",
+         component      pixels   mean Y truth   bias of mean   rel RMSE   rel RMSE {b}×{b}\n",
         view.name,
         out_dir.display(),
         object_spp,
@@ -261,10 +262,11 @@ fn object_view(
         let truth = sslf_io::hdr::read_hdr_image(&path)
             .with_context(|| format!("cannot read the ground truth {}", path.display()))?;
         let s = sslf_reader::object_score(ours, &truth, &r.interior)?;
+        let sb = sslf_reader::object_block_score(ours, &truth, &r.interior, b)?;
         writeln!(
             text,
-            "{name:<12} {:>8} {:>14.4} {:>+14.3} {:>10.3}",
-            s.pixels, s.mean_truth, s.bias, s.rel_rmse
+            "{name:<12} {:>8} {:>14.4} {:>+14.3} {:>10.3} {:>14.3}",
+            s.pixels, s.mean_truth, s.bias, s.rel_rmse, sb.rel_rmse
         )?;
     }
     // The composite on the plate against the truth of the room with the object.
@@ -273,26 +275,7 @@ fn object_view(
         .plate
         .as_ref()
         .context("the object view was rendered without its plate")?;
-    let c = sslf_reader::composite_score(&r.composite, &both, plate_img, &r.mask, &r.interior)?;
-    writeln!(
-        text,
-        "the composite on the plate {}, against the truth with the object:",
-        plate.display()
-    )?;
-    for (name, r) in [("object", &c.object), ("shadow", &c.shadow)] {
-        writeln!(
-            text,
-            "{name:<12} {:>8} {:>14.4} {:>+14.3} {:>10.3}",
-            r.pixels, r.mean_truth, r.bias, r.rel_rmse
-        )?;
-    }
-    writeln!(
-        text,
-        "(object: its interior pixels; shadow: pixels off the object whose truth differs from the plate by > {:.0} %); the rest of the plate: {} pixels, {} unchanged to the bit",
-        100.0 * sslf_reader::composite::SHADOW_CHANGE,
-        c.rest,
-        c.rest_unchanged
-    )?;
+    text += &super::render::composite_score_text(r, &both, plate_img, &plate)?;
     Ok(text)
 }
 

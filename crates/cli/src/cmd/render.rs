@@ -46,9 +46,9 @@ pub struct RenderArgs {
     pub view: Option<String>,
     /// A photograph of the empty room from the object view's camera (an HDR image, EXR or
     /// Radiance `.hdr`, of the view's size, linear in radiance): the composite is made on it
-    /// by differential rendering (the object, and the change it makes to the room, added to
-    /// the plate) instead of on the room rendered from the container. For the simulator's
-    /// scenes, its `objects/<view>/plate.exr`.
+    /// by differential rendering (the object, and the plate times the object's shadow on the
+    /// room) instead of on the room rendered from the container, which is then not rendered
+    /// (no `room` layer). For the simulator's scenes, its `objects/<view>/plate.exr`.
     #[arg(long, requires = "scene")]
     pub plate: Option<PathBuf>,
     /// The truth of the object view (an HDR image of the room with the object, of the view's
@@ -177,13 +177,15 @@ pub fn render_view(
     let mut out = Vec::new();
     let tm = sslf_reader::tonemap::ToneMap::auto(&r.composite);
     for (name, img) in [
-        ("direct", &r.direct),
-        ("indirect", &r.indirect),
-        ("both", &r.both),
-        ("room", &r.room),
-        ("composite", &r.composite),
+        ("direct", Some(&r.direct)),
+        ("indirect", Some(&r.indirect)),
+        ("both", Some(&r.both)),
+        ("room", r.room.as_ref()),
+        ("composite", Some(&r.composite)),
     ] {
-        out.extend(write_image_pair(out_dir, name, img, Some(tm))?);
+        if let Some(img) = img {
+            out.extend(write_image_pair(out_dir, name, img, Some(tm))?);
+        }
     }
     if let Some(t) = truth {
         let truth = read_view_image(t, "truth", &view)?;
@@ -192,6 +194,9 @@ pub fn render_view(
         let p = out_dir.join("side_by_side.png");
         sslf_reader::output::write_png_rgb(&p, pic.width, pic.height, &pic.pixels)?;
         out.push(p);
+        if let (Some(plate_path), Some(plate_img)) = (plate, req.plate.as_ref()) {
+            super::emit(&composite_score_text(&r, &truth, plate_img, plate_path)?)?;
+        }
     }
     let mask: Vec<u8> = r.mask.iter().map(|&m| if m { 255 } else { 0 }).collect();
     let p = out_dir.join("mask.png");
@@ -216,9 +221,15 @@ pub fn render_view(
         ),
         None => format!("Lambertian, albedo {:?}", view.albedo),
     };
+    let side = 2 * sslf_reader::object::SHARE_RADIUS + 1;
     let sampling = format!(
-        "{spp} samples per pixel; {} light samples per shaded point (a shadow ray each); {} reflections on the object; {material}",
-        req.light_samples, req.object_bounces
+        "{spp} samples per pixel; {} light samples per shaded point (a shadow ray each); {} reflections on the object; {material}\n\
+         its shadow on the room: at the first {} samples of a pixel on the room, {} light samples and {} cosine rays (those meeting the object resolved), pooled over the pixel's {side} × {side} neighbours on the same surface",
+        req.light_samples,
+        req.object_bounces,
+        sslf_reader::object::SHADOW_SAMPLES,
+        sslf_reader::object::SHADOW_RAYS,
+        sslf_reader::object::SHADOW_RAYS,
     );
     Ok(RenderedView {
         name: view.name,
@@ -227,6 +238,48 @@ pub fn render_view(
         written: out,
         sampling,
     })
+}
+
+/// The report's lines scoring the composite `r` made on `plate` (read from `plate_path`)
+/// against `truth`, the room with the object: over the object's interior, over its shadow
+/// (pixels off the object whose truth differs from the plate by more than
+/// [`sslf_reader::composite::SHADOW_CHANGE`]), and how much of the rest is the plate's to the bit.
+pub fn composite_score_text(
+    r: &sslf_reader::ObjectRender,
+    truth: &sslf_model::HdrImage,
+    plate: &sslf_model::HdrImage,
+    plate_path: &Path,
+) -> anyhow::Result<String> {
+    use std::fmt::Write as _;
+    let c = sslf_reader::composite_score(&r.composite, truth, plate, &r.mask, &r.interior)?;
+    let b = sslf_reader::SCORE_BLOCK;
+    let mut text = format!(
+        "the composite on the plate {}, against the truth with the object:\n\
+         region         pixels   mean Y truth   bias of mean   rel RMSE   rel RMSE {b}×{b}\n",
+        plate_path.display()
+    );
+    for (name, s, sb) in [
+        ("object", &c.object, &c.object_blocks),
+        ("shadow", &c.shadow, &c.shadow_blocks),
+    ] {
+        writeln!(
+            text,
+            "{name:<12} {:>8} {:>14.4} {:>+14.3} {:>10.3} {:>14.3}",
+            s.pixels, s.mean_truth, s.bias, s.rel_rmse, sb.rel_rmse
+        )?;
+    }
+    writeln!(
+        text,
+        "(object: its interior pixels; shadow: pixels off the object whose truth differs from the plate by > {:.0} %; {b}×{b}: the means of blocks of {b} × {b} pixels, where the truth's noise is a fifth)\n\
+         the rest of the plate: {} pixels, {} unchanged to the bit; the composite changes them by {:.2} % of the plate on average, {:.2} % at most (the truth by up to {:.0} %)",
+        100.0 * sslf_reader::composite::SHADOW_CHANGE,
+        c.rest,
+        c.rest_unchanged,
+        100.0 * c.rest_mean_change,
+        100.0 * c.rest_max_change,
+        100.0 * sslf_reader::composite::SHADOW_CHANGE,
+    )?;
+    Ok(text)
 }
 
 /// Reads the HDR image at `path` (the view's `what`: its plate or truth), of the view's size.

@@ -22,10 +22,12 @@
 //!   `composite`, the object in the room by differential rendering (Debevec 1998): the
 //!   object's samples rendered, a plate (a photograph of the empty room from the same camera,
 //!   [`ObjectRequest::plate`]; else the room rendered from the light field) for the rest of
-//!   the pixel, plus the change the object makes to the room — its radiance times the ratio
-//!   of the irradiance its surface point receives with the object to what it receives without
-//!   (estimated from the same random numbers, so equal to the bit where the object changes
-//!   nothing), less its radiance. Room surfaces are assumed diffuse.
+//!   the pixel, times the object's shadow on the room — the ratio of the irradiance the
+//!   room's surface point receives with the object to what it receives without (estimated
+//!   from the same random numbers, so exactly 1 where the object changes nothing: the plate's
+//!   pixel to the bit). For diffuse room surfaces this is the plate plus the rendered change
+//!   (with − without), with the change scaled to the plate's own brightness, so the light
+//!   field's coarser room does not show through. Room surfaces are assumed diffuse.
 //!
 //! Every camera sample has its own random stream seeded from (seed, pixel, sample); rows run
 //! in parallel; the result is identical on any thread count.
@@ -49,8 +51,11 @@ use sslf_model::image::luminance;
 use sslf_model::mesh::is_convex;
 
 mod shade;
+mod shadow;
 
 use shade::{LightSampler, Px, Shader};
+pub use shade::{SHADOW_RAYS, SHADOW_SAMPLES};
+pub use shadow::SHARE_RADIUS;
 
 /// A pinhole camera with square pixels; the same model as the simulator's object views
 /// (world-from-camera columns right, up, backward; rows top first).
@@ -226,14 +231,14 @@ pub struct ObjectRender {
     /// `direct + indirect`.
     pub both: HdrImage,
     /// The object in the room: with a plate, differential rendering on it (Debevec 1998) —
-    /// per pixel, the object's share of its samples rendered, the plate for the rest, plus
-    /// the change the object makes to the room (its shadow and occlusion: the room's radiance
-    /// times the ratio of the irradiance with the object to without, less the room's
-    /// radiance), so a pixel the object changes nothing in is the plate's to the bit.
-    /// Without a plate, the same on the room rendered from the light field.
+    /// per pixel, the object's share of its samples rendered, the plate for the rest times
+    /// the object's shadow on it (the ratio of the room's irradiance with the object to
+    /// without), so a pixel the object changes nothing in is the plate's to the bit. Without
+    /// a plate, the same on the room rendered from the light field.
     pub composite: HdrImage,
-    /// The room alone, rendered from the light field as if the object were not there.
-    pub room: HdrImage,
+    /// The room alone, rendered from the light field as if the object were not there; `None`
+    /// on a plate (which is the room, and spares the reader resolving it).
+    pub room: Option<HdrImage>,
     /// Pixels whose centre ray first hits the object.
     pub mask: Vec<bool>,
     /// Pixels of `mask` whose eight neighbours are in `mask` too: covered by the object
@@ -385,6 +390,42 @@ fn distant_lights<'a>(
     })
 }
 
+/// The pixels a camera may see an object in: the box around its vertices' projections,
+/// widened by a pixel; every pixel where a vertex is behind the camera.
+struct ScreenBox {
+    lo: (f32, f32),
+    hi: (f32, f32),
+}
+
+impl ScreenBox {
+    fn of(cam: &Pinhole, positions: &[Vec3]) -> Self {
+        let all = ScreenBox {
+            lo: (f32::NEG_INFINITY, f32::NEG_INFINITY),
+            hi: (f32::INFINITY, f32::INFINITY),
+        };
+        let mut b = ScreenBox {
+            lo: (f32::INFINITY, f32::INFINITY),
+            hi: (f32::NEG_INFINITY, f32::NEG_INFINITY),
+        };
+        for &p in positions {
+            match cam.project(p) {
+                Some((x, y)) if x.is_finite() && y.is_finite() => {
+                    b.lo = (b.lo.0.min(x - 1.0), b.lo.1.min(y - 1.0));
+                    b.hi = (b.hi.0.max(x + 1.0), b.hi.1.max(y + 1.0));
+                }
+                _ => return all,
+            }
+        }
+        b
+    }
+
+    /// Whether pixel `(i, j)` (spanning [i, i + 1) × [j, j + 1)) meets the box.
+    fn contains(&self, i: u32, j: u32) -> bool {
+        let (x, y) = (i as f32, j as f32);
+        x + 1.0 >= self.lo.0 && x <= self.hi.0 && y + 1.0 >= self.lo.1 && y <= self.hi.1
+    }
+}
+
 /// Renders the object of `req` in `scene`. Parallel over rows, identical on any thread count.
 pub fn render_object(
     scene: &LightFieldScene,
@@ -426,13 +467,17 @@ pub fn render_object(
     };
     let (w, h) = (req.view.width, req.view.height);
     let strata = square_strata(req.spp);
+    let on_screen = ScreenBox::of(&cam, &req.mesh.positions);
     let done = AtomicUsize::new(0);
     let rows: Vec<Vec<Px>> = (0..h)
         .into_par_iter()
         .map(|j| {
             let mut scratch = Scratch::default();
             let row = (0..w)
-                .map(|i| shader.pixel(req, &cam, (i, j), strata, &mut scratch))
+                .map(|i| {
+                    let apart = !on_screen.contains(i, j);
+                    shader.pixel(req, &cam, (i, j), strata, apart, &mut scratch)
+                })
                 .collect();
             let k = done.fetch_add(1, Ordering::Relaxed) + 1;
             progress(Progress::Step {
@@ -448,22 +493,28 @@ pub fn render_object(
         indirect: HdrImage::new(w, h),
         both: HdrImage::new(w, h),
         composite: HdrImage::new(w, h),
-        room: HdrImage::new(w, h),
+        room: req.plate.is_none().then(|| HdrImage::new(w, h)),
         mask: Vec::with_capacity((w * h) as usize),
         interior: Vec::new(),
         plan: plan.clone(),
     };
-    for (k, px) in rows.into_iter().flatten().enumerate() {
+    let pixels: Vec<Px> = rows.into_iter().flatten().collect();
+    let sums: Vec<_> = pixels.iter().map(|px| px.shadow).collect();
+    let ratios = shadow::shared_ratios(&sums, w, h, req.view.position);
+    for (k, (px, ratio)) in pixels.into_iter().zip(ratios).enumerate() {
         out.direct.pixels[k] = px.direct.to_array();
         out.indirect.pixels[k] = px.indirect.to_array();
         out.both.pixels[k] = (px.direct + px.indirect).to_array();
-        out.room.pixels[k] = px.room.to_array();
-        // The room under the object's samples: the plate's, or the light field's.
+        if let (Some(room), Some(l)) = (out.room.as_mut(), px.room) {
+            room.pixels[k] = l.to_array();
+        }
+        // The room under the object's samples, the plate's or the light field's, times the
+        // object's shadow on it: exactly the room where the object changes nothing.
         let room = match &req.plate {
             Some(plate) => Vec3::from_array(plate.pixels[k]) * px.room_share,
             None => px.room_seen,
         };
-        out.composite.pixels[k] = (px.object + room + px.change).to_array();
+        out.composite.pixels[k] = (px.object + room * ratio).to_array();
         out.mask.push(px.on_object);
     }
     out.interior = interior(&out.mask, w, h);

@@ -1,6 +1,6 @@
 //! The object view's shading: one pixel's samples ([`Shader::pixel`]), the direct and
 //! indirect light an object point receives ([`Shader::shade`]), and the room's irradiance with
-//! and without the object for its shadow ([`Shader::room_irradiance_pair`]).
+//! and without the object for its shadow ([`Shader::room_shadow_pair`]).
 
 use glam::Vec3;
 use rand::RngExt;
@@ -12,6 +12,7 @@ use sslf_model::sampling::{Discrete, cosine_dir, stratified_offset};
 use sslf_model::{Hit, RayCaster};
 
 use super::ObjectRequest;
+use super::shadow::ShadowSums;
 use crate::distant::DistantMap;
 use crate::radiance::{RaySource, Resolver, Scratch};
 use crate::sample_rng;
@@ -149,35 +150,41 @@ impl Shader<'_> {
                 );
                 self.surface.albedo * std::f32::consts::FRAC_1_PI * e
             }
-            Some(_) => self.direct_glossy(p, n, wo, rng),
+            Some(_) => self.direct_glossy(p, n, wo, depth, rng),
         };
-        let (u1, u2) = (rng.random::<f32>(), rng.random::<f32>());
         // The reflectance's own samples (cosine-distributed for a Lambertian surface, whose
-        // weight f cos / pdf is its albedo).
-        let Some((wi, weight)) = self.surface.sample(n, wo, u1, u2) else {
-            return (direct, Vec3::ZERO);
-        };
-        let (incoming, met) = self.incoming(p, wi, &self.caster, depth, rng, scratch);
+        // weight f cos / pdf is its albedo), several where the camera sees the object.
+        let draws = lobe_draws(depth);
         let mut direct = direct;
-        if self.surface.glossy.is_some() {
-            // The lobe's own sample met a light the direct pass samples: its light along it,
-            // weighed against those samples (multiple importance sampling, below).
-            let light = match met {
-                // Where no probe saw out that way (a gap the map's samples never draw: its
-                // density is 0 there, this sample's weight 1), the sky around the gap, as
-                // the panorama reads it.
-                Met::Opening => self.distant.and_then(|d| {
-                    let l = d.radiance_near(wi, crate::distant::GAP_CELLS)?;
-                    Some((Vec3::from_array(l), d.pdf(wi)))
-                }),
-                Met::Light(h) => self.light_hit(p, wi, &h),
-                Met::Other => None,
+        let mut indirect = Vec3::ZERO;
+        for _ in 0..draws {
+            let (u1, u2) = (rng.random::<f32>(), rng.random::<f32>());
+            let Some((wi, weight)) = self.surface.sample(n, wo, u1, u2) else {
+                continue;
             };
-            if let Some((l, p_light)) = light {
-                direct += weight * l * self.balance(n, wo, wi, p_light, false);
+            let weight = weight / draws as f32;
+            let (incoming, met) = self.incoming(p, wi, &self.caster, depth, rng, scratch);
+            indirect += weight * incoming;
+            if self.surface.glossy.is_some() {
+                // The lobe's own sample met a light the direct pass samples: its light along
+                // it, weighed against those samples (multiple importance sampling, below).
+                let light = match met {
+                    // Where no probe saw out that way (a gap the map's samples never draw:
+                    // its density is 0 there, this sample's weight 1), the sky around the
+                    // gap, as the panorama reads it.
+                    Met::Opening => self.distant.and_then(|d| {
+                        let l = d.radiance_near(wi, crate::distant::GAP_CELLS)?;
+                        Some((Vec3::from_array(l), d.pdf(wi)))
+                    }),
+                    Met::Light(h) => self.light_hit(p, wi, &h),
+                    Met::Other => None,
+                };
+                if let Some((l, p_light)) = light {
+                    direct += weight * l * self.balance(n, wo, wi, p_light, depth, false);
+                }
             }
         }
-        (direct, weight * incoming)
+        (direct, indirect)
     }
 
     /// The radiance a light-source triangle's tables send along `wi` from hit `h` back to
@@ -200,13 +207,22 @@ impl Shader<'_> {
 
     /// Multiple importance sampling of a glossy surface's direct light by the balance
     /// heuristic, between the direct pass's `light_samples` draws of a light (`p_light`: the
-    /// density per steradian of one draw in direction `wi`) and the one draw of the
-    /// reflectance: the weight of a light draw (`light_draw`) or of the reflectance's. A sharp
+    /// density per steradian of one draw in direction `wi`) and the [`lobe_draws`] of the
+    /// reflectance at `depth`: the weight of a light draw (`light_draw`) or of the
+    /// reflectance's. A sharp
     /// lobe seeing a wide lamp or opening is then lit by the lobe's draws, a wide lobe seeing
     /// a small bright light by the light's.
-    fn balance(&self, n: Vec3, wo: Vec3, wi: Vec3, p_light: f32, light_draw: bool) -> f32 {
+    fn balance(
+        &self,
+        n: Vec3,
+        wo: Vec3,
+        wi: Vec3,
+        p_light: f32,
+        depth: u32,
+        light_draw: bool,
+    ) -> f32 {
         let p_lights = self.light_samples as f32 * p_light;
-        let p_lobe = self.surface.pdf(n, wo, wi);
+        let p_lobe = lobe_draws(depth) as f32 * self.surface.pdf(n, wo, wi);
         let sum = p_lights + p_lobe;
         match (sum > 0.0, light_draw) {
             (true, true) => p_lights / sum,
@@ -219,7 +235,7 @@ impl Shader<'_> {
     /// The direct light a glossy object point at `p` (offset, normal `n`) reflects towards
     /// `wo`: every light sample weighed by the reflectance from its direction and, where the
     /// lobe's own sample in [`Self::shade`] could have drawn it too, by [`Self::balance`].
-    fn direct_glossy(&self, p: Vec3, n: Vec3, wo: Vec3, rng: &mut Pcg64Mcg) -> Vec3 {
+    fn direct_glossy(&self, p: Vec3, n: Vec3, wo: Vec3, depth: u32, rng: &mut Pcg64Mcg) -> Vec3 {
         let mut l = Vec3::ZERO;
         let shadow = self.plan.shadow_rays;
         self.light_rays(p, n, self.light_samples, rng, |ray| {
@@ -229,11 +245,11 @@ impl Shader<'_> {
             if let Some(v) = self.light_ray_irradiance(ray) {
                 let w = match *ray {
                     LightRay::Distant { wi, pdf, .. } if pdf > 0.0 => {
-                        self.balance(n, wo, wi, pdf, true)
+                        self.balance(n, wo, wi, pdf, depth, true)
                     }
                     // geometry = cos θ / (density per steradian of the draw).
                     LightRay::Triangle { wi, geometry, .. } if geometry > 0.0 => {
-                        self.balance(n, wo, wi, n.dot(wi) / geometry, true)
+                        self.balance(n, wo, wi, n.dot(wi) / geometry, depth, true)
                     }
                     _ => 1.0,
                 };
@@ -402,7 +418,7 @@ impl Shader<'_> {
             .is_some_and(|h| !self.scene.caster.occluded(p, wi, h.t))
     }
 
-    /// Whether any ray [`Self::room_irradiance_pair`] casts from room point `x` (normal `n`)
+    /// Whether any ray [`Self::room_shadow_pair`] casts from room point `x` (normal `n`)
     /// with the random stream `rng` meets the object (whatever the room holds in front of it:
     /// a conservative test, cast against the object alone). Where none does, the pair is equal
     /// to the bit and need not be computed.
@@ -427,20 +443,20 @@ impl Shader<'_> {
         })
     }
 
-    /// Irradiance at room point `x` (normal `n` facing the viewer) with the object and without
-    /// it. Without: direct light from [`SHADOW_RAYS`] samples with shadow rays, plus one cosine
-    /// ray read from the light field. With: that plus the change the object makes, estimated
-    /// apart — the same light samples with the object also in the way, and [`SHADOW_RAYS`]
-    /// cosine rays of which only those that meet the object are resolved (with the object and
-    /// without): the others change nothing. Where nothing meets the object the two are equal
-    /// to the bit, so their ratio (the object's shadow on the room) is exactly 1.
-    fn room_irradiance_pair(
+    /// The object's shadow at room point `x` (normal `n` facing the viewer): the irradiance
+    /// there without the object, in its direct part (light from [`SHADOW_RAYS`] samples with
+    /// shadow rays) and its indirect part (one cosine ray read from the light field), and the
+    /// change the object makes to it, estimated apart — the same light samples with the
+    /// object also in the way, and [`SHADOW_RAYS`] cosine rays of which only those that meet
+    /// the object are resolved (with the object and without): the others change nothing.
+    /// Where nothing meets the object the change is exactly 0.
+    fn room_shadow_pair(
         &self,
         x: Vec3,
         n: Vec3,
         rng: &Pcg64Mcg,
         scratch: &mut Scratch,
-    ) -> (Vec3, Vec3) {
+    ) -> ShadowSums {
         let p = self.caster.offset_ray_origin(x, n);
         let room = &self.scene.caster;
         let mut rng = rng.clone();
@@ -461,11 +477,10 @@ impl Shader<'_> {
         let (direct_with, direct_without) = (direct_with / k, direct_without / k);
         let (u1, u2) = (rng.random::<f32>(), rng.random::<f32>());
         // Cosine sampling: E = π · L on average.
-        let without = direct_without
-            + std::f32::consts::PI
-                * self
-                    .incoming(p, cosine_dir(n, u1, u2), room, 0, &mut rng, scratch)
-                    .0;
+        let indirect = std::f32::consts::PI
+            * self
+                .incoming(p, cosine_dir(n, u1, u2), room, 0, &mut rng, scratch)
+                .0;
         let mut change = direct_with - direct_without;
         for _ in 0..SHADOW_RAYS {
             let (u1, u2) = (rng.random::<f32>(), rng.random::<f32>());
@@ -476,46 +491,53 @@ impl Shader<'_> {
                 change += (l_with - l_without) * (std::f32::consts::PI / SHADOW_RAYS as f32);
             }
         }
-        (without + change, without)
+        ShadowSums {
+            pairs: 1,
+            change,
+            direct: direct_without,
+            indirect,
+            surface: Some((x, n)),
+        }
     }
 }
 
 /// Light samples and cosine rays per room sample that look for the object's shadow and
-/// occlusion ([`Shader::room_irradiance_pair`]): with one each, a floor pixel whose one sun or
+/// occlusion ([`Shader::room_shadow_pair`]): with one each, a floor pixel whose one sun or
 /// sky sample, or whose one indirect ray, met the object lost all of that light, a dark
 /// speckle; only the cosine rays that meet the object are resolved.
-pub(super) const SHADOW_RAYS: u32 = 16;
+pub const SHADOW_RAYS: u32 = 16;
 
-/// Per channel, irradiance with the object over irradiance without it, in [0, 2] (the object
-/// can also reflect light onto the room); 1 where nothing was estimated.
-fn shadow_ratio(with: Vec3, without: Vec3) -> Vec3 {
-    let r = |a: f32, b: f32| {
-        if b > 0.0 && a.is_finite() {
-            (a / b).clamp(0.0, 2.0)
-        } else {
-            1.0
-        }
-    };
-    Vec3::new(
-        r(with.x, without.x),
-        r(with.y, without.y),
-        r(with.z, without.z),
-    )
+/// Draws of the reflectance (indirect rays) at a point the camera sees on the object: a
+/// bright patch of the room (the sun's on the floor) is found by one in a few rays, which
+/// with one draw per camera sample left bright speckles on the object's side facing it; the
+/// object's pixels are a few per cent of the view, so 4 cost little. One at later bounces.
+pub const LOBE_DRAWS: u32 = 4;
+
+/// [`LOBE_DRAWS`] at `depth` 0 (the camera's hit), else 1.
+fn lobe_draws(depth: u32) -> u32 {
+    if depth == 0 { LOBE_DRAWS } else { 1 }
 }
 
+/// Samples on the room per pixel at which the object's shadow is estimated (the first ones;
+/// each casts [`SHADOW_RAYS`] light samples and cosine rays): their pairs cost the most of a
+/// room pixel, and the shadow is smooth over a few pixels, so each pixel pools its
+/// neighbours' pairs ([`super::shadow`]) rather than casting more of its own.
+pub const SHADOW_SAMPLES: usize = 2;
+
 /// One object-view pixel: the means of direct and indirect light on the object, of the room
-/// alone (as if the object were not there) and of the room where the object does not hide it;
-/// the object's samples' sum over all samples (its share of the pixel, rendered), the share of
-/// samples on the room, and the change the object makes to the room (summed over the room's
-/// samples, divided by all); and whether the pixel's centre ray meets the object.
+/// alone (as if the object were not there; `None` on a plate, which stands for it) and of the
+/// room where the object does not hide it (0 on a plate); the object's samples' sum over all
+/// samples (its share of the pixel, rendered), the share of samples on the room, its shadow
+/// pairs (the room's irradiance with the object and without, pooled with the neighbours'
+/// into the shadow); and whether the pixel's centre ray meets the object.
 pub(super) struct Px {
     pub(super) direct: Vec3,
     pub(super) indirect: Vec3,
-    pub(super) room: Vec3,
+    pub(super) room: Option<Vec3>,
     pub(super) room_seen: Vec3,
     pub(super) object: Vec3,
     pub(super) room_share: f32,
-    pub(super) change: Vec3,
+    pub(super) shadow: ShadowSums,
     pub(super) on_object: bool,
 }
 
@@ -524,15 +546,22 @@ const OBJECT_KEY: u64 = 0x0B1E_C700;
 
 impl Shader<'_> {
     /// Pixel `(i, j)` of the object view `req` through `cam`: `req.spp` stratified samples.
+    /// On a plate the room's radiance is not resolved (the plate is the room); the shadow is
+    /// estimated at the first [`SHADOW_SAMPLES`] samples on the room. A pixel `apart` from the
+    /// object (outside its box on screen) on a plate casts only those samples: the others
+    /// would all meet the room and add nothing.
     pub(super) fn pixel(
         &self,
         req: &ObjectRequest,
         cam: &Pinhole,
         (i, j): (u32, u32),
         strata: u32,
+        apart: bool,
         scratch: &mut Scratch,
     ) -> Px {
         let w = req.view.width;
+        let on_plate = req.plate.is_some();
+        let only_shadow = on_plate && apart;
         let pixel = u64::from(j) * u64::from(w) + u64::from(i);
         let centre = cam.ray_dir(i as f32 + 0.5, j as f32 + 0.5);
         let on_object = self
@@ -540,12 +569,15 @@ impl Shader<'_> {
             .closest_hit(req.view.position, centre, f32::INFINITY)
             .is_some_and(|h| h.triangle >= self.n_scene);
         let (mut dsum, mut isum, mut osum) = (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO);
-        let (mut rsum, mut e_with, mut e_without) = (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO);
+        let mut rsum = Vec3::ZERO;
         // The room alone (as if the object were not there), every sample.
         let mut bg = Vec3::ZERO;
         let mut room_samples = 0u32;
         let mut shadow_samples: Vec<(Vec3, Vec3, Pcg64Mcg)> = Vec::new();
         for s in 0..req.spp {
+            if only_shadow && shadow_samples.len() == SHADOW_SAMPLES {
+                break;
+            }
             let mut rng = sample_rng(req.seed, OBJECT_KEY, pixel, u64::from(s));
             let (jx, jy) = (rng.random::<f32>(), rng.random::<f32>());
             let (fx, fy) = stratified_offset(s, strata, jx, jy);
@@ -559,37 +591,32 @@ impl Shader<'_> {
                     dsum += dl;
                     isum += il;
                     osum += dl + il;
-                    // The room behind the object, for the room alone.
-                    let behind = self
-                        .scene
-                        .caster
-                        .closest_hit(req.view.position, d, f32::INFINITY);
-                    let r = self.resolver.resolve(
-                        req.view.position,
-                        d,
-                        behind.as_ref(),
-                        false,
-                        scratch,
-                    );
-                    bg += r.radiance.map_or(Vec3::ZERO, Vec3::from_array);
+                    if !on_plate {
+                        // The room behind the object, for the room alone.
+                        let behind =
+                            self.scene
+                                .caster
+                                .closest_hit(req.view.position, d, f32::INFINITY);
+                        bg += self.room_radiance(req, d, behind.as_ref(), scratch);
+                    }
                 }
                 other => {
                     room_samples += 1;
-                    let r =
-                        self.resolver
-                            .resolve(req.view.position, d, other.as_ref(), false, scratch);
-                    let l = r.radiance.map_or(Vec3::ZERO, Vec3::from_array);
-                    rsum += l;
-                    bg += l;
+                    if !on_plate {
+                        let l = self.room_radiance(req, d, other.as_ref(), scratch);
+                        rsum += l;
+                        bg += l;
+                    }
                     // The object's shadow on diffuse room surfaces (not on light
                     // sources, which emit): differential irradiance.
                     if let Some(hh) = other.as_ref().filter(|hh| {
-                        !self
-                            .scene
-                            .light_triangle
-                            .get(hh.triangle as usize)
-                            .copied()
-                            .unwrap_or(false)
+                        shadow_samples.len() < SHADOW_SAMPLES
+                            && !self
+                                .scene
+                                .light_triangle
+                                .get(hh.triangle as usize)
+                                .copied()
+                                .unwrap_or(false)
                     }) {
                         let ng = hh.geometric_normal;
                         let n = if ng.dot(d) < 0.0 { ng } else { -ng };
@@ -601,29 +628,46 @@ impl Shader<'_> {
         }
         // The shadow: only where some sample's rays meet the object (elsewhere the ratio is
         // exactly 1, and the pairs need not be computed).
-        if shadow_samples
+        let met = shadow_samples
             .iter()
-            .any(|(x, n, r)| self.room_sample_meets_object(*x, *n, r))
-        {
+            .any(|(x, n, r)| self.room_sample_meets_object(*x, *n, r));
+        let mut shadow = ShadowSums {
+            surface: shadow_samples.first().map(|(x, n, _)| (*x, *n)),
+            ..ShadowSums::default()
+        };
+        if met {
             for (x, n, r) in &shadow_samples {
-                let (a, b) = self.room_irradiance_pair(*x, *n, r, scratch);
-                e_with += a;
-                e_without += b;
+                shadow.add(&self.room_shadow_pair(*x, *n, r, scratch));
             }
         }
         let inv = 1.0 / req.spp as f32;
-        let ratio = shadow_ratio(e_with, e_without);
         Px {
             direct: dsum * inv,
             indirect: isum * inv,
-            room: bg * inv,
+            room: (!on_plate).then_some(bg * inv),
             room_seen: rsum * inv,
             object: osum * inv,
-            room_share: room_samples as f32 * inv,
-            // Exactly 0 where every sample's irradiance is the same with the object and
-            // without (the ratio is then exactly 1).
-            change: (rsum * ratio - rsum) * inv,
+            room_share: if only_shadow {
+                1.0
+            } else {
+                room_samples as f32 * inv
+            },
+            shadow,
             on_object,
         }
+    }
+
+    /// The room's radiance along camera ray `d` to its hit `hit`, from the light field.
+    fn room_radiance(
+        &self,
+        req: &ObjectRequest,
+        d: Vec3,
+        hit: Option<&Hit>,
+        scratch: &mut Scratch,
+    ) -> Vec3 {
+        let r = self
+            .resolver
+            .resolve(req.view.position, d, hit, false, scratch);
+        r.radiance.map_or(Vec3::ZERO, Vec3::from_array)
     }
 }

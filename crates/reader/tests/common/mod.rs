@@ -211,9 +211,12 @@ pub fn capture_container(scene: &Scene, s: &RenderSettings, pos: &[Vec3], w: u32
     write_container(path, scene, &probes);
 }
 
-/// The sample scene file's first object view (the bunny).
+/// The sample scene file's first object view (the bunny), at the tests' 96 × 72 (the
+/// sample's view is 480 × 360, 25 times the work; the same camera and field of view).
 pub fn bunny() -> sslf_reader::SceneObjectView {
-    sslf_reader::SceneObjectView::load(&scene_path(), None).unwrap()
+    let mut v = sslf_reader::SceneObjectView::load(&scene_path(), None).unwrap();
+    (v.view.width, v.view.height) = (96, 72);
+    v
 }
 
 /// The simulator's ground truth of `view` in `scene` (the object added), at `spp` samples per
