@@ -114,7 +114,7 @@ fn virtual_object_agrees_with_ground_truth_direct_and_indirect() {
         "the object casts a visible shadow ({darker} pixels)"
     );
     // The camera looks at floor within a metre of the bunny, which subtends a sizeable solid
-    // angle from there: of the 16 light samples and 16 cosine rays per sample that look for
+    // angle from there: of the light samples and cosine rays per sample that look for
     // its shadow, some meet it from most of the floor in view, each taking a little light
     // away (pixels untouched to 0.1 %: 24 %, and 40 % when one ray looked). The shadow proper
     // is the pixels darkened by more than 2 %: a few per cent of the room in view.

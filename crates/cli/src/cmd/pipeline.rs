@@ -270,12 +270,10 @@ fn object_view(
         )?;
     }
     // The composite on the plate against the truth of the room with the object.
-    let both = sslf_io::hdr::read_hdr_image(&truth_dir.join("both.exr"))?;
-    let plate_img = view
-        .plate
-        .as_ref()
-        .context("the object view was rendered without its plate")?;
-    text += &super::render::composite_score_text(r, &both, plate_img, &plate)?;
+    text += view
+        .scores
+        .as_deref()
+        .context("the object view was scored without its plate")?;
     Ok(text)
 }
 

@@ -109,19 +109,20 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
             )?;
         }
         Some(scene_path) => {
-            written.extend(
-                render_view(
-                    &lf,
-                    SceneObjectView::load(scene_path, args.view.as_deref())?,
-                    args.plate.as_deref(),
-                    args.truth.as_deref(),
-                    &args.out,
-                    &args.render,
-                    &progress,
-                )?
-                .written,
-            );
+            let view = render_view(
+                &lf,
+                SceneObjectView::load(scene_path, args.view.as_deref())?,
+                args.plate.as_deref(),
+                args.truth.as_deref(),
+                &args.out,
+                &args.render,
+                &progress,
+            )?;
             bar.finish_and_clear();
+            if let Some(scores) = &view.scores {
+                super::emit(scores)?;
+            }
+            written.extend(view.written);
         }
     }
     super::emit(
@@ -144,13 +145,14 @@ pub struct RenderedView {
     pub name: String,
     /// The render: direct, indirect, both, composite and the object mask.
     pub render: sslf_reader::ObjectRender,
-    /// The plate the composite was made on, if one was given.
-    pub plate: Option<sslf_model::HdrImage>,
     /// Files written.
     pub written: Vec<PathBuf>,
     /// How it was sampled and shaded, for a report: samples per pixel, light samples per
-    /// shaded point, reflections on the object, its material.
+    /// shaded point, reflections on the object, its material, its shadow's samples.
     pub sampling: String,
+    /// The composite's scores against the truth ([`composite_score_text`]), where both a
+    /// truth and a plate were given.
+    pub scores: Option<String>,
 }
 
 /// Renders the object view `view` (loaded from a scene file) from the container, composited
@@ -187,6 +189,7 @@ pub fn render_view(
             out.extend(write_image_pair(out_dir, name, img, Some(tm))?);
         }
     }
+    let mut scores = None;
     if let Some(t) = truth {
         let truth = read_view_image(t, "truth", &view)?;
         let ours = format!("ours ({spp} spp)");
@@ -195,7 +198,10 @@ pub fn render_view(
         sslf_reader::output::write_png_rgb(&p, pic.width, pic.height, &pic.pixels)?;
         out.push(p);
         if let (Some(plate_path), Some(plate_img)) = (plate, req.plate.as_ref()) {
-            super::emit(&composite_score_text(&r, &truth, plate_img, plate_path)?)?;
+            let noise = truth_noise(t);
+            scores = Some(composite_score_text(
+                &r, &truth, plate_img, plate_path, noise,
+            )?);
         }
     }
     let mask: Vec<u8> = r.mask.iter().map(|&m| if m { 255 } else { 0 }).collect();
@@ -222,9 +228,10 @@ pub fn render_view(
         None => format!("Lambertian, albedo {:?}", view.albedo),
     };
     let side = 2 * sslf_reader::object::SHARE_RADIUS + 1;
+    let wide = 2 * sslf_reader::object::INDIRECT_RADIUS + 1;
     let sampling = format!(
         "{spp} samples per pixel; {} light samples per shaded point (a shadow ray each); {} reflections on the object; {material}\n\
-         its shadow on the room: at the first {} samples of a pixel on the room, {} light samples and {} cosine rays (those meeting the object resolved), pooled over the pixel's {side} × {side} neighbours on the same surface",
+         its shadow on the room: at the first {} samples of a pixel on the room, {} light samples per light and {} cosine rays (those meeting the object resolved), pooled over the pixel's neighbours on the same surface ({side} × {side} for the sun's shadow and the direct light, up to {wide} × {wide} farther from the object for the rest)",
         req.light_samples,
         req.object_bounces,
         sslf_reader::object::SHADOW_SAMPLES,
@@ -234,9 +241,9 @@ pub fn render_view(
     Ok(RenderedView {
         name: view.name,
         render: r,
-        plate: req.plate,
         written: out,
         sampling,
+        scores,
     })
 }
 
@@ -244,11 +251,14 @@ pub fn render_view(
 /// against `truth`, the room with the object: over the object's interior, over its shadow
 /// (pixels off the object whose truth differs from the plate by more than
 /// [`sslf_reader::composite::SHADOW_CHANGE`]), and how much of the rest is the plate's to the bit.
+/// With the truth's per-pixel noise (`noise_rms`, from its sidecar), also what that noise
+/// alone makes of each region's RMSE: the floor the error is to be read against.
 pub fn composite_score_text(
     r: &sslf_reader::ObjectRender,
     truth: &sslf_model::HdrImage,
     plate: &sslf_model::HdrImage,
     plate_path: &Path,
+    noise_rms: Option<f32>,
 ) -> anyhow::Result<String> {
     use std::fmt::Write as _;
     let c = sslf_reader::composite_score(&r.composite, truth, plate, &r.mask, &r.interior)?;
@@ -279,7 +289,26 @@ pub fn composite_score_text(
         100.0 * c.rest_max_change,
         100.0 * sslf_reader::composite::SHADOW_CHANGE,
     )?;
+    if let Some(n) = noise_rms {
+        writeln!(
+            text,
+            "the truth's own noise (its sidecar's noise_rms {n:.4} a pixel): a rel RMSE of {:.3} over the object from it alone, a fifth of that over {b}×{b} blocks (over the shadow the composite carries the plate's noise, the truth's from the same random streams, and most of it cancels)",
+            n / c.object.mean_truth,
+        )?;
+    }
     Ok(text)
+}
+
+/// The per-pixel noise of the truth image at `truth` that the simulator's sidecar beside it
+/// records (`noise_rms`); `None` without one (a photograph, or a truth from elsewhere).
+fn truth_noise(truth: &Path) -> Option<f32> {
+    let sidecar = sslf_io::sidecar::Sidecar::read(&truth.parent()?.join("sidecar.json")).ok()?;
+    let file = truth.file_name()?.to_str()?;
+    sidecar
+        .images
+        .iter()
+        .find(|i| i.file == file)
+        .map(|i| i.noise_rms)
 }
 
 /// Reads the HDR image at `path` (the view's `what`: its plate or truth), of the view's size.

@@ -55,7 +55,7 @@ mod shadow;
 
 use shade::{LightSampler, Px, Shader};
 pub use shade::{SHADOW_RAYS, SHADOW_SAMPLES};
-pub use shadow::SHARE_RADIUS;
+pub use shadow::{INDIRECT_RADIUS, SHARE_RADIUS};
 
 /// A pinhole camera with square pixels; the same model as the simulator's object views
 /// (world-from-camera columns right, up, backward; rows top first).
@@ -390,6 +390,20 @@ fn distant_lights<'a>(
     })
 }
 
+/// A sphere around `positions`: the centre of their box, the farthest of them from it.
+fn bounding_sphere(positions: &[Vec3]) -> (Vec3, f32) {
+    let (lo, hi) = positions.iter().fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(l, h), p| (l.min(*p), h.max(*p)),
+    );
+    let c = 0.5 * (lo + hi);
+    let r = positions
+        .iter()
+        .map(|p| p.distance(c))
+        .fold(0.0f32, f32::max);
+    (c, r)
+}
+
 /// The pixels a camera may see an object in: the box around its vertices' projections,
 /// widened by a pixel; every pixel where a vertex is behind the camera.
 struct ScreenBox {
@@ -500,7 +514,8 @@ pub fn render_object(
     };
     let pixels: Vec<Px> = rows.into_iter().flatten().collect();
     let sums: Vec<_> = pixels.iter().map(|px| px.shadow).collect();
-    let ratios = shadow::shared_ratios(&sums, w, h, req.view.position);
+    let bound = bounding_sphere(&req.mesh.positions);
+    let ratios = shadow::shared_ratios(&sums, w, h, req.view.position, bound);
     for (k, (px, ratio)) in pixels.into_iter().zip(ratios).enumerate() {
         out.direct.pixels[k] = px.direct.to_array();
         out.indirect.pixels[k] = px.indirect.to_array();

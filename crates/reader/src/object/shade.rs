@@ -448,8 +448,9 @@ impl Shader<'_> {
     /// shadow rays) and its indirect part (one cosine ray read from the light field), and the
     /// change the object makes to it, estimated apart — the same light samples with the
     /// object also in the way, and [`SHADOW_RAYS`] cosine rays of which only those that meet
-    /// the object are resolved (with the object and without): the others change nothing.
-    /// Where nothing meets the object the change is exactly 0.
+    /// the object are resolved (with the object and without): the others change nothing; the
+    /// sun's part of the change (sharp) apart from the rest (soft). Where nothing meets the
+    /// object the changes are exactly 0.
     fn room_shadow_pair(
         &self,
         x: Vec3,
@@ -460,6 +461,8 @@ impl Shader<'_> {
         let p = self.caster.offset_ray_origin(x, n);
         let room = &self.scene.caster;
         let mut rng = rng.clone();
+        // The sun's rays (deterministic, a sharp shadow) apart from the other light samples.
+        let (mut sun_with, mut sun_without) = (Vec3::ZERO, Vec3::ZERO);
         let (mut direct_with, mut direct_without) = (Vec3::ZERO, Vec3::ZERO);
         self.light_rays(p, n, SHADOW_RAYS, &mut rng, |ray| {
             if ray.blocked(p, room) {
@@ -468,20 +471,25 @@ impl Shader<'_> {
             let Some(e) = self.light_ray_irradiance(ray) else {
                 return;
             };
-            direct_without += e;
+            let sun = matches!(ray, LightRay::Distant { pdf, .. } if *pdf == 0.0);
+            let (with, without) = if sun {
+                (&mut sun_with, &mut sun_without)
+            } else {
+                (&mut direct_with, &mut direct_without)
+            };
+            *without += e;
             if !ray.blocked(p, &self.object) {
-                direct_with += e;
+                *with += e;
             }
         });
         let k = SHADOW_RAYS as f32;
-        let (direct_with, direct_without) = (direct_with / k, direct_without / k);
         let (u1, u2) = (rng.random::<f32>(), rng.random::<f32>());
         // Cosine sampling: E = π · L on average.
         let indirect = std::f32::consts::PI
             * self
                 .incoming(p, cosine_dir(n, u1, u2), room, 0, &mut rng, scratch)
                 .0;
-        let mut change = direct_with - direct_without;
+        let mut change = (direct_with - direct_without) / k;
         for _ in 0..SHADOW_RAYS {
             let (u1, u2) = (rng.random::<f32>(), rng.random::<f32>());
             let wi = cosine_dir(n, u1, u2);
@@ -492,20 +500,26 @@ impl Shader<'_> {
             }
         }
         ShadowSums {
+            samples: 0,
             pairs: 1,
+            sun_change: (sun_with - sun_without) / k,
             change,
-            direct: direct_without,
+            sun: sun_without / k,
+            direct: direct_without / k,
             indirect,
             surface: Some((x, n)),
         }
     }
 }
 
-/// Light samples and cosine rays per room sample that look for the object's shadow and
-/// occlusion ([`Shader::room_shadow_pair`]): with one each, a floor pixel whose one sun or
-/// sky sample, or whose one indirect ray, met the object lost all of that light, a dark
-/// speckle; only the cosine rays that meet the object are resolved.
-pub const SHADOW_RAYS: u32 = 16;
+/// Light samples (per light: lamps, the sky map) and cosine rays per room sample that look
+/// for the object's shadow and occlusion ([`Shader::room_shadow_pair`]): with one each, a
+/// floor pixel whose one sky sample or indirect ray met the object lost all of that light, a
+/// dark speckle; only the cosine rays that meet the object are resolved. 12, pooled over 9
+/// to 81 pixels' samples ([`super::shadow`]): the sample's bunny at 480 × 360 (`sslf render
+/// --scene samples/room/scene.json --plate … --truth …`), its shadow's per-pixel RMSE 0.062
+/// of the mean in 16 s, against 0.070 in 12 s with 8 and 0.058 in 17–19 s with 16.
+pub const SHADOW_RAYS: u32 = 12;
 
 /// Draws of the reflectance (indirect rays) at a point the camera sees on the object: a
 /// bright patch of the room (the sun's on the floor) is found by one in a few rays, which
@@ -632,6 +646,7 @@ impl Shader<'_> {
             .iter()
             .any(|(x, n, r)| self.room_sample_meets_object(*x, *n, r));
         let mut shadow = ShadowSums {
+            samples: shadow_samples.len() as u32,
             surface: shadow_samples.first().map(|(x, n, _)| (*x, *n)),
             ..ShadowSums::default()
         };
