@@ -435,3 +435,87 @@ fn render_best_effort_leaves_out_a_damaged_probe_and_says_so() {
         files(&out)
     );
 }
+
+/// `render --scene` of the sample's object view shrunk to 12 × 9 at 2 spp, on a tiny
+/// container: on a plate it writes the composite and the side-by-side with the truth, prints
+/// the composite's scores once, and writes no `room` layer (the plate stands for it); without
+/// one it writes the room and prints no scores (issue 14).
+#[test]
+fn render_scene_on_a_plate_scores_the_composite_against_the_truth() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("tiny.sslf");
+    std::fs::write(
+        &file,
+        synthetic::to_vec(&Spec::TINY, WriteOptions::default()).unwrap(),
+    )
+    .unwrap();
+    let room = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../samples/room");
+    let scene = std::fs::read_to_string(room.join("scene.json"))
+        .unwrap()
+        .replace(
+            "\"width\": 480, \"height\": 360",
+            "\"width\": 12, \"height\": 9",
+        )
+        .replace("\"path\": \"", &format!("\"path\": \"{}/", room.display()));
+    assert!(
+        scene.contains("\"width\": 12, \"height\": 9"),
+        "the sample's view size moved"
+    );
+    let scene_path = dir.path().join("scene.json");
+    std::fs::write(&scene_path, scene).unwrap();
+    let grey = vec![[0.3f32, 0.25, 0.2]; 12 * 9];
+    let plate = dir.path().join("plate.exr");
+    sslf_io::hdr::write_exr(&plate, 12, 9, &grey).unwrap();
+    let run = |out: &Path, with_plate: bool| {
+        let mut args: Vec<std::ffi::OsString> = vec![
+            "render".into(),
+            file.clone().into(),
+            "--scene".into(),
+            scene_path.clone().into(),
+            "--spp".into(),
+            "2".into(),
+            "--truth".into(),
+            plate.clone().into(),
+            "-o".into(),
+            out.into(),
+        ];
+        if with_plate {
+            args.extend(["--plate".into(), plate.clone().into()]);
+        }
+        let r = Command::new(env!("CARGO_BIN_EXE_sslf"))
+            .args(&args)
+            .output()
+            .unwrap();
+        let said =
+            String::from_utf8_lossy(&r.stdout).into_owned() + &String::from_utf8_lossy(&r.stderr);
+        (r.status.code(), said)
+    };
+    let on = dir.path().join("on");
+    let (code, said) = run(&on, true);
+    assert_eq!(code, Some(0), "{said}");
+    assert_eq!(
+        said.matches("the composite on the plate").count(),
+        1,
+        "{said}"
+    );
+    assert!(said.contains("unchanged to the bit"), "{said}");
+    let f = files(&on);
+    for want in [
+        "composite.exr",
+        "side_by_side.png",
+        "direct.exr",
+        "mask.png",
+    ] {
+        assert!(f.iter().any(|n| n == want), "{want} missing: {f:?}");
+    }
+    assert!(!f.iter().any(|n| n.starts_with("room")), "{f:?}");
+    let off = dir.path().join("off");
+    let (code, said) = run(&off, false);
+    assert_eq!(code, Some(0), "{said}");
+    assert!(!said.contains("the composite on the plate"), "{said}");
+    assert!(
+        files(&off).iter().any(|n| n == "room.exr"),
+        "{:?}",
+        files(&off)
+    );
+}

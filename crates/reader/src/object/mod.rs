@@ -536,3 +536,49 @@ pub fn render_object(
     scene.read_failure()?;
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_screen_box_holds_every_pixel_the_object_is_seen_in() {
+        let cam = Pinhole::look_at(
+            Vec3::ZERO,
+            Vec3::new(0.0, 2.0, 0.0),
+            Vec3::Z,
+            60f32.to_radians(),
+            40,
+            30,
+        )
+        .unwrap();
+        // A small triangle ahead: every pixel a ray through it crosses is in the box.
+        let tri = [
+            Vec3::new(-0.1, 2.0, -0.1),
+            Vec3::new(0.1, 2.0, -0.1),
+            Vec3::new(0.0, 2.0, 0.1),
+        ];
+        let b = ScreenBox::of(&cam, &tri);
+        let caster = RayCaster::new(&tri, &[[0, 1, 2]]);
+        let (mut seen, mut apart) = (0, 0);
+        for j in 0..30 {
+            for i in 0..40 {
+                let hit = (0..4).any(|s| {
+                    let (fx, fy) = (0.25 + 0.5 * (s % 2) as f32, 0.25 + 0.5 * (s / 2) as f32);
+                    let d = cam.ray_dir(i as f32 + fx, j as f32 + fy);
+                    caster.closest_hit(Vec3::ZERO, d, f32::INFINITY).is_some()
+                });
+                if hit {
+                    seen += 1;
+                    assert!(b.contains(i, j), "pixel ({i}, {j}) sees the object");
+                } else if !b.contains(i, j) {
+                    apart += 1;
+                }
+            }
+        }
+        assert!(seen > 0 && apart > 1000, "{seen} seen, {apart} apart");
+        // A vertex behind the camera: every pixel may see the object.
+        let behind = ScreenBox::of(&cam, &[tri[0], Vec3::new(0.0, -1.0, 0.0)]);
+        assert!(behind.contains(0, 0) && behind.contains(39, 29));
+    }
+}
