@@ -53,7 +53,9 @@ pub struct RenderArgs {
     pub plate: Option<PathBuf>,
     /// The truth of the object view (an HDR image of the room with the object, of the view's
     /// size; for the simulator's scenes, its `objects/<view>/both.exr`): writes
-    /// `side_by_side.png`, truth | our composite | the error map with its colour bar.
+    /// `side_by_side.png`, truth | our composite | the error map with its colour bar, and
+    /// with `--plate` prints the composite's scores (the object, its shadow, the rest of the
+    /// plate; per pixel and over 5 × 5 blocks; the truth's noise where its sidecar gives it).
     #[arg(long, requires = "scene")]
     pub truth: Option<PathBuf>,
     /// Sampling and probe-blending options.
