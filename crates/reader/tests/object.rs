@@ -215,10 +215,14 @@ fn a_glossy_object_agrees_with_ground_truth_direct_and_indirect() {
     // by more than 5 % (measured against ours at 64 spp, before ours weighed its light
     // samples against the lobe's: +0.058 at 64, +0.056 at 256, +0.032 at 512; +0.016 at 1024
     // against ours at 256). With the weighing, +0.021 at 512 (per-pixel RMSE 0.519 → 0.397).
-    let truth = common::object_truth(&scene, &bunny, 512, 3);
+    // With its plate (the room without the bunny, the same random streams), to score the
+    // composite too: this is the second scene of issue 14, after the sample.
+    let (truth, plate) = common::object_truth_and_plate(&scene, &bunny, 512, 3, true);
+    let plate = plate.unwrap().total;
     let lf = LightFieldScene::open(lamp_container()).unwrap();
-    let req = bunny.request(64, 1, ResolveSettings::default());
+    let mut req = bunny.request(64, 1, ResolveSettings::default());
     assert!(req.glossy.is_some());
+    req.plate = Some(plate.clone());
     let out = render_object(&lf, &req, &no_progress).unwrap();
     let n = out.interior.iter().filter(|m| **m).count();
     assert!(n > 100, "{n} interior object pixels");
@@ -250,4 +254,34 @@ fn a_glossy_object_agrees_with_ground_truth_direct_and_indirect() {
         rb < rf,
         "rel RMSE {rb} (glossy) against {rf} (Lambertian stand-in)"
     );
+    // The composite on the plate against the truth of the room with the bunny, issue 14's
+    // bounds: the object within 5 % (its interior is `both`, scored above), its shadow (the
+    // pixels whose truth differs from the plate by > 5 %) within 10 %, and the rest of the
+    // plate mostly kept to the bit and changed by under 1 % on average (the truth changes
+    // it by up to 5 %).
+    let c = sslf_reader::composite_score(
+        &out.composite,
+        &truth.total,
+        &plate,
+        &out.mask,
+        &out.interior,
+    )
+    .unwrap();
+    println!(
+        "composite on the plate: object {:+.3} ({:.3}), shadow {} pixels {:+.3} ({:.3}); rest {} pixels, {} unchanged to the bit, mean change {:.4}, max {:.3}",
+        c.object.bias,
+        c.object.rel_rmse,
+        c.shadow.pixels,
+        c.shadow.bias,
+        c.shadow.rel_rmse,
+        c.rest,
+        c.rest_unchanged,
+        c.rest_mean_change,
+        c.rest_max_change
+    );
+    assert!((c.object.bias - bb).abs() < 1e-6, "{c:?}");
+    assert!(c.object.bias.abs() < 0.05, "{c:?}");
+    assert!(c.shadow.pixels > 50, "{c:?}");
+    assert!(c.shadow.bias.abs() < 0.10, "{c:?}");
+    assert!(c.rest_unchanged > 0 && c.rest_mean_change < 0.01, "{c:?}");
 }

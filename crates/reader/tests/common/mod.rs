@@ -227,10 +227,24 @@ pub fn object_truth(
     spp: u32,
     bounces: u32,
 ) -> Rendered {
+    object_truth_and_plate(scene, view, spp, bounces, false).0
+}
+
+/// [`object_truth`], and with `plate` also the plate: the same camera and random streams in
+/// the room without the object, as the simulator's object views render it.
+pub fn object_truth_and_plate(
+    scene: &Scene,
+    view: &sslf_reader::SceneObjectView,
+    spp: u32,
+    bounces: u32,
+    plate: bool,
+) -> (Rendered, Option<Rendered>) {
     let with = scene.with_object(&view.object, view.surface()).unwrap();
     let gs = settings(spp, bounces);
     let v = &view.view;
     let cam = view.view.camera().unwrap();
     let gplan = plan(&with, &gs, &[v.position]);
-    render(&with, &gplan, &cam, gs.spp, gs.seed, key_of("bunny"))
+    let truth = render(&with, &gplan, &cam, gs.spp, gs.seed, key_of("bunny"));
+    let plate = plate.then(|| render(scene, &gplan, &cam, gs.spp, gs.seed, key_of("bunny")));
+    (truth, plate)
 }
