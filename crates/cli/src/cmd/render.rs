@@ -232,9 +232,10 @@ pub fn render_view(
     let side = 2 * sslf_reader::object::SHARE_RADIUS + 1;
     let wide = 2 * sslf_reader::object::INDIRECT_RADIUS + 1;
     let sampling = format!(
-        "{spp} samples per pixel; {} light samples per shaded point (a shadow ray each); {} reflections on the object; {material}\n\
+        "{spp} samples per pixel; {} light samples per shaded point (a shadow ray each) and {} reflectance draws where the camera sees the object; {} reflections on the object; {material}\n\
          its shadow on the room: at the first {} samples of a pixel on the room, {} light samples per light and {} cosine rays (those meeting the object resolved), pooled over the pixel's neighbours on the same surface ({side} × {side} for the sun's shadow and the direct light, up to {wide} × {wide} farther from the object for the rest)",
         req.light_samples,
+        sslf_reader::object::LOBE_DRAWS,
         req.object_bounces,
         sslf_reader::object::SHADOW_SAMPLES,
         sslf_reader::object::SHADOW_RAYS,

@@ -14,7 +14,8 @@
 //!   sun left bright speckles where a sample got through (the sample's bunny: direct-light
 //!   RMSE 1.12 → 0.59 of the mean at 16 spp against its 64-spp truth). Indirect rays that leave the mesh then count nothing. This matches the
 //!   simulator's split (sun and environment reflected once are direct).
-//! - **Indirect**: Monte Carlo over the cosine-weighted hemisphere, each ray resolved by
+//! - **Indirect**: Monte Carlo over the reflectance's own samples ([`LOBE_DRAWS`] where the
+//!   camera sees the object, one at later bounces), each ray resolved by
 //!   [`Resolver`] with the shaded point as the viewer (Sec. 3.2, Fig. 11); rays that hit a
 //!   light source give nothing (the direct pass counted it); rays that hit the object again
 //!   are shaded there recursively (up to `object_bounces` reflections on the object).
@@ -53,8 +54,8 @@ use sslf_model::mesh::is_convex;
 mod shade;
 mod shadow;
 
+pub use shade::{LOBE_DRAWS, SHADOW_RAYS, SHADOW_SAMPLES};
 use shade::{LightSampler, Px, Shader};
-pub use shade::{SHADOW_RAYS, SHADOW_SAMPLES};
 pub use shadow::{INDIRECT_RADIUS, SHARE_RADIUS};
 
 /// A pinhole camera with square pixels; the same model as the simulator's object views
