@@ -26,6 +26,18 @@ fn sslf(args: &[&std::ffi::OsStr]) -> (i32, String) {
     )
 }
 
+/// Runs `sslf` with `args`; returns the exit code and all it said (standard output, then
+/// standard error).
+fn sslf_said(args: &[impl AsRef<std::ffi::OsStr>]) -> (Option<i32>, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_sslf"))
+        .args(args)
+        .output()
+        .expect("run sslf");
+    let said =
+        String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
+    (out.status.code(), said)
+}
+
 /// Files in `dir` (names), sorted.
 fn files(dir: &Path) -> Vec<String> {
     let mut v: Vec<String> = std::fs::read_dir(dir)
@@ -417,14 +429,8 @@ fn render_best_effort_leaves_out_a_damaged_probe_and_says_so() {
     let (code, err) = sslf(&strict.iter().map(|a| a.as_os_str()).collect::<Vec<_>>());
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("probe") && err.contains("checksum"), "{err}");
-    let lenient = args(Some("--best-effort"));
-    let run = Command::new(env!("CARGO_BIN_EXE_sslf"))
-        .args(&lenient)
-        .output()
-        .unwrap();
-    let said =
-        String::from_utf8_lossy(&run.stdout).into_owned() + &String::from_utf8_lossy(&run.stderr);
-    assert_eq!(run.status.code(), Some(0), "{said}");
+    let (code, said) = sslf_said(&args(Some("--best-effort")));
+    assert_eq!(code, Some(0), "{said}");
     assert!(
         said.contains("best effort:") && said.contains("left out"),
         "{said}"
@@ -482,13 +488,7 @@ fn render_scene_on_a_plate_scores_the_composite_against_the_truth() {
         if with_plate {
             args.extend(["--plate".into(), plate.clone().into()]);
         }
-        let r = Command::new(env!("CARGO_BIN_EXE_sslf"))
-            .args(&args)
-            .output()
-            .unwrap();
-        let said =
-            String::from_utf8_lossy(&r.stdout).into_owned() + &String::from_utf8_lossy(&r.stderr);
-        (r.status.code(), said)
+        sslf_said(&args)
     };
     let on = dir.path().join("on");
     let (code, said) = run(&on, true);

@@ -103,9 +103,55 @@ pub fn luminance(rgb: [f32; 3]) -> f32 {
     0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2]
 }
 
+/// The pixels of a `w` × `h` mask that are set or beside a set one (one of their 8 neighbours
+/// set): a 3 × 3 dilation, where a pixel's samples can meet what the mask marks.
+pub fn mask_dilate(mask: &[bool], w: u32, h: u32) -> Vec<bool> {
+    mask_3x3(mask, w, h, false)
+}
+
+/// The pixels of a `w` × `h` mask whose 8 neighbours are set too (none off the image): a 3 × 3
+/// erosion, the pixels covered whole by what the mask marks.
+pub fn mask_erode(mask: &[bool], w: u32, h: u32) -> Vec<bool> {
+    mask_3x3(mask, w, h, true)
+}
+
+/// A pixel's 3 × 3 neighbourhood: all set (`all`) or any set, pixels off the image unset.
+fn mask_3x3(mask: &[bool], w: u32, h: u32, all: bool) -> Vec<bool> {
+    let (w, h) = (i64::from(w), i64::from(h));
+    let at = |i: i64, j: i64| {
+        (0..w).contains(&i) && (0..h).contains(&j) && mask.get((j * w + i) as usize) == Some(&true)
+    };
+    (0..h)
+        .flat_map(|j| (0..w).map(move |i| (i, j)))
+        .map(|(i, j)| {
+            let mut cells = (-1..=1).flat_map(|dj| (-1..=1).map(move |di| (di, dj)));
+            if all {
+                cells.all(|(di, dj)| at(i + di, j + dj))
+            } else {
+                cells.any(|(di, dj)| at(i + di, j + dj))
+            }
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn masks_dilate_and_erode_over_3_by_3() {
+        // 5 × 4: a 3 × 3 block at (1..4, 0..3).
+        let mask: Vec<bool> = (0..20)
+            .map(|k| (1..4).contains(&(k % 5)) && k / 5 < 3)
+            .collect();
+        let grown = mask_dilate(&mask, 5, 4);
+        assert!(grown.iter().all(|&g| g), "every pixel is beside the block");
+        let core = mask_erode(&mask, 5, 4);
+        // Only (2, 1) has its 8 neighbours in the block; the top row's are off the image.
+        assert_eq!(core.iter().filter(|&&c| c).count(), 1);
+        assert!(core[5 + 2]);
+        assert!(mask_dilate(&[false; 4], 2, 2).iter().all(|&g| !g));
+    }
 
     #[test]
     fn ring_means_take_only_their_ring() {

@@ -126,15 +126,20 @@ impl Mesh {
     }
 }
 
+/// The box around `positions`: (lowest, highest) per axis; (+∞, −∞) when there are none.
+pub fn bounds(positions: &[Vec3]) -> (Vec3, Vec3) {
+    positions.iter().fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(l, h), p| (l.min(*p), h.max(*p)),
+    )
+}
+
 /// Which side of every triangle's plane all vertices lie on, within a relative tolerance:
 /// `(behind, in_front)`. All behind: a convex body seen from outside (or a plane); all in
 /// front: the inside of a convex room (faces wound towards the inside), where no segment
 /// between two points inside or on it can be blocked.
 pub fn plane_sides(positions: &[Vec3], triangles: &[[u32; 3]]) -> (bool, bool) {
-    let (lo, hi) = positions.iter().fold(
-        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-        |(l, h), p| (l.min(*p), h.max(*p)),
-    );
+    let (lo, hi) = bounds(positions);
     let tol = 1e-5 * (hi - lo).length().max(f32::MIN_POSITIVE);
     let (mut behind, mut front) = (true, true);
     for t in triangles {

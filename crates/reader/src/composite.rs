@@ -70,22 +70,12 @@ pub fn composite_score(
         )));
     }
     // The object and the pixels beside it (its silhouette's partly covered pixels).
-    let near_object = |k: usize| {
-        let (i, j) = ((k % w) as i64, (k / w) as i64);
-        (-1..=1).any(|dj| {
-            (-1..=1).any(|di| {
-                let (x, y) = (i + di, j + dj);
-                (0..w as i64).contains(&x)
-                    && (0..h as i64).contains(&y)
-                    && mask[(y * w as i64 + x) as usize]
-            })
-        })
-    };
+    let near_object = sslf_model::image::mask_dilate(mask, composite.width, composite.height);
     let mut shadow = vec![false; n];
     let (mut rest, mut rest_unchanged) = (0, 0);
     let (mut max_change, mut sum_change) = (0.0f32, 0.0f64);
     for (k, in_shadow) in shadow.iter_mut().enumerate() {
-        if near_object(k) {
+        if near_object[k] {
             continue;
         }
         let (t, p) = (luminance(truth.pixels[k]), luminance(plate.pixels[k]));

@@ -115,7 +115,7 @@ pub fn object_score(ours: &HdrImage, truth: &HdrImage, mask: &[bool]) -> Result<
             mask.len()
         )));
     }
-    let (mut a, mut b, mut e2, mut n) = (0.0f64, 0.0f64, 0.0f64, 0usize);
+    let mut tally = Tally::default();
     for ((o, t), _) in ours
         .pixels
         .iter()
@@ -123,19 +123,38 @@ pub fn object_score(ours: &HdrImage, truth: &HdrImage, mask: &[bool]) -> Result<
         .zip(mask)
         .filter(|(_, m)| **m)
     {
-        let (x, y) = (f64::from(luminance(*o)), f64::from(luminance(*t)));
-        a += x;
-        b += y;
-        e2 += (x - y) * (x - y);
-        n += 1;
+        tally.add(f64::from(luminance(*o)), f64::from(luminance(*t)));
     }
-    let nf = n.max(1) as f64;
-    Ok(ObjectScore {
-        pixels: n,
-        mean_truth: (b / nf) as f32,
-        bias: (a / b - 1.0) as f32,
-        rel_rmse: ((e2 / nf).sqrt() / (b / nf)) as f32,
-    })
+    Ok(tally.score())
+}
+
+/// The sums an [`ObjectScore`] is made from: of ours, of the truth and of the squared error
+/// over the values compared (pixels or blocks), and their count.
+#[derive(Default)]
+struct Tally {
+    ours: f64,
+    truth: f64,
+    e2: f64,
+    n: usize,
+}
+
+impl Tally {
+    fn add(&mut self, ours: f64, truth: f64) {
+        self.ours += ours;
+        self.truth += truth;
+        self.e2 += (ours - truth) * (ours - truth);
+        self.n += 1;
+    }
+
+    fn score(&self) -> ObjectScore {
+        let nf = self.n.max(1) as f64;
+        ObjectScore {
+            pixels: self.n,
+            mean_truth: (self.truth / nf) as f32,
+            bias: (self.ours / self.truth - 1.0) as f32,
+            rel_rmse: ((self.e2 / nf).sqrt() / (self.truth / nf)) as f32,
+        }
+    }
 }
 
 /// Side of the blocks [`object_block_score`] averages over: 5 pixels, so a truth rendered
@@ -169,7 +188,7 @@ pub fn object_block_score(
         )));
     }
     let b = block as usize;
-    let (mut a, mut t, mut e2, mut n) = (0.0f64, 0.0f64, 0.0f64, 0usize);
+    let mut tally = Tally::default();
     for by in (0..h).step_by(b) {
         for bx in (0..w).step_by(b) {
             let (mut so, mut st, mut count, mut all) = (0.0f64, 0.0f64, 0usize, 0usize);
@@ -187,20 +206,10 @@ pub fn object_block_score(
             if count == 0 || 2 * count < all {
                 continue;
             }
-            let (mo, mt) = (so / count as f64, st / count as f64);
-            a += mo;
-            t += mt;
-            e2 += (mo - mt) * (mo - mt);
-            n += 1;
+            tally.add(so / count as f64, st / count as f64);
         }
     }
-    let nf = n.max(1) as f64;
-    Ok(ObjectScore {
-        pixels: n,
-        mean_truth: (t / nf) as f32,
-        bias: (a / t - 1.0) as f32,
-        rel_rmse: ((e2 / nf).sqrt() / (t / nf)) as f32,
-    })
+    Ok(tally.score())
 }
 
 /// Scores `render` against `reference` (same size) with the reference's `noise_rms`; the

@@ -253,21 +253,27 @@ fn object_view(
         view.render.plan.report()
     );
     let r = &view.render;
+    let both = view
+        .truth
+        .as_ref()
+        .context("the object view was rendered without its truth")?;
     for (name, ours) in [
         ("direct", &r.direct),
         ("indirect", &r.indirect),
         ("both", &r.both),
     ] {
-        let path = truth_dir.join(format!("{name}.exr"));
-        let truth = sslf_io::hdr::read_hdr_image(&path)
-            .with_context(|| format!("cannot read the ground truth {}", path.display()))?;
-        let s = sslf_reader::object_score(ours, &truth, &r.interior)?;
-        let sb = sslf_reader::object_block_score(ours, &truth, &r.interior, b)?;
-        writeln!(
-            text,
-            "{name:<12} {:>8} {:>14.4} {:>+14.3} {:>10.3} {:>14.3}",
-            s.pixels, s.mean_truth, s.bias, s.rel_rmse, sb.rel_rmse
-        )?;
+        let read;
+        let truth = if name == "both" {
+            both
+        } else {
+            let path = truth_dir.join(format!("{name}.exr"));
+            read = sslf_io::hdr::read_hdr_image(&path)
+                .with_context(|| format!("cannot read the ground truth {}", path.display()))?;
+            &read
+        };
+        let s = sslf_reader::object_score(ours, truth, &r.interior)?;
+        let sb = sslf_reader::object_block_score(ours, truth, &r.interior, b)?;
+        text += &super::render::score_row(name, &s, &sb);
     }
     // The composite on the plate against the truth of the room with the object.
     text += view

@@ -155,6 +155,8 @@ pub struct RenderedView {
     /// The composite's scores against the truth ([`composite_score_text`]), where both a
     /// truth and a plate were given.
     pub scores: Option<String>,
+    /// The truth, where one was given (read once, for the side-by-side and the scores).
+    pub truth: Option<sslf_model::HdrImage>,
 }
 
 /// Renders the object view `view` (loaded from a scene file) from the container, composited
@@ -191,7 +193,7 @@ pub fn render_view(
             out.extend(write_image_pair(out_dir, name, img, Some(tm))?);
         }
     }
-    let mut scores = None;
+    let (mut scores, mut truth_img) = (None, None);
     if let Some(t) = truth {
         let truth = read_view_image(t, "truth", &view)?;
         let ours = format!("ours ({spp} spp)");
@@ -205,6 +207,7 @@ pub fn render_view(
                 &r, &truth, plate_img, plate_path, noise,
             )?);
         }
+        truth_img = Some(truth);
     }
     let mask: Vec<u8> = r.mask.iter().map(|&m| if m { 255 } else { 0 }).collect();
     let p = out_dir.join("mask.png");
@@ -247,6 +250,7 @@ pub fn render_view(
         written: out,
         sampling,
         scores,
+        truth: truth_img,
     })
 }
 
@@ -271,16 +275,8 @@ pub fn composite_score_text(
          region         pixels   mean Y truth   bias of mean   rel RMSE   rel RMSE {b}×{b}\n",
         plate_path.display()
     );
-    for (name, s, sb) in [
-        ("object", &c.object, &c.object_blocks),
-        ("shadow", &c.shadow, &c.shadow_blocks),
-    ] {
-        writeln!(
-            text,
-            "{name:<12} {:>8} {:>14.4} {:>+14.3} {:>10.3} {:>14.3}",
-            s.pixels, s.mean_truth, s.bias, s.rel_rmse, sb.rel_rmse
-        )?;
-    }
+    text += &score_row("object", &c.object, &c.object_blocks);
+    text += &score_row("shadow", &c.shadow, &c.shadow_blocks);
     writeln!(
         text,
         "(object: its interior pixels; shadow: pixels off the object whose truth differs from the plate by > {:.0} %; {b}×{b}: the means of blocks of {b} × {b} pixels, where the truth's noise is a fifth)\n\
@@ -300,6 +296,19 @@ pub fn composite_score_text(
         )?;
     }
     Ok(text)
+}
+
+/// One line of a score table: the region's name, its pixels, the truth's mean, the bias of
+/// ours, the per-pixel relative RMSE and that over blocks (`blocks`).
+pub fn score_row(
+    name: &str,
+    s: &sslf_reader::ObjectScore,
+    blocks: &sslf_reader::ObjectScore,
+) -> String {
+    format!(
+        "{name:<12} {:>8} {:>14.4} {:>+14.3} {:>10.3} {:>14.3}\n",
+        s.pixels, s.mean_truth, s.bias, s.rel_rmse, blocks.rel_rmse
+    )
 }
 
 /// The per-pixel noise of the truth image at `truth` that the simulator's sidecar beside it

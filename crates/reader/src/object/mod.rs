@@ -313,20 +313,6 @@ fn validate(req: &ObjectRequest) -> Result<()> {
     req.resolve.validate()
 }
 
-/// Pixels of a `w × h` `mask` whose eight neighbours are set too (image borders count as
-/// outside).
-fn interior(mask: &[bool], w: u32, h: u32) -> Vec<bool> {
-    let at = |i: i64, j: i64| {
-        (0..w as i64).contains(&i)
-            && (0..h as i64).contains(&j)
-            && mask[(j * w as i64 + i) as usize]
-    };
-    (0..h as i64)
-        .flat_map(|j| (0..w as i64).map(move |i| (i, j)))
-        .map(|(i, j)| (-1..=1).all(|dj| (-1..=1).all(|di| at(i + di, j + dj))))
-        .collect()
-}
-
 /// The light through the mesh's openings an object view samples: the distant-light map
 /// (none without probes, or when no probe sees out) and, where the map holds a sun, the sun
 /// apart from it — one shadow ray towards it per light pass, instead of the few map samples
@@ -393,10 +379,7 @@ fn distant_lights<'a>(
 
 /// A sphere around `positions`: the centre of their box, the farthest of them from it.
 fn bounding_sphere(positions: &[Vec3]) -> (Vec3, f32) {
-    let (lo, hi) = positions.iter().fold(
-        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-        |(l, h), p| (l.min(*p), h.max(*p)),
-    );
+    let (lo, hi) = sslf_model::mesh::bounds(positions);
     let c = 0.5 * (lo + hi);
     let r = positions
         .iter()
@@ -533,7 +516,7 @@ pub fn render_object(
         out.composite.pixels[k] = (px.object + room * ratio).to_array();
         out.mask.push(px.on_object);
     }
-    out.interior = interior(&out.mask, w, h);
+    out.interior = sslf_model::image::mask_erode(&out.mask, w, h);
     scene.read_failure()?;
     Ok(out)
 }

@@ -97,6 +97,11 @@ impl LightRay {
         matches!(self, LightRay::Distant { .. })
     }
 
+    /// Whether this is the sun's one ray (deterministic, not drawn from the map).
+    fn is_sun(&self) -> bool {
+        matches!(self, LightRay::Distant { pdf, .. } if *pdf == 0.0)
+    }
+
     /// The direction towards the light.
     fn wi(&self) -> Vec3 {
         match *self {
@@ -471,8 +476,7 @@ impl Shader<'_> {
             let Some(e) = self.light_ray_irradiance(ray) else {
                 return;
             };
-            let sun = matches!(ray, LightRay::Distant { pdf, .. } if *pdf == 0.0);
-            let (with, without) = if sun {
+            let (with, without) = if ray.is_sun() {
                 (&mut sun_with, &mut sun_without)
             } else {
                 (&mut direct_with, &mut direct_without)
@@ -499,15 +503,15 @@ impl Shader<'_> {
                 change += (l_with - l_without) * (std::f32::consts::PI / SHADOW_RAYS as f32);
             }
         }
+        // One pair: its pixel counts the samples and keeps the surface.
         ShadowSums {
-            samples: 0,
             pairs: 1,
             sun_change: (sun_with - sun_without) / k,
             change,
             sun: sun_without / k,
             direct: direct_without / k,
             indirect,
-            surface: Some((x, n)),
+            ..ShadowSums::default()
         }
     }
 }
@@ -542,8 +546,9 @@ pub const SHADOW_SAMPLES: usize = 2;
 /// alone (as if the object were not there; `None` on a plate, which stands for it) and of the
 /// room where the object does not hide it (0 on a plate); the object's samples' sum over all
 /// samples (its share of the pixel, rendered), the share of samples on the room, its shadow
-/// pairs (the room's irradiance with the object and without, pooled with the neighbours'
-/// into the shadow); and whether the pixel's centre ray meets the object.
+/// sums (the change the object makes to the room's irradiance and that irradiance, pooled
+/// with the neighbours' into the shadow); and whether the pixel's centre ray meets the
+/// object.
 pub(super) struct Px {
     pub(super) direct: Vec3,
     pub(super) indirect: Vec3,

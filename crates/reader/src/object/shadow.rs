@@ -41,9 +41,8 @@ const SAME_PLANE: f32 = 0.02;
 /// object: then it changes nothing there, its change is exactly 0 and the pixel keeps its
 /// plate to the bit), the change the object makes to the irradiance (the sun's, and the
 /// rest's), the irradiance without the object (the sun's, the rest of the direct light's,
-/// the indirect light's), and the first shadow
-/// sample's room point and normal (`None` where no camera sample met a room surface that
-/// takes a shadow).
+/// the indirect light's), and the first shadow sample's room point and normal (`None` where
+/// no camera sample met a room surface that takes a shadow).
 #[derive(Clone, Copy, Debug, Default)]
 pub(super) struct ShadowSums {
     pub(super) samples: u32,
@@ -57,7 +56,7 @@ pub(super) struct ShadowSums {
 }
 
 impl ShadowSums {
-    /// Adds another pair's sums (the surface stays this one's).
+    /// Adds another pixel's or pair's sums (the surface stays this one's).
     pub(super) fn add(&mut self, other: &ShadowSums) {
         self.samples += other.samples;
         self.pairs += other.pairs;
@@ -73,8 +72,9 @@ impl ShadowSums {
 /// change / irradiance`, each part the mean over the pixel's neighbours on its own surface
 /// (itself included): [`SHARE_RADIUS`] for the sun's change and irradiance, one pixel more
 /// for each radius of the object's bounding sphere `bound` (centre, radius) the point is off
-/// it for the rest of the change, [`INDIRECT_RADIUS`] for the rest of the irradiance. Exactly 1 where the pixel's own rays never met the object, or where every
-/// pooled change is 0, so those pixels keep their plate.
+/// it for the rest of the change, [`INDIRECT_RADIUS`] for the rest of the irradiance.
+/// Exactly 1 where the pixel's own rays never met the object, or where every pooled change
+/// is 0, so those pixels keep their plate.
 pub(super) fn shared_ratios(
     sums: &[ShadowSums],
     w: u32,
@@ -168,6 +168,15 @@ mod tests {
     /// [`SHARE_RADIUS`] like the rest.
     const NEAR: (Vec3, f32) = (Vec3::ZERO, 10.0);
 
+    /// Asserts every channel of `got` is `want` to 1e-6 (f32 rounding of a few sums).
+    #[track_caller]
+    fn assert_all(got: Vec3, want: f32) {
+        assert!(
+            (got - Vec3::splat(want)).abs().max_element() < 1e-6,
+            "{got} against {want}"
+        );
+    }
+
     /// A pair on the floor (z = 0, normal +z) at `x` with its (soft) change, direct (not the
     /// sun's) and indirect irradiance (all channels alike).
     fn floor(x: f32, change: f32, direct: f32, indirect: f32) -> ShadowSums {
@@ -192,18 +201,9 @@ mod tests {
         let r = shared_ratios(&sums, 3, 1, EYE, NEAR);
         // Floor pixels: 1 + mean change (−2) / (mean direct 3 + mean indirect 2); the wall
         // alone: 1 − 6 / 8.
-        assert!(
-            (r[0] - Vec3::splat(0.6)).abs().max_element() < 1e-6,
-            "{r:?}"
-        );
-        assert!(
-            (r[1] - Vec3::splat(0.6)).abs().max_element() < 1e-6,
-            "{r:?}"
-        );
-        assert!(
-            (r[2] - Vec3::splat(0.25)).abs().max_element() < 1e-6,
-            "{r:?}"
-        );
+        assert_all(r[0], 0.6);
+        assert_all(r[1], 0.6);
+        assert_all(r[2], 0.25);
     }
 
     #[test]
@@ -216,10 +216,7 @@ mod tests {
         (sums[0].sun, sums[6].sun) = (Vec3::splat(100.0), Vec3::splat(100.0));
         let r = shared_ratios(&sums, 7, 1, EYE, NEAR);
         // Middle: change −1/3 over direct 1 + indirect 14/7 = 3.
-        assert!(
-            (r[3] - Vec3::splat(1.0 - 1.0 / 9.0)).abs().max_element() < 1e-6,
-            "{r:?}"
-        );
+        assert_all(r[3], 1.0 - 1.0 / 9.0);
     }
 
     #[test]
@@ -231,15 +228,9 @@ mod tests {
         sums[0].change = Vec3::splat(-7.0);
         sums[2].sun_change = Vec3::splat(-3.0);
         let near = shared_ratios(&sums, 7, 1, EYE, NEAR);
-        assert!(
-            (near[3] - Vec3::splat(0.75)).abs().max_element() < 1e-6,
-            "{near:?}"
-        );
+        assert_all(near[3], 0.75);
         let far = shared_ratios(&sums, 7, 1, EYE, (Vec3::new(100.0, 0.0, 0.0), 1.0));
-        assert!(
-            (far[3] - Vec3::splat(0.5)).abs().max_element() < 1e-6,
-            "{far:?}"
-        );
+        assert_all(far[3], 0.5);
         assert_eq!(soft_radius(Vec3::new(3.5, 0.0, 0.0), (Vec3::ZERO, 1.0)), 3);
         assert_eq!(soft_radius(Vec3::ZERO, (Vec3::ZERO, 1.0)), SHARE_RADIUS);
     }
@@ -264,10 +255,7 @@ mod tests {
         let r = shared_ratios(&[none, floor(0.0, -3.0, 4.0, 0.0), none], 3, 1, EYE, NEAR);
         // The middle: 1 + (−3 / 3 samples) / 4; the others keep their plate.
         assert_eq!(r[0], Vec3::ONE);
-        assert!(
-            (r[1] - Vec3::splat(0.75)).abs().max_element() < 1e-6,
-            "{r:?}"
-        );
+        assert_all(r[1], 0.75);
         assert_eq!(r[2], Vec3::ONE);
     }
 

@@ -12,23 +12,6 @@ use crate::camera::PinholeCamera;
 use crate::plan::analyse;
 use crate::render::{key_of, render};
 
-/// The pixels of a `w` × `h` mask (255: on the object) that are on it or beside it (one of
-/// their 8 neighbours on it): where a pixel's samples can meet the object.
-fn beside(mask: &[u8], w: u32, h: u32) -> Vec<bool> {
-    let (w, h) = (i64::from(w), i64::from(h));
-    (0..h)
-        .flat_map(|j| (0..w).map(move |i| (i, j)))
-        .map(|(i, j)| {
-            (-1..=1).any(|dj: i64| {
-                (-1..=1).any(|di: i64| {
-                    let (x, y) = (i + di, j + dj);
-                    (0..w).contains(&x) && (0..h).contains(&y) && mask[(y * w + x) as usize] != 0
-                })
-            })
-        })
-        .collect()
-}
-
 /// `img` where `near` is set and black elsewhere: the object's direct and indirect light,
 /// as the reader's layers hold them (off the object they would be the room's, which
 /// `both.exr` and the plate hold; zeros keep the files small).
@@ -142,7 +125,8 @@ pub(super) fn object_views(ctx: &Ctx<'_>, out: &mut Written) -> Result<(), SimEr
             })
             .collect();
         sslf_io::ldr::write_pgm(&dir.join("mask.pgm"), c.width, c.height, &mask)?;
-        let near = beside(&mask, c.width, c.height);
+        let on: Vec<bool> = mask.iter().map(|&m| m != 0).collect();
+        let near = sslf_model::image::mask_dilate(&on, c.width, c.height);
         let (direct, indirect) = (on_object(&r.direct, &near), on_object(&r.indirect, &near));
         for (name, img) in [
             ("direct", &direct),
