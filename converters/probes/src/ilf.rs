@@ -268,7 +268,7 @@ mod tests {
             response: None,
             slab: None,
             camera: None,
-            object: None,
+            objects: Vec::new(),
         }
     }
 

@@ -172,7 +172,7 @@ pub struct CameraRecord {
     pub look_at: [f32; 3],
 }
 
-/// The virtual object of an object view.
+/// A virtual object of an object view.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ObjectRecord {
     /// Mesh path as given in the scene file.
@@ -184,6 +184,9 @@ pub struct ObjectRecord {
     /// The glossy lobe over it, if any (scene.md, object views).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub glossy: Option<crate::scene::Glossy>,
+    /// A perfect mirror's reflectance, if the object is one (scene.md, object views).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mirror: Option<[f32; 3]>,
     /// Triangles.
     pub triangles: u32,
 }
@@ -228,9 +231,9 @@ pub struct Sidecar {
     /// Camera (object views).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub camera: Option<CameraRecord>,
-    /// The virtual object (object views).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub object: Option<ObjectRecord>,
+    /// The virtual objects (object views), in the scene file's order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub objects: Vec<ObjectRecord>,
 }
 
 impl Sidecar {
@@ -364,7 +367,7 @@ mod tests {
             response: None,
             slab: None,
             camera: None,
-            object: None,
+            objects: Vec::new(),
         };
         s.write(&p).unwrap();
         let img = sslf_model::HdrImage::new(64, 32);

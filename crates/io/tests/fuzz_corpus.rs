@@ -412,8 +412,12 @@ fn write_seed_corpus() {
             .pointer_mut("/capture/object_views")
             .and_then(|o| o.as_array_mut())
         {
-            for view in views {
-                view["object"]["path"] = "t.gltf".into();
+            for o in views
+                .iter_mut()
+                .filter_map(|v| v["objects"].as_array_mut())
+                .flatten()
+            {
+                o["mesh"]["path"] = "t.gltf".into();
             }
         }
         let name = entry.rsplit('/').next().unwrap();

@@ -414,7 +414,7 @@ fn scene_counts_and_sizes_over_the_limits_name_the_field() {
     };
     let view = |w: u32, spp: u32| {
         format!(
-            r#"{{"name":"v","object":{{"path":"b.obj"}},"albedo":[0.5,0.5,0.5],"spp":{spp},
+            r#"{{"name":"v","objects":[{{"mesh":{{"path":"b.obj"}},"albedo":[0.5,0.5,0.5]}}],"spp":{spp},
                "camera":{{"position":[0,0,0],"look_at":[1,0,0],"vfov_deg":40,"width":{w},"height":{w}}}}}"#
         )
     };
@@ -633,8 +633,10 @@ fn every_sample_loads_within_the_default_limits() {
             sslf_io::hdr::read_hdr_image(&SceneFile::resolve(p, &env.path)).unwrap();
         }
         for v in scene.capture.iter().flat_map(|c| &c.object_views) {
-            let file = SceneFile::resolve(p, &v.object.path);
-            sslf_io::scene::load_mesh_ref(&file, &v.object).unwrap();
+            for o in &v.objects {
+                let file = SceneFile::resolve(p, &o.mesh.path);
+                sslf_io::scene::load_mesh_ref(&file, &o.mesh).unwrap();
+            }
         }
     }
     let mut sidecars = Vec::new();

@@ -12,6 +12,10 @@
 //! - `Λ(v) = (√(1 + α² tan²θ_v) − 1) / 2`, `G₂ = 1 / (1 + Λ(wo) + Λ(wi))`;
 //! - `F = F₀ + (1 − F₀)(1 − wo·h)⁵` per channel.
 //!
+//! A perfect mirror ([`Surface::mirror`]) reflects only along `wo` mirrored about `n`, by a
+//! reflectance per channel (no Fresnel: a polished metal's, nearly constant); no light sample
+//! can find such a direction, so it is shaded by its one reflected ray alone.
+//!
 //! Single scattering only: a rough surface loses the light that would bounce between its
 //! microfacets (a white surface of roughness 1 seen at 75° reflects 0.59 of it, the tests'
 //! figure), as most renderers' plain GGX does.
@@ -135,14 +139,18 @@ impl Ggx {
 
 /// A virtual object's reflectance (scene.md, object views): Lambertian `albedo`, plus a GGX
 /// lobe where `glossy` is given, `f = albedo/π + f_GGX` — a plastic or a lacquered surface (the
-/// lobe alone, with `albedo` 0, a rough metal). The simulator's truth and the reader's render
-/// shade objects through this one type.
+/// lobe alone, with `albedo` 0, a rough metal); or a perfect mirror. The simulator's truth and
+/// the reader's render shade objects through this one type.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Surface {
-    /// Diffuse reflectance per channel.
+    /// Diffuse reflectance per channel (0 for a mirror).
     pub albedo: Vec3,
-    /// The glossy lobe, if any.
+    /// The glossy lobe, if any (none for a mirror).
     pub glossy: Option<Ggx>,
+    /// A perfect mirror's reflectance per channel: the surface then reflects only along the
+    /// mirrored direction, and `albedo` and `glossy` are unused ([`Self::check`] wants them
+    /// 0 and `None`).
+    pub mirror: Option<Vec3>,
 }
 
 impl Surface {
@@ -151,6 +159,88 @@ impl Surface {
         Surface {
             albedo,
             glossy: None,
+            mirror: None,
+        }
+    }
+
+    /// Lambertian `albedo` under the GGX lobe `glossy`.
+    pub fn plastic(albedo: Vec3, glossy: Ggx) -> Self {
+        Surface {
+            albedo,
+            glossy: Some(glossy),
+            mirror: None,
+        }
+    }
+
+    /// A perfect mirror of `reflectance` per channel.
+    pub fn mirror(reflectance: Vec3) -> Self {
+        Surface {
+            albedo: Vec3::ZERO,
+            glossy: None,
+            mirror: Some(reflectance),
+        }
+    }
+
+    /// Why this surface is not a physical reflector, if it is not: the albedo in [0, 1) and
+    /// `albedo + F₀` below 1 per channel (energy kept below what arrives); a mirror's
+    /// reflectance in [0, 1] with no other lobe.
+    pub fn check(&self) -> Result<(), String> {
+        let unit = |v: Vec3, hi_open: bool| {
+            v.to_array()
+                .iter()
+                .all(|c| *c >= 0.0 && if hi_open { *c < 1.0 } else { *c <= 1.0 })
+        };
+        if let Some(r) = self.mirror {
+            if !unit(r, false) {
+                return Err(format!(
+                    "mirror reflectance {:?}: each channel in [0, 1]",
+                    r.to_array()
+                ));
+            }
+            if self.albedo != Vec3::ZERO || self.glossy.is_some() {
+                return Err("a mirror has no albedo or glossy lobe besides".into());
+            }
+            return Ok(());
+        }
+        if !unit(self.albedo, true) {
+            return Err(format!(
+                "albedo {:?}: each channel in [0, 1)",
+                self.albedo.to_array()
+            ));
+        }
+        if let Some(g) = self.glossy
+            && (self.albedo + g.f0).max_element() >= 1.0
+        {
+            return Err(format!(
+                "albedo {:?} + glossy F₀ {:?}: each channel below 1",
+                self.albedo.to_array(),
+                g.f0.to_array()
+            ));
+        }
+        Ok(())
+    }
+
+    /// Whether the surface reflects only along one direction (a mirror): no light sample can
+    /// draw it, and [`Self::eval`] and [`Self::pdf`] are 0.
+    pub fn is_delta(&self) -> bool {
+        self.mirror.is_some()
+    }
+
+    /// Whether the surface reflects nothing (then a path ends on it).
+    pub fn is_black(&self) -> bool {
+        match self.mirror {
+            Some(r) => r == Vec3::ZERO,
+            None => self.albedo == Vec3::ZERO && self.glossy.is_none(),
+        }
+    }
+
+    /// The largest share of arriving light the surface reflects in any channel, seen from
+    /// above (`albedo + F₀`, or the mirror's reflectance): a bound for the reflections a
+    /// renderer needs.
+    pub fn max_reflectance(&self) -> f32 {
+        match self.mirror {
+            Some(r) => r.max_element(),
+            None => (self.albedo + self.glossy.map_or(Vec3::ZERO, |g| g.f0)).max_element(),
         }
     }
 
@@ -177,7 +267,7 @@ impl Surface {
     /// `f(wo, wi)` at unit normal `n` (both directions away from the surface); zero unless
     /// both lie above it.
     pub fn eval(&self, n: Vec3, wo: Vec3, wi: Vec3) -> Vec3 {
-        if n.dot(wi) <= 0.0 || n.dot(wo) <= 0.0 {
+        if n.dot(wi) <= 0.0 || n.dot(wo) <= 0.0 || self.is_delta() {
             return Vec3::ZERO;
         }
         let d = self.albedo * std::f32::consts::FRAC_1_PI;
@@ -190,7 +280,7 @@ impl Surface {
     /// The density per steradian with which [`Self::sample`] draws `wi` for `wo`.
     pub fn pdf(&self, n: Vec3, wo: Vec3, wi: Vec3) -> f32 {
         let cos = n.dot(wi);
-        if cos <= 0.0 || n.dot(wo) <= 0.0 {
+        if cos <= 0.0 || n.dot(wo) <= 0.0 || self.is_delta() {
             return 0.0;
         }
         let ps = self.glossy_share();
@@ -204,9 +294,14 @@ impl Surface {
     /// A reflected direction for `wo` from two uniforms and its weight `f cos / pdf`: `u1`
     /// picks the lobe ([`Self::glossy_share`]) and, rescaled, draws within it (one pair of
     /// numbers either way, so a caller's random streams do not depend on the material). A
-    /// Lambertian surface gives `cosine_dir(n, u1, u2)` and weight `albedo` exactly. `None`
-    /// when the direction carries nothing (below the surface).
+    /// Lambertian surface gives `cosine_dir(n, u1, u2)` and weight `albedo` exactly, a mirror
+    /// `wo` mirrored about `n` and its reflectance whatever the numbers. `None` when the
+    /// direction carries nothing (below the surface).
     pub fn sample(&self, n: Vec3, wo: Vec3, u1: f32, u2: f32) -> Option<(Vec3, Vec3)> {
+        if let Some(r) = self.mirror {
+            let c = n.dot(wo);
+            return (c > 0.0).then(|| ((2.0 * c * n - wo).normalize(), r));
+        }
         let Some(g) = self.glossy else {
             return Some((cosine_dir(n, u1, u2), self.albedo));
         };
@@ -347,14 +442,8 @@ mod tests {
         // the midpoint rule on a fine grid, for a plastic (diffuse + lobe), a rough metal
         // (lobe alone) and a Lambertian surface (albedo exactly, every sample).
         let n = Vec3::Z;
-        let plastic = Surface {
-            albedo: Vec3::new(0.5, 0.3, 0.1),
-            glossy: Ggx::new(0.3, [0.04; 3]),
-        };
-        let metal = Surface {
-            albedo: Vec3::ZERO,
-            glossy: Ggx::new(0.5, [0.9, 0.6, 0.3]),
-        };
+        let plastic = Surface::plastic(Vec3::new(0.5, 0.3, 0.1), Ggx::new(0.3, [0.04; 3]).unwrap());
+        let metal = Surface::plastic(Vec3::ZERO, Ggx::new(0.5, [0.9, 0.6, 0.3]).unwrap());
         let m = 200_000;
         for (s, theta) in [(plastic, 30.0), (metal, 60.0)] {
             let wo = at(theta);
@@ -392,5 +481,36 @@ mod tests {
         assert!(Ggx::new(0.5, [1.2, 0.5, 0.5]).is_none());
         assert!(Ggx::new(f32::NAN, [0.5; 3]).is_none());
         assert!(Ggx::new(0.5, [0.5; 3]).is_some());
+        let g = Ggx::new(0.5, [0.5; 3]).unwrap();
+        assert!(Surface::plastic(Vec3::splat(0.4), g).check().is_ok());
+        assert!(Surface::plastic(Vec3::splat(0.5), g).check().is_err());
+        assert!(Surface::diffuse(Vec3::new(0.5, 1.0, 0.5)).check().is_err());
+        assert!(Surface::diffuse(Vec3::splat(f32::NAN)).check().is_err());
+        assert!(Surface::mirror(Vec3::ONE).check().is_ok());
+        assert!(Surface::mirror(Vec3::new(0.9, 1.1, 0.9)).check().is_err());
+        let mut both = Surface::mirror(Vec3::splat(0.9));
+        both.albedo = Vec3::splat(0.1);
+        assert!(both.check().is_err());
+    }
+
+    #[test]
+    fn a_mirror_reflects_along_the_mirrored_direction_only() {
+        // The law of reflection, θ_i = θ_o in the plane of incidence, whatever the numbers;
+        // weight the reflectance; nothing a light sample could draw (f and pdf 0), nothing
+        // from below.
+        let m = Surface::mirror(Vec3::new(0.9, 0.8, 0.7));
+        let n = Vec3::new(0.0, 0.6, 0.8);
+        let wo = Vec3::new(0.3, -0.2, 0.9).normalize();
+        for (u1, u2) in [(0.0, 0.0), (0.3, 0.9), (0.99, 0.5)] {
+            let (wi, w) = m.sample(n, wo, u1, u2).unwrap();
+            assert!((wi.dot(n) - wo.dot(n)).abs() < 1e-6);
+            assert!(((wi + wo).normalize() - n).length() < 1e-5, "{wi}");
+            assert_eq!(w, Vec3::new(0.9, 0.8, 0.7));
+            assert_eq!(m.eval(n, wo, wi), Vec3::ZERO);
+            assert_eq!(m.pdf(n, wo, wi), 0.0);
+        }
+        assert!(m.sample(n, -wo, 0.5, 0.5).is_none());
+        assert!(m.is_delta() && !m.is_black());
+        assert_eq!(m.max_reflectance(), 0.9);
     }
 }

@@ -39,7 +39,7 @@ fn rays(n: usize, seed: u64) -> Vec<(Vec3, Vec3)> {
 
 fn ray_table(full: bool) {
     let room = common::room(false, 1);
-    let obj = common::bunny().object;
+    let obj = common::bunny().objects.swap_remove(0).mesh;
     let mut pos = room.mesh.positions.clone();
     let base = pos.len() as u32;
     pos.extend(&obj.positions);

@@ -34,6 +34,13 @@ pub struct CompositeScore {
     pub rest_max_change: f32,
     /// The mean of that change over the rest.
     pub rest_mean_change: f32,
+    /// The mean change the truth makes to the plate over the rest, |ΔY| / Y: what a
+    /// composite that follows the truth would change them by (the object does take a share
+    /// of every room point's light; and the truth's noise apart from the plate's).
+    pub rest_truth_change: f32,
+    /// The mean error of the composite over the rest, |Y − Y of the truth| / Y of the plate:
+    /// to read against [`Self::rest_truth_change`], the error of the plate as it is.
+    pub rest_mean_error: f32,
 }
 
 /// Scores `composite` against `truth` over the regions of [`CompositeScore`]; `mask` marks the
@@ -74,6 +81,7 @@ pub fn composite_score(
     let mut shadow = vec![false; n];
     let (mut rest, mut rest_unchanged) = (0, 0);
     let (mut max_change, mut sum_change) = (0.0f32, 0.0f64);
+    let (mut sum_truth, mut sum_error) = (0.0f64, 0.0f64);
     for (k, in_shadow) in shadow.iter_mut().enumerate() {
         if near_object[k] {
             continue;
@@ -84,13 +92,13 @@ pub fn composite_score(
         } else {
             rest += 1;
             rest_unchanged += (composite.pixels[k] == plate.pixels[k]) as usize;
-            let change = if p > 0.0 {
-                (luminance(composite.pixels[k]) - p).abs() / p
-            } else {
-                0.0
-            };
+            let c = luminance(composite.pixels[k]);
+            let of_plate = |v: f32| if p > 0.0 { v.abs() / p } else { 0.0 };
+            let change = of_plate(c - p);
             max_change = max_change.max(change);
             sum_change += f64::from(change);
+            sum_truth += f64::from(of_plate(t - p));
+            sum_error += f64::from(of_plate(c - t));
         }
     }
     Ok(CompositeScore {
@@ -102,6 +110,8 @@ pub fn composite_score(
         rest_unchanged,
         rest_max_change: max_change,
         rest_mean_change: (sum_change / rest.max(1) as f64) as f32,
+        rest_truth_change: (sum_truth / rest.max(1) as f64) as f32,
+        rest_mean_error: (sum_error / rest.max(1) as f64) as f32,
     })
 }
 
@@ -131,5 +141,8 @@ mod tests {
         assert_eq!((s.rest, s.rest_unchanged), (3, 2));
         assert!((s.rest_max_change - 0.01).abs() < 1e-6, "{s:?}");
         assert!((s.rest_mean_change - 0.01 / 3.0).abs() < 1e-6, "{s:?}");
+        // The truth changes none of the three; the composite is off by 0.01 at one.
+        assert_eq!(s.rest_truth_change, 0.0);
+        assert!((s.rest_mean_error - 0.01 / 3.0).abs() < 1e-6, "{s:?}");
     }
 }

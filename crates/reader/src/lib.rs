@@ -44,7 +44,10 @@ pub use coverage::{OpeningCoverage, opening_coverage};
 pub use distant::{DistantMap, DistantSettings};
 pub use error::{ReaderError, Result};
 pub use metrics::{ImageScore, ObjectScore, SCORE_BLOCK, object_block_score, object_score};
-pub use object::{ObjectRender, ObjectRequest, PinholeView, SceneObjectView, render_object};
+pub use object::{
+    ObjectRender, ObjectRequest, PinholeView, SceneObject, SceneObjectView, VirtualObject,
+    render_object,
+};
 pub use panorama::{PanoramaRequest, RenderedPanorama, render_panorama};
 pub use query::LightFieldQuery;
 pub use radiance::{RaySource, ResolveSettings, Resolver};

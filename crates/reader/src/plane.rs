@@ -335,7 +335,7 @@ fn set_sidecar(
         response: None,
         slab: None,
         camera: None,
-        object: None,
+        objects: Vec::new(),
     }
 }
 

@@ -5,6 +5,7 @@
 mod common;
 
 use glam::Vec3;
+use sslf_model::brdf::{Ggx, Surface};
 use sslf_model::image::luminance;
 use sslf_model::{HdrImage, Mesh};
 use sslf_reader::{
@@ -47,9 +48,10 @@ fn daylight_direct_light_and_the_bunny() {
             triangles: vec![[0, 1, 2], [0, 2, 3]],
         };
         let req = ObjectRequest {
-            mesh,
-            albedo: [0.5; 3],
-            glossy: None,
+            objects: vec![sslf_reader::VirtualObject {
+                mesh,
+                surface: Surface::diffuse(Vec3::splat(0.5)),
+            }],
             view: PinholeView {
                 position: c + Vec3::new(0.0, 0.0, 0.3),
                 look_at: c,
@@ -66,7 +68,7 @@ fn daylight_direct_light_and_the_bunny() {
             plate: None,
         };
         let out = render_object(&lf, &req, &no_progress).unwrap();
-        assert!(out.plan.distant_lights && out.mask.iter().all(|m| *m));
+        assert!(out.plan.distant_lights && out.mask().iter().all(|m| *m));
         let ours = out.direct.pixels.iter().map(|p| luminance(*p)).sum::<f32>() / 64.0;
         let e = irradiance(&scene, &direct_plan, c, Vec3::Z, 20_000, 3);
         let truth = 0.5 * std::f32::consts::FRAC_1_PI * luminance(e.to_array());
@@ -137,7 +139,7 @@ fn daylight_direct_light_and_the_bunny() {
         &no_progress,
     )
     .unwrap();
-    let n = out.mask.iter().filter(|m| **m).count();
+    let n = out.mask().iter().filter(|m| **m).count();
     let stats = |ours: &HdrImage, theirs: &HdrImage| {
         let s = sslf_reader::object_score(ours, theirs, &out.interior).unwrap();
         (s.bias, s.rel_rmse)
@@ -202,12 +204,11 @@ fn glossy_square(scene: &sslf_sim::Scene, lf: &LightFieldScene, c: Vec3) -> (f32
     };
     let view = sslf_reader::SceneObjectView {
         name: "glossy-square".into(),
-        object: square,
-        albedo: [0.05; 3],
-        glossy: Some(sslf_io::scene::Glossy {
-            roughness: 0.3,
-            specular: [0.9; 3],
-        }),
+        objects: vec![sslf_reader::SceneObject {
+            path: "square".into(),
+            mesh: square,
+            surface: Surface::plastic(Vec3::splat(0.05), Ggx::new(0.3, [0.9; 3]).unwrap()),
+        }],
         view: PinholeView {
             position: c + 0.6 * wo,
             look_at: c,
@@ -225,7 +226,7 @@ fn glossy_square(scene: &sslf_sim::Scene, lf: &LightFieldScene, c: Vec3) -> (f32
         &no_progress,
     )
     .unwrap();
-    assert!(out.mask.iter().all(|m| *m), "the square fills the view");
+    assert!(out.mask().iter().all(|m| *m), "the square fills the view");
     let s = sslf_reader::object_score(&out.direct, &truth.direct, &[true; 64]).unwrap();
     (s.bias, s.rel_rmse)
 }

@@ -6,6 +6,8 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
+use glam::Vec3;
+use sslf_model::brdf::{Ggx, Surface};
 use sslf_model::image::luminance;
 use sslf_reader::{LightFieldScene, ResolveSettings, no_progress, render_object};
 
@@ -65,6 +67,7 @@ fn virtual_object_agrees_with_ground_truth_direct_and_indirect() {
     // ceiling lamp must darken the room around it, and most pixels must be untouched.
     // Pixels next to the object's mask may be partly covered by it: only those whose 3 × 3
     // neighbourhood misses the object are compared.
+    let mask = out.mask();
     let near_object = |k: usize| {
         let (i, j) = ((k as u32 % W) as i64, (k as u32 / W) as i64);
         (-1..=1).any(|dj| {
@@ -74,7 +77,7 @@ fn virtual_object_agrees_with_ground_truth_direct_and_indirect() {
                     && y >= 0
                     && x < W as i64
                     && y < H as i64
-                    && out.mask[(y * W as i64 + x) as usize]
+                    && mask[(y * W as i64 + x) as usize]
             })
         })
     };
@@ -205,11 +208,8 @@ fn a_glossy_object_agrees_with_ground_truth_direct_and_indirect() {
     // the lobe weighs, its indirect light the probes' radiance along the lobe's samples.
     let scene = common::room(false, 6);
     let mut bunny = common::bunny();
-    bunny.albedo = [0.1; 3];
-    bunny.glossy = Some(sslf_io::scene::Glossy {
-        roughness: 0.3,
-        specular: [0.8, 0.75, 0.7],
-    });
+    bunny.objects[0].surface =
+        Surface::plastic(Vec3::splat(0.1), Ggx::new(0.3, [0.8, 0.75, 0.7]).unwrap());
     // Ground truth at 512 spp: the lobe's direct light is small here (the lamp's highlight
     // faces away from the camera) and at 64 or 256 spp the truth's own noise moved its mean
     // by more than 5 % (measured against ours at 64 spp, before ours weighed its light
@@ -221,7 +221,7 @@ fn a_glossy_object_agrees_with_ground_truth_direct_and_indirect() {
     let plate = plate.unwrap().total;
     let lf = LightFieldScene::open(lamp_container()).unwrap();
     let mut req = bunny.request(64, 1, ResolveSettings::default());
-    assert!(req.glossy.is_some());
+    assert!(req.objects[0].surface.glossy.is_some());
     req.plate = Some(plate.clone());
     let out = render_object(&lf, &req, &no_progress).unwrap();
     let n = out.interior.iter().filter(|m| **m).count();
@@ -237,8 +237,7 @@ fn a_glossy_object_agrees_with_ground_truth_direct_and_indirect() {
     // from above (albedo 0.1 + F₀): the glossy lobe's highlights and dark flanks are what
     // tell the two apart, pixel by pixel.
     let mut lambert = req.clone();
-    lambert.glossy = None;
-    lambert.albedo = [0.9, 0.85, 0.8];
+    lambert.objects[0].surface = Surface::diffuse(Vec3::new(0.9, 0.85, 0.8));
     let flat = render_object(&lf, &lambert, &no_progress).unwrap();
     let (_, rf, _) = stats(&flat.both, &truth.total);
     println!(
@@ -259,29 +258,87 @@ fn a_glossy_object_agrees_with_ground_truth_direct_and_indirect() {
     // pixels whose truth differs from the plate by > 5 %) within 10 %, and the rest of the
     // plate mostly kept to the bit and changed by under 1 % on average (the truth changes
     // it by up to 5 %).
-    let c = sslf_reader::composite_score(
-        &out.composite,
-        &truth.total,
-        &plate,
-        &out.mask,
-        &out.interior,
-    )
-    .unwrap();
+    let c = out.score(&truth.total, &plate).unwrap();
     println!(
-        "composite on the plate: object {:+.3} ({:.3}), shadow {} pixels {:+.3} ({:.3}); rest {} pixels, {} unchanged to the bit, mean change {:.4}, max {:.3}",
+        "composite on the plate: object {:+.3} ({:.3}), {}",
         c.object.bias,
         c.object.rel_rmse,
-        c.shadow.pixels,
-        c.shadow.bias,
-        c.shadow.rel_rmse,
-        c.rest,
-        c.rest_unchanged,
-        c.rest_mean_change,
-        c.rest_max_change
+        shadow_and_rest(&c)
     );
     assert!((c.object.bias - bb).abs() < 1e-6, "{c:?}");
     assert!(c.object.bias.abs() < 0.05, "{c:?}");
     assert!(c.shadow.pixels > 50, "{c:?}");
     assert!(c.shadow.bias.abs() < 0.10, "{c:?}");
     assert!(c.rest_unchanged > 0 && c.rest_mean_change < 0.01, "{c:?}");
+}
+
+/// A composite's scores over the shadow and the rest of the plate, for the tests' output.
+fn shadow_and_rest(c: &sslf_reader::CompositeScore) -> String {
+    format!(
+        "shadow {} pixels {:+.3} ({:.3}); rest {} pixels, {} unchanged to the bit, mean change {:.4} (the truth's {:.4}), max {:.3}, mean error {:.4}",
+        c.shadow.pixels,
+        c.shadow.bias,
+        c.shadow.rel_rmse,
+        c.rest,
+        c.rest_unchanged,
+        c.rest_mean_change,
+        c.rest_truth_change,
+        c.rest_max_change,
+        c.rest_mean_error
+    )
+}
+
+#[test]
+fn a_mirror_and_a_diffuse_sphere_agree_with_ground_truth() {
+    // The sample's two spheres beside its bunny (a mirror of reflectance 0.9, a grey ball of
+    // albedo 0.5), in the lamp room, seen from the sample view's camera through a narrower
+    // field between them; the composite on the plate as for the bunny. The mirror shows the
+    // room as the light field resolves it along each reflected ray: its error is the light
+    // field's, pixel by pixel, that a diffuse object averages away.
+    let scene = common::room(false, 6);
+    let mut view = sslf_reader::SceneObjectView::load(&common::scene_path(), None).unwrap();
+    view.objects.remove(0);
+    assert!(view.objects[0].surface.is_delta() && !view.objects[1].surface.is_delta());
+    view.view.look_at = Vec3::new(1.66, 2.3, 0.09);
+    view.view.vfov_deg = 14.0;
+    (view.view.width, view.view.height) = (W, H);
+    let (truth, plate) = common::object_truth_and_plate(&scene, &view, 256, 3, true);
+    let plate = plate.unwrap().total;
+    let lf = LightFieldScene::open(lamp_container()).unwrap();
+    let mut req = view.request(64, 1, ResolveSettings::default());
+    req.plate = Some(plate.clone());
+    let out = render_object(&lf, &req, &no_progress).unwrap();
+    let mut lines = String::new();
+    for (k, what) in [(0u32, "mirror"), (1, "diffuse")] {
+        let mask = out.interior_of(k);
+        let n = mask.iter().filter(|m| **m).count();
+        assert!(n > 200, "{what}: {n} interior pixels");
+        let s = sslf_reader::object_score(&out.both, &truth.total, &mask).unwrap();
+        let d = sslf_reader::object_score(&out.direct, &truth.direct, &mask).unwrap();
+        lines += &format!(
+            "  {what:<8} {n:>5} px  both {:+.3} ({:.3})  direct {:+.3} ({:.3})  mean Y truth {:.4}\n",
+            s.bias, s.rel_rmse, d.bias, d.rel_rmse, s.mean_truth
+        );
+        // Issue 14's 5 % on the mean; per pixel, the mirror shows the light field's
+        // resolution of the room along each reflected ray (measured 0.184; the truth's noise
+        // alone makes 0.04), the grey ball averages it away (0.017): bounds at about 1.4 and
+        // 3 times those.
+        assert!(s.bias.abs() < 0.05, "{what}: {s:?}\n{lines}");
+        let bound = if k == 0 { 0.25 } else { 0.05 };
+        assert!(s.rel_rmse < bound, "{what}: {s:?}\n{lines}");
+    }
+    let c = out.score(&truth.total, &plate).unwrap();
+    println!(
+        "spheres vs ground truth (bias of mean, rel RMSE per pixel):\n{lines}  {}; truth noise_rms {:.4}",
+        shadow_and_rest(&c),
+        truth.noise_rms
+    );
+    assert!(c.shadow.pixels > 50, "{c:?}");
+    assert!(c.shadow.bias.abs() < 0.10, "{c:?}");
+    // The rest: in this narrow view all of it is floor and wall near the spheres, which the
+    // truth changes by 1.07 % on average (the bunny's wide view: under 1 %, its test above).
+    // The composite keeps a third of it to the bit and is off the truth by 1.37 % on average:
+    // bound 2 %, under half the 5 % that makes a pixel shadow.
+    assert!(c.rest_unchanged * 5 > c.rest, "{c:?}");
+    assert!(c.rest_mean_error < 0.02, "{c:?}");
 }

@@ -5,6 +5,7 @@
 use glam::Vec3;
 use sslf_container::{Metadata, WriteOptions};
 use sslf_field::{LightFieldWriter, ProbeInfo};
+use sslf_model::brdf::Surface;
 use sslf_model::projection::Projection;
 use sslf_model::{HdrImage, Mesh, Pose, RadianceTable};
 use sslf_reader::{
@@ -157,9 +158,10 @@ fn object_renders_are_identical_on_any_thread_count() {
     let lf = LightFieldScene::open(container(dir.path())).unwrap();
     for dent in [false, true] {
         let req = ObjectRequest {
-            mesh: tetra(Vec3::new(0.8, 0.8, 0.2), 0.5, dent),
-            albedo: [0.6, 0.5, 0.4],
-            glossy: None,
+            objects: vec![sslf_reader::VirtualObject {
+                mesh: tetra(Vec3::new(0.8, 0.8, 0.2), 0.5, dent),
+                surface: Surface::diffuse(Vec3::new(0.6, 0.5, 0.4)),
+            }],
             view: PinholeView {
                 position: Vec3::new(1.9, 1.8, 1.5),
                 look_at: Vec3::new(1.0, 1.0, 0.4),
@@ -183,7 +185,8 @@ fn object_renders_are_identical_on_any_thread_count() {
             .unwrap();
         let b = pool.install(|| render_object(&lf, &req, &no_progress).unwrap());
         assert_eq!(a, b);
-        let on = a.mask.iter().filter(|m| **m).count();
+        let mask = a.mask();
+        let on = mask.iter().filter(|m| **m).count();
         assert!(on > 10, "{on}");
         // Off the object (pixels with no object centre in their 3 × 3 neighbourhood, so no
         // sample of theirs hits it) the room is 0.5 from the probes, 5 on the light, between
@@ -194,7 +197,7 @@ fn object_renders_are_identical_on_any_thread_count() {
             (-1..=1).any(|dj| {
                 (-1..=1).any(|di| {
                     let (ii, jj) = (i + di, j + dj);
-                    (0..w).contains(&ii) && (0..h).contains(&jj) && a.mask[(jj * w + ii) as usize]
+                    (0..w).contains(&ii) && (0..h).contains(&jj) && mask[(jj * w + ii) as usize]
                 })
             })
         };

@@ -10,7 +10,10 @@
 //!   see `render`); at reflections, next-event estimation (a direction in its cone) with a
 //!   shadow ray;
 //! - the environment: only along rays that leave the scene (camera rays and cosine-sampled
-//!   continuations), never by next-event estimation.
+//!   continuations), never by next-event estimation;
+//! - a mirror (a virtual object's, [`sslf_model::brdf::Surface::mirror`]): no light sample can find its one
+//!   direction, so it takes no next-event estimation, and the ray it reflects counts the
+//!   emitter it hits, or the sun's disc where it leaves the scene through it.
 //!
 //! Determinism: every camera sample has its own PCG stream seeded from (seed, image key,
 //! pixel, sample), and every path vertex draws the same seven numbers whatever effects are on,
@@ -22,7 +25,6 @@ use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use rayon::prelude::*;
 use sslf_model::HdrImage;
-use sslf_model::brdf::Surface;
 use sslf_model::sampling::{cone_dir, cosine_dir, splitmix};
 
 use crate::plan::EffectPlan;
@@ -131,6 +133,8 @@ pub fn trace(
     let mut d = dir;
     let mut throughput = Vec3::ONE;
     let mut depth = 0u32;
+    // Whether the last reflection was a mirror's (its ray counts the light it meets).
+    let mut specular = false;
     let add = |out: &mut Split, reflections: u32, v: Vec3| {
         if reflections <= 1 {
             out.direct += v;
@@ -148,34 +152,45 @@ pub fn trace(
             {
                 add(&mut out, depth, throughput * env.radiance(d));
             }
+            if specular
+                && plan.sun
+                && let Some(sun) = scene.sun.as_ref().filter(|s| s.contains(d))
+            {
+                add(&mut out, depth, throughput * sun.radiance);
+            }
             break;
         };
         let mat = *scene.material(h.triangle);
         let ng = h.geometric_normal;
         let front = ng.dot(d) < 0.0;
         let n = if front { ng } else { -ng };
-        if depth == 0 && front && plan.emission {
+        let seen = if depth == 0 {
+            plan.emission
+        } else {
+            specular && plan.area_lights
+        };
+        if front && seen {
             let le = Vec3::from_array(mat.emission);
             if le != Vec3::ZERO {
-                add(&mut out, 0, le);
+                add(&mut out, depth, throughput * le);
             }
         }
         if depth >= plan.bounces {
             break;
         }
-        let albedo = Vec3::from_array(mat.albedo);
-        let surface = Surface {
-            albedo,
-            glossy: scene.glossy(h.triangle),
-        };
-        if surface.glossy.is_none() && albedo == Vec3::ZERO {
+        let surface = scene.surface(h.triangle);
+        if surface.is_black() {
             break;
         }
         let (p, wo) = (scene.caster.offset_ray_origin(h.point, n), -d);
         let nee = [u[0], u[1], u[2], u[3], u[4]];
         let reflected = match surface.glossy {
+            // A mirror: nothing a light sample finds (its ray, below, meets the light).
+            _ if surface.is_delta() => Vec3::ZERO,
             // Lambertian: albedo/π times the irradiance.
-            None => throughput * albedo * INV_PI * direct_irradiance(scene, plan, p, n, &nee),
+            None => {
+                throughput * surface.albedo * INV_PI * direct_irradiance(scene, plan, p, n, &nee)
+            }
             // Glossy: each light sample weighed by the reflectance towards the viewer.
             Some(_) => {
                 let mut l = Vec3::ZERO;
@@ -198,6 +213,7 @@ pub fn trace(
             break;
         };
         throughput *= weight;
+        specular = surface.is_delta();
         o = p;
         d = wi;
     }

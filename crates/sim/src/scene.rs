@@ -6,7 +6,7 @@ use std::path::Path;
 
 use glam::{Mat3, Vec3};
 use sslf_io::scene::{Environment, Material, SceneFile, SceneGeometry, Sun};
-use sslf_model::brdf::{Ggx, Surface};
+use sslf_model::brdf::Surface;
 use sslf_model::projection::{Projection, sample_bilinear};
 use sslf_model::sampling::Discrete;
 use sslf_model::{HdrImage, Mesh, RayCaster};
@@ -124,9 +124,10 @@ pub struct Scene {
     pub material_names: Vec<String>,
     /// Material of each triangle.
     pub triangle_materials: Vec<u32>,
-    /// Per material, the glossy lobe over its albedo (only a virtual object's has one:
-    /// [`Scene::with_object`]; scene-file surfaces are Lambertian).
-    pub glossy: Vec<Option<Ggx>>,
+    /// Per material, its reflectance: Lambertian of the material's albedo for the scene
+    /// file's surfaces; a virtual object's may add a glossy lobe or be a mirror
+    /// ([`Scene::with_objects`]).
+    pub surfaces: Vec<Surface>,
     /// The BVH.
     pub caster: RayCaster,
     /// The sun, if the scene has one.
@@ -198,7 +199,11 @@ impl Scene {
             topology: topology(&mesh),
             convex: is_convex(&mesh),
             mesh,
-            glossy: vec![None; geo.materials.len()],
+            surfaces: geo
+                .materials
+                .iter()
+                .map(|m| Surface::diffuse(Vec3::from_array(m.albedo)))
+                .collect(),
             materials: geo.materials,
             material_names: geo.material_names,
             triangle_materials: geo.triangle_materials,
@@ -213,13 +218,12 @@ impl Scene {
         Ok(scene)
     }
 
-    /// The same scene with another mesh added (a virtual object), all its triangles of
-    /// reflectance `surface` (diffuse, or with a glossy lobe); the BVH and topology facts are
-    /// rebuilt.
-    pub fn with_object(
+    /// The same scene with other meshes added (virtual objects), each with all its triangles
+    /// of one reflectance (diffuse, with a glossy lobe, or a mirror); the BVH and topology
+    /// facts are rebuilt.
+    pub fn with_objects(
         &self,
-        object: &sslf_io::mesh::MeshSoup,
-        surface: Surface,
+        objects: &[(sslf_io::mesh::MeshSoup, Surface)],
     ) -> Result<Scene, SimError> {
         let mut mesh = sslf_io::mesh::MeshSoup {
             positions: self.mesh.positions.clone(),
@@ -230,16 +234,18 @@ impl Scene {
         let mut tri_mat = self.triangle_materials.clone();
         let mut materials = self.materials.clone();
         let mut names = self.material_names.clone();
-        let mut glossy = self.glossy.clone();
-        materials.push(Material {
-            albedo: surface.albedo.to_array(),
-            emission: [0.0; 3],
-        });
-        glossy.push(surface.glossy);
-        names.push("<object>".into());
-        let k = (materials.len() - 1) as u32;
-        mesh.append(object);
-        tri_mat.extend(std::iter::repeat_n(k, object.triangles.len()));
+        let mut surfaces = self.surfaces.clone();
+        for (k, (object, surface)) in objects.iter().enumerate() {
+            materials.push(Material {
+                albedo: surface.albedo.to_array(),
+                emission: [0.0; 3],
+            });
+            surfaces.push(*surface);
+            names.push(format!("<object {k}>"));
+            let m = (materials.len() - 1) as u32;
+            mesh.append(object);
+            tri_mat.extend(std::iter::repeat_n(m, object.triangles.len()));
+        }
         let mut scene = Scene::new(
             SceneGeometry {
                 mesh,
@@ -251,7 +257,7 @@ impl Scene {
             self.environment.clone(),
             &self.units,
         )?;
-        scene.glossy = glossy;
+        scene.surfaces = surfaces;
         Ok(scene)
     }
 
@@ -260,12 +266,13 @@ impl Scene {
         &self.materials[self.triangle_materials[t as usize] as usize]
     }
 
-    /// The glossy lobe of triangle `t`'s material, if it has one.
-    pub fn glossy(&self, t: u32) -> Option<Ggx> {
-        self.glossy
-            .get(self.triangle_materials[t as usize] as usize)
+    /// The reflectance of triangle `t`'s material.
+    pub fn surface(&self, t: u32) -> Surface {
+        let m = self.triangle_materials[t as usize] as usize;
+        self.surfaces
+            .get(m)
             .copied()
-            .flatten()
+            .unwrap_or_else(|| Surface::diffuse(Vec3::from_array(self.materials[m].albedo)))
     }
 
     /// Largest albedo over the materials of all triangles and channels.
@@ -275,16 +282,12 @@ impl Scene {
             used[m as usize] = true;
         }
         // A glossy lobe adds its F₀: its reflectance seen from above (Fresnel raises it
-        // towards grazing angles, which this bound leaves out).
-        self.materials
+        // towards grazing angles, which this bound leaves out); a mirror its reflectance.
+        self.surfaces
             .iter()
-            .zip(&self.glossy)
             .zip(used)
             .filter(|(_, u)| *u)
-            .flat_map(|((m, g), _)| {
-                let f0 = g.map_or(Vec3::ZERO, |g| g.f0());
-                (Vec3::from_array(m.albedo) + f0).to_array()
-            })
+            .map(|(s, _)| s.max_reflectance())
             .fold(0.0, f32::max)
     }
 

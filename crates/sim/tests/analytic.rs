@@ -331,6 +331,22 @@ fn sun_seen_directly_carries_its_solid_angle() {
     assert_eq!(integral(&lat, &walled), 0.0);
 }
 
+/// A uniform white sky of radiance 1.
+fn white_sky() -> sslf_sim::scene::EnvLight {
+    let mut sky = sslf_model::HdrImage::new(8, 4);
+    sky.pixels.iter_mut().for_each(|p| *p = [1.0; 3]);
+    sslf_sim::scene::EnvLight::new(
+        sky,
+        &sslf_io::scene::Environment {
+            path: String::new(),
+            projection: Projection::LatLong,
+            scale: 1.0,
+            rotate_z_deg: 0.0,
+            clamp: None,
+        },
+    )
+}
+
 /// A glossy plane (diffuse albedo 0.2 under a GGX lobe of roughness 0.4, F₀ 0.6) under a
 /// white sky of radiance 1, seen from 1 m above it: each pixel shows the plane's directional
 /// reflectance `∫ f(wo, wi) cos θᵢ dωᵢ` for its view angle, which a quadrature of the BRDF
@@ -338,22 +354,8 @@ fn sun_seen_directly_carries_its_solid_angle() {
 /// towards the sky and its reflected paths).
 #[test]
 fn a_glossy_plane_under_a_white_sky_shows_its_directional_reflectance() {
-    use sslf_io::scene::Environment;
-    use sslf_model::HdrImage;
     use sslf_model::brdf::{Ggx, Surface};
-    use sslf_sim::scene::EnvLight;
-    let mut sky = HdrImage::new(8, 4);
-    sky.pixels.iter_mut().for_each(|p| *p = [1.0; 3]);
-    let env = EnvLight::new(
-        sky,
-        &Environment {
-            path: String::new(),
-            projection: Projection::LatLong,
-            scale: 1.0,
-            rotate_z_deg: 0.0,
-            clamp: None,
-        },
-    );
+    let env = white_sky();
     // A black speck far below (a scene has geometry), then the plane as the virtual object.
     let mut b = Builder::default();
     let black = b.material(0.0, 0.0);
@@ -376,11 +378,10 @@ fn a_glossy_plane_under_a_white_sky_shows_its_directional_reflectance() {
         Vec3::new(-r, r, 0.0),
     );
     let lobe = Ggx::new(0.4, [0.6; 3]).unwrap();
-    let surface = Surface {
-        albedo: Vec3::splat(0.2),
-        glossy: Some(lobe),
-    };
-    let scene = base.with_object(&plane.geo.mesh, surface).unwrap();
+    let surface = Surface::plastic(Vec3::splat(0.2), lobe);
+    let scene = base
+        .with_objects(&[(plane.geo.mesh.clone(), surface)])
+        .unwrap();
     let p = Vec3::new(0.0, 0.0, 1.0);
     let plan = analyse(&scene, &RenderSettings::default(), &[p]);
     assert_eq!(
@@ -435,4 +436,96 @@ fn a_glossy_plane_under_a_white_sky_shows_its_directional_reflectance() {
     // 0.37 %. A 2 % bound: twice the worst seed; a simulator that dropped the lobe's next
     // events or its reflected paths would miss by a large share of the lobe's 0.57 of 0.77.
     assert!(worst < 0.02, "worst row {worst}");
+}
+
+/// A mirror floor (reflectance 0.8) under a square lamp (radiance 3, facing down, 1 m above
+/// the probe) and a white sky of radiance 1, seen by a probe 1 m above the floor: looking
+/// down, the probe sees the lamp's mirror image (from 1 m below the floor the lamp is 3 m up)
+/// at 0.8 × 3 and the sky at 0.8 × 1 — exactly, with no noise (a mirror's one ray, an
+/// emitter of constant radiance), and all of it direct light (reflected once). No light
+/// sample could find either: a simulator that sampled lights only at the mirror would show
+/// it black, one that also counted the lamp through a diffuse path would show more.
+#[test]
+fn a_mirror_floor_shows_the_lamp_and_the_sky_times_its_reflectance() {
+    use sslf_model::brdf::Surface;
+    let env = white_sky();
+    let (le, refl, half) = (3.0f32, 0.8f32, 1.0f32);
+    let mut b = Builder::default();
+    let lamp = b.material(0.0, le);
+    // Wound so that its front faces down.
+    b.quad(
+        lamp,
+        Vec3::new(-half, -half, 2.0),
+        Vec3::new(-half, half, 2.0),
+        Vec3::new(half, half, 2.0),
+        Vec3::new(half, -half, 2.0),
+    );
+    let base = Scene::new(b.geo, None, Some(env), "m").unwrap();
+    let mut floor = Builder::default();
+    let m = floor.material(0.0, 0.0);
+    let r = 400.0;
+    floor.quad(
+        m,
+        Vec3::new(-r, -r, 0.0),
+        Vec3::new(r, -r, 0.0),
+        Vec3::new(r, r, 0.0),
+        Vec3::new(-r, r, 0.0),
+    );
+    let scene = base
+        .with_objects(&[(floor.geo.mesh.clone(), Surface::mirror(Vec3::splat(refl)))])
+        .unwrap();
+    let p = Vec3::new(0.0, 0.0, 1.0);
+    let plan = analyse(&scene, &RenderSettings::default(), &[p]);
+    let (w, h) = (64u32, 32u32);
+    let rendered = render(&scene, &plan, &probe(p, w, h), 16, 3, 1);
+    // What a direction from the probe sees: the lamp (directly, or in the mirror from the
+    // probe's image 1 m below the floor) or the sky.
+    let seen = |d: Vec3| -> f32 {
+        let (from, gain, d) = if d.z < 0.0 {
+            (Vec3::new(0.0, 0.0, -1.0), refl, Vec3::new(d.x, d.y, -d.z))
+        } else {
+            (p, 1.0, d)
+        };
+        let t = (2.0 - from.z) / d.z;
+        let q = from + t * d;
+        let on_lamp = d.z > 0.0 && q.x.abs() < half && q.y.abs() < half;
+        gain * if on_lamp { le } else { 1.0 }
+    };
+    let (mut checked, mut lamp_px) = (0, 0);
+    for j in 1..h - 1 {
+        for i in 0..w {
+            // Pixels away from the lamp's edge and the horizon: the centres of the pixel
+            // and of its eight neighbours see the same thing.
+            let at = |i: u32, j: u32| Projection::LatLong.pixel_dir(i % w, j, w, h).unwrap();
+            let d = at(i, j);
+            let want = seen(d);
+            let uniform = (0..9).all(|k| {
+                let (di, dj) = (k % 3, k / 3);
+                let n = at(i + w + di - 1, j + dj - 1);
+                n.z.signum() == d.z.signum() && seen(n) == want
+            });
+            if !uniform {
+                continue;
+            }
+            let got = rendered.total.get(i, j);
+            let direct = rendered.direct.get(i, j);
+            for c in 0..3 {
+                assert!(
+                    (got[c] - want).abs() <= 1e-4 * want,
+                    "pixel ({i}, {j}) looking {d}: {got:?}, want {want}"
+                );
+                // The lamp seen directly is direct light too; nothing is reflected twice.
+                assert!(
+                    (direct[c] - got[c]).abs() <= 1e-6 * want,
+                    "{direct:?} {got:?}"
+                );
+            }
+            checked += 1;
+            lamp_px += usize::from(d.z < 0.0 && want == refl * le);
+        }
+    }
+    assert!(
+        checked > 1200 && lamp_px > 20,
+        "{checked} pixels checked, {lamp_px} of the lamp in the mirror"
+    );
 }

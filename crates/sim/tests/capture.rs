@@ -117,9 +117,16 @@ fn small_capture_writes_every_set_with_sidecars() {
     let obj = Sidecar::read(&dir.path().join("objects/bunny/sidecar.json")).unwrap();
     assert_eq!(obj.images.len(), 4);
     // The sidecar records the object's material: the glossy view's lobe, none for the other.
-    assert_eq!(obj.object.as_ref().unwrap().glossy, None);
+    assert_eq!(obj.objects[0].glossy, None);
+    // The bunny view's spheres beside the bunny: a mirror, then a grey ball.
+    assert_eq!(obj.objects.len(), 3);
+    assert_eq!(obj.objects[1].mirror, Some([0.9; 3]));
+    assert_eq!(
+        (obj.objects[2].mirror, obj.objects[2].albedo),
+        (None, [0.5; 3])
+    );
     let glossy = Sidecar::read(&dir.path().join("objects/glossy-bunny/sidecar.json")).unwrap();
-    let lobe = glossy.object.unwrap().glossy.unwrap();
+    let lobe = glossy.objects[0].glossy.unwrap();
     assert_eq!((lobe.roughness, lobe.specular), (0.3, [0.8, 0.75, 0.7]));
     // direct + indirect = both, pixel by pixel (same samples), on the object and beside it;
     // black elsewhere.

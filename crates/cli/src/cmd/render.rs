@@ -203,13 +203,23 @@ pub fn render_view(
         out.push(p);
         if let (Some(plate_path), Some(plate_img)) = (plate, req.plate.as_ref()) {
             let noise = truth_noise(t);
+            let names: Vec<String> = view
+                .objects
+                .iter()
+                .enumerate()
+                .map(|(k, o)| format!("{} {}", k + 1, material_kind(&o.surface)))
+                .collect();
             scores = Some(composite_score_text(
-                &r, &truth, plate_img, plate_path, noise,
+                &r, &truth, plate_img, plate_path, noise, &names,
             )?);
         }
         truth_img = Some(truth);
     }
-    let mask: Vec<u8> = r.mask.iter().map(|&m| if m { 255 } else { 0 }).collect();
+    let mask: Vec<u8> = r
+        .seen
+        .iter()
+        .map(|m| if m.is_some() { 255 } else { 0 })
+        .collect();
     let p = out_dir.join("mask.png");
     write_png_grey(&p, c.width, c.height, &mask)?;
     out.push(p);
@@ -217,25 +227,28 @@ pub fn render_view(
         &(format!(
             "object view {}: {} triangles, {}×{} at {} spp, {} object pixels; {}",
             view.name,
-            view.object.triangles.len(),
+            view.objects
+                .iter()
+                .map(|o| o.mesh.triangles.len())
+                .sum::<usize>(),
             c.width,
             c.height,
             spp,
-            r.mask.iter().filter(|m| **m).count(),
+            r.seen.iter().filter(|m| m.is_some()).count(),
             resolved.note
         ) + "\n"),
     )?;
-    let material = match &view.glossy {
-        Some(g) => format!(
-            "albedo {:?} under a GGX lobe of roughness {} and F₀ {:?}",
-            view.albedo, g.roughness, g.specular
-        ),
-        None => format!("Lambertian, albedo {:?}", view.albedo),
-    };
+    let material = view
+        .objects
+        .iter()
+        .enumerate()
+        .map(|(k, o)| format!("object {} {}: {}", k + 1, o.path, material_text(&o.surface)))
+        .collect::<Vec<_>>()
+        .join("; ");
     let side = 2 * sslf_reader::object::SHARE_RADIUS + 1;
     let wide = 2 * sslf_reader::object::INDIRECT_RADIUS + 1;
     let sampling = format!(
-        "{spp} samples per pixel; {} light samples per shaded point (a shadow ray each) and {} reflectance draws where the camera sees the object; {} reflections on the object; {material}\n\
+        "{spp} samples per pixel; {} light samples per shaded point (a shadow ray each) and {} reflectance draws where the camera sees the object (a mirror's one reflected ray); {} reflections on the object; {material}\n\
          its shadow on the room: at the first {} samples of a pixel on the room, {} light samples per light and {} cosine rays (those meeting the object resolved), pooled over the pixel's neighbours on the same surface ({side} × {side} for the sun's shadow and the direct light, up to {wide} × {wide} farther from the object for the rest)",
         req.light_samples,
         sslf_reader::object::LOBE_DRAWS,
@@ -257,7 +270,8 @@ pub fn render_view(
 /// The report's lines scoring the composite `r` made on `plate` (read from `plate_path`)
 /// against `truth`, the room with the object: over the object's interior, over its shadow
 /// (pixels off the object whose truth differs from the plate by more than
-/// [`sslf_reader::composite::SHADOW_CHANGE`]), and how much of the rest is the plate's to the bit.
+/// [`sslf_reader::composite::SHADOW_CHANGE`]), and how much of the rest is the plate's to the bit;
+/// with more than one object, each one's interior too (labelled by `names`, in order).
 /// With the truth's per-pixel noise (`noise_rms`, from its sidecar), also what that noise
 /// alone makes of each region's RMSE: the floor the error is to be read against.
 pub fn composite_score_text(
@@ -266,9 +280,10 @@ pub fn composite_score_text(
     plate: &sslf_model::HdrImage,
     plate_path: &Path,
     noise_rms: Option<f32>,
+    names: &[String],
 ) -> anyhow::Result<String> {
     use std::fmt::Write as _;
-    let c = sslf_reader::composite_score(&r.composite, truth, plate, &r.mask, &r.interior)?;
+    let c = r.score(truth, plate)?;
     let b = sslf_reader::SCORE_BLOCK;
     let mut text = format!(
         "the composite on the plate {}, against the truth with the object:\n\
@@ -276,17 +291,28 @@ pub fn composite_score_text(
         plate_path.display()
     );
     text += &score_row("object", &c.object, &c.object_blocks);
+    // Several objects: each one's interior apart too.
+    if names.len() > 1 {
+        for (k, name) in names.iter().enumerate() {
+            let mask = r.interior_of(k as u32);
+            let s = sslf_reader::object_score(&r.composite, truth, &mask)?;
+            let sb = sslf_reader::object_block_score(&r.composite, truth, &mask, b)?;
+            text += &score_row(&format!(" {name}"), &s, &sb);
+        }
+    }
     text += &score_row("shadow", &c.shadow, &c.shadow_blocks);
     writeln!(
         text,
         "(object: its interior pixels; shadow: pixels off the object whose truth differs from the plate by > {:.0} %; {b}×{b}: the means of blocks of {b} × {b} pixels, where the truth's noise is a fifth)\n\
-         the rest of the plate: {} pixels, {} unchanged to the bit; the composite changes them by {:.2} % of the plate on average, {:.2} % at most (the truth by up to {:.0} %)",
+         the rest of the plate: {} pixels, {} unchanged to the bit; the composite changes them by {:.2} % of the plate on average, {:.2} % at most (the truth by {:.2} % on average, up to {:.0} %); it is off the truth there by {:.2} % on average",
         100.0 * sslf_reader::composite::SHADOW_CHANGE,
         c.rest,
         c.rest_unchanged,
         100.0 * c.rest_mean_change,
         100.0 * c.rest_max_change,
+        100.0 * c.rest_truth_change,
         100.0 * sslf_reader::composite::SHADOW_CHANGE,
+        100.0 * c.rest_mean_error,
     )?;
     if let Some(n) = noise_rms {
         writeln!(
@@ -309,6 +335,30 @@ pub fn score_row(
         "{name:<12} {:>8} {:>14.4} {:>+14.3} {:>10.3} {:>14.3}\n",
         s.pixels, s.mean_truth, s.bias, s.rel_rmse, blocks.rel_rmse
     )
+}
+
+/// An object's kind of material in a word, for the score table.
+fn material_kind(s: &sslf_model::brdf::Surface) -> &'static str {
+    match (s.mirror, s.glossy) {
+        (Some(_), _) => "mirror",
+        (None, Some(_)) => "glossy",
+        (None, None) => "diffuse",
+    }
+}
+
+/// An object's material in words, for the report.
+fn material_text(s: &sslf_model::brdf::Surface) -> String {
+    let v = |c: glam::Vec3| format!("[{:.2}, {:.2}, {:.2}]", c.x, c.y, c.z);
+    match (s.mirror, s.glossy) {
+        (Some(r), _) => format!("a perfect mirror of reflectance {}", v(r)),
+        (None, Some(g)) => format!(
+            "albedo {} under a GGX lobe of roughness {:.2} and F₀ {}",
+            v(s.albedo),
+            g.alpha().sqrt(),
+            v(g.f0())
+        ),
+        (None, None) => format!("Lambertian, albedo {}", v(s.albedo)),
+    }
 }
 
 /// The per-pixel noise of the truth image at `truth` that the simulator's sidecar beside it

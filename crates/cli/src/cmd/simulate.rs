@@ -42,6 +42,11 @@ pub struct SimulateArgs {
     /// 65536, the scene file's own limit (`max_spp`).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=65536))]
     pub spp: Option<u32>,
+    /// Of the object views, render only these (repeat the flag, or separate with commas):
+    /// to render one view's truth again at length (`--only objects --view bunny --spp 512`)
+    /// without the others' [default: every view].
+    #[arg(long, value_delimiter = ',')]
+    pub view: Vec<String>,
 }
 
 impl SimulateArgs {
@@ -53,6 +58,7 @@ impl SimulateArgs {
             only: Vec::new(),
             skip: Vec::new(),
             spp: None,
+            view: Vec::new(),
         }
     }
 
@@ -90,6 +96,24 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     }
     if !args.wants(CaptureSet::Objects) {
         spec.object_views.clear();
+    }
+    if let Some(v) = args
+        .view
+        .iter()
+        .find(|v| !spec.object_views.iter().any(|o| &o.name == *v))
+    {
+        anyhow::bail!(
+            "{}: no object view {v:?} to render (views: {})",
+            args.scene.display(),
+            spec.object_views
+                .iter()
+                .map(|o| o.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    if !args.view.is_empty() {
+        spec.object_views.retain(|o| args.view.contains(&o.name));
     }
     let mut settings = RenderSettings::from_defaults(&file.render);
     if let Some(spp) = args.spp {

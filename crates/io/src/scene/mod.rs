@@ -18,9 +18,9 @@ use crate::{Limits, Result};
 
 pub use self::geometry::{SceneGeometry, load_mesh_ref, load_mesh_ref_with};
 pub use self::types::{
-    BracketSpec, CaptureSpec, Environment, Glossy, IlfSpec, Material, MeshRef, ObjectViewSpec,
-    PerspectiveCamera, ProbeFormat, RenderDefaults, SceneFile, SlabSpec, StageGroup, Sun,
-    Transform, object_surface,
+    BracketSpec, CaptureSpec, Environment, Glossy, IlfSpec, Material, MeshRef, ObjectSpec,
+    ObjectViewSpec, PerspectiveCamera, ProbeFormat, RenderDefaults, SceneFile, SlabSpec,
+    StageGroup, Sun, Transform,
 };
 
 /// The `format` value of a scene file.

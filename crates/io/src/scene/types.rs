@@ -340,19 +340,15 @@ pub struct IlfSpec {
     pub probe: ProbeFormat,
 }
 
-/// A virtual object placed in the scene and a perspective camera looking at it.
+/// Virtual objects placed in the scene and a perspective camera looking at them.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ObjectViewSpec {
     /// Name, used as the output folder.
     pub name: String,
-    /// The object's mesh; every triangle takes `albedo`.
-    pub object: MeshRef,
-    /// The object's diffuse albedo.
-    pub albedo: [f32; 3],
-    /// A glossy (GGX) lobe over the diffuse one, if any.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub glossy: Option<Glossy>,
+    /// The objects (one at least), each of its own material: a bunny with a mirror and a
+    /// diffuse sphere beside it, say.
+    pub objects: Vec<ObjectSpec>,
     /// The camera.
     pub camera: PerspectiveCamera,
     /// Samples per pixel (default: the capture's).
@@ -360,7 +356,57 @@ pub struct ObjectViewSpec {
     pub spp: Option<u32>,
 }
 
-/// A glossy lobe of an object view (`sslf_model::brdf::Ggx`): `f = albedo/π + f_GGX`.
+/// One virtual object of an object view: a mesh, placed, of one material — Lambertian
+/// `albedo` with a `glossy` lobe over it where given, or a perfect `mirror`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectSpec {
+    /// The mesh and its placement.
+    pub mesh: MeshRef,
+    /// Diffuse albedo per channel, each in [0, 1) (default black: a mirror, a metal).
+    #[serde(default)]
+    pub albedo: [f32; 3],
+    /// A glossy (GGX) lobe over the diffuse one, if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub glossy: Option<Glossy>,
+    /// A perfect mirror's reflectance per channel, each in [0, 1], instead of `albedo` and
+    /// `glossy` (a chrome ball, the usual light-probe check).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mirror: Option<[f32; 3]>,
+}
+
+impl ObjectSpec {
+    /// The object's reflectance, or why it is not one (values out of range, a mirror with
+    /// an albedo or a lobe besides).
+    pub fn surface(&self) -> Result<sslf_model::brdf::Surface, String> {
+        use sslf_model::brdf::Surface;
+        let albedo = glam::Vec3::from_array(self.albedo);
+        let s = match (self.mirror, &self.glossy) {
+            (Some(r), None) => {
+                let mut s = Surface::mirror(glam::Vec3::from_array(r));
+                s.albedo = albedo;
+                s
+            }
+            (Some(_), Some(_)) => return Err("a mirror has no glossy lobe besides".into()),
+            (None, Some(g)) => Surface::plastic(
+                albedo,
+                g.ggx().ok_or_else(|| {
+                    format!(
+                        "glossy roughness {} in [{}, 1], specular {:?} in [0, 1]",
+                        g.roughness,
+                        sslf_model::brdf::MIN_ROUGHNESS,
+                        g.specular
+                    )
+                })?,
+            ),
+            (None, None) => Surface::diffuse(albedo),
+        };
+        s.check()?;
+        Ok(s)
+    }
+}
+
+/// A glossy lobe of an object (`sslf_model::brdf::Ggx`): `f = albedo/π + f_GGX`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Glossy {
@@ -376,31 +422,6 @@ impl Glossy {
     pub fn ggx(&self) -> Option<sslf_model::brdf::Ggx> {
         sslf_model::brdf::Ggx::new(self.roughness, self.specular)
     }
-}
-
-/// The object's reflectance: `albedo` with the `glossy` lobe over it; `None` when either is out
-/// of range (the albedo in [0, 1) and `albedo + specular` below 1 per channel).
-pub fn object_surface(
-    albedo: [f32; 3],
-    glossy: Option<&Glossy>,
-) -> Option<sslf_model::brdf::Surface> {
-    if !albedo.iter().all(|a| (0.0..1.0).contains(a)) {
-        return None;
-    }
-    let glossy = match glossy {
-        Some(g) => {
-            let lobe = g.ggx()?;
-            if (0..3).any(|c| albedo[c] + g.specular[c] >= 1.0) {
-                return None;
-            }
-            Some(lobe)
-        }
-        None => None,
-    };
-    Some(sslf_model::brdf::Surface {
-        albedo: glam::Vec3::from_array(albedo),
-        glossy,
-    })
 }
 
 /// A pinhole camera.

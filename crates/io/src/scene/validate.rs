@@ -293,16 +293,22 @@ impl CaptureSpec {
                     v.name
                 ));
             }
-            if !v.albedo.iter().all(|a| (0.0..1.0).contains(a)) || v.spp == Some(0) {
-                return bad(format!("object view {}: albedo in [0, 1), spp ≥ 1", v.name));
+            if v.spp == Some(0) {
+                return bad(format!("object view {}: spp ≥ 1", v.name));
             }
-            if super::types::object_surface(v.albedo, v.glossy.as_ref()).is_none() {
-                return bad(format!(
-                    "object view {}: glossy roughness in [{}, 1], specular in [0, 1] and \
-                     albedo + specular below 1 in every channel",
-                    v.name,
-                    sslf_model::brdf::MIN_ROUGHNESS
-                ));
+            if v.objects.is_empty() {
+                return bad(format!("object view {}: no objects", v.name));
+            }
+            limits.check(
+                path,
+                Cap::Count,
+                format_args!("capture.object_views[{k}].objects"),
+                v.objects.len() as u64,
+            )?;
+            for (j, o) in v.objects.iter().enumerate() {
+                if let Err(why) = o.surface() {
+                    return bad(format!("object view {}: objects[{j}]: {why}", v.name));
+                }
             }
             let what = format!("capture.object_views[{k}]");
             if let Some(spp) = v.spp {

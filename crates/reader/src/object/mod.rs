@@ -1,5 +1,5 @@
-//! A virtual Lambertian object placed in the room and lit by the light field (the paper's
-//! Fig. 13–14).
+//! Virtual objects placed in the room and lit by the light field (the paper's Fig. 13–14):
+//! each Lambertian, glossy (GGX over a diffuse albedo) or a perfect mirror.
 //!
 //! - **Direct**: next-event estimation on the light-source triangles — a triangle picked by
 //!   area × table brightness, a point on it, the radiance its three vertex tables send
@@ -19,6 +19,10 @@
 //!   [`Resolver`] with the shaded point as the viewer (Sec. 3.2, Fig. 11); rays that hit a
 //!   light source give nothing (the direct pass counted it); rays that hit the object again
 //!   are shaded there recursively (up to `object_bounces` reflections on the object).
+//! - **Mirrors**: one ray, the reflected one; what it meets is the light: a light source's
+//!   tables or the distant map through an opening (direct), the room's light field
+//!   (indirect). No light sample can find a mirror's one direction, so the sun's own rays
+//!   (one direction, no extent) are not seen in it.
 //! - Outputs: `direct`, `indirect`, `both` (black off the object), `room` (the room alone) and
 //!   `composite`, the object in the room by differential rendering (Debevec 1998): the
 //!   object's samples rendered, a plate (a photograph of the empty room from the same camera,
@@ -37,7 +41,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use glam::Vec3;
 use rayon::prelude::*;
-use sslf_model::brdf::{Ggx, Surface};
+use sslf_model::brdf::Surface;
 use sslf_model::camera::Pinhole;
 use sslf_model::sampling::square_strata;
 use sslf_model::{HdrImage, Mesh, RayCaster};
@@ -92,22 +96,29 @@ impl PinholeView {
 }
 
 /// An object view of a scene file (format-spec/scene.md `capture.object_views`), loaded: the
-/// object's mesh placed in the world, its albedo and the camera. The simulator renders the
-/// ground truth of the same view; [`SceneObjectView::request`] asks the reader for it.
+/// objects' meshes placed in the world, their materials and the camera. The simulator renders
+/// the ground truth of the same view; [`SceneObjectView::request`] asks the reader for it.
 #[derive(Clone, Debug)]
 pub struct SceneObjectView {
     /// The view's name (the simulator's output folder `objects/<name>/`).
     pub name: String,
-    /// The object's mesh after the file's placement, as the simulator reads it.
-    pub object: sslf_io::mesh::MeshSoup,
-    /// Diffuse albedo of the whole object.
-    pub albedo: [f32; 3],
-    /// The glossy lobe over it, if any.
-    pub glossy: Option<sslf_io::scene::Glossy>,
+    /// The objects, in the file's order.
+    pub objects: Vec<SceneObject>,
     /// The camera.
     pub view: PinholeView,
     /// Samples per pixel the scene file gives the view (its truth's), if any.
     pub spp: Option<u32>,
+}
+
+/// One object of a [`SceneObjectView`].
+#[derive(Clone, Debug)]
+pub struct SceneObject {
+    /// The mesh's path as the scene file gives it.
+    pub path: String,
+    /// The mesh after the file's placement, as the simulator reads it.
+    pub mesh: sslf_io::mesh::MeshSoup,
+    /// Its reflectance (checked when the scene file was read).
+    pub surface: Surface,
 }
 
 impl SceneObjectView {
@@ -130,8 +141,8 @@ impl SceneObjectView {
     }
 
     /// Every object view of the scene file at `scene_path`, in the file's order (none when it
-    /// has no capture plan or no views), the file read once and each view's mesh loaded only
-    /// when the iterator reaches it (one mesh in memory at a time).
+    /// has no capture plan or no views), the file read once and each view's meshes loaded
+    /// only when the iterator reaches it (one view's in memory at a time).
     pub fn load_each(
         scene_path: &std::path::Path,
     ) -> Result<impl Iterator<Item = Result<Self>> + '_> {
@@ -149,13 +160,22 @@ impl SceneObjectView {
     }
 
     fn from_spec(scene_path: &std::path::Path, v: &sslf_io::scene::ObjectViewSpec) -> Result<Self> {
-        let mesh_path = sslf_io::scene::SceneFile::resolve(scene_path, &v.object.path);
+        let mut objects = Vec::with_capacity(v.objects.len());
+        for (k, o) in v.objects.iter().enumerate() {
+            let mesh_path = sslf_io::scene::SceneFile::resolve(scene_path, &o.mesh.path);
+            let surface = o.surface().map_err(|why| {
+                ReaderError::Invalid(format!("object view {}: objects[{k}]: {why}", v.name))
+            })?;
+            objects.push(SceneObject {
+                path: o.mesh.path.clone(),
+                mesh: sslf_io::scene::load_mesh_ref(&mesh_path, &o.mesh)?,
+                surface,
+            });
+        }
         let c = &v.camera;
         Ok(SceneObjectView {
             name: v.name.clone(),
-            object: sslf_io::scene::load_mesh_ref(&mesh_path, &v.object)?,
-            albedo: v.albedo,
-            glossy: v.glossy,
+            objects,
             view: PinholeView {
                 position: Vec3::from_array(c.position),
                 look_at: Vec3::from_array(c.look_at),
@@ -168,21 +188,20 @@ impl SceneObjectView {
         })
     }
 
-    /// The object's reflectance (checked when the scene file was read).
-    pub fn surface(&self) -> Surface {
-        sslf_io::scene::object_surface(self.albedo, self.glossy.as_ref())
-            .unwrap_or(Surface::diffuse(Vec3::from_array(self.albedo)))
-    }
-
     /// The reader's request for this view at `spp` samples per pixel (four light samples per
-    /// shaded point, two reflections on the object). Four, not one: the sample's bunny at 16
+    /// shaded point, two reflections on the objects). Four, not one: the sample's bunny at 16
     /// spp against its 4096-spp truth, direct light's per-pixel RMSE 0.43 → 0.15 of the mean,
     /// the object view's time unchanged (6.9 → 7.0 s; its room pixels cost the most).
     pub fn request(&self, spp: u32, seed: u64, resolve: ResolveSettings) -> ObjectRequest {
         ObjectRequest {
-            mesh: self.object.to_model_mesh(),
-            albedo: self.albedo,
-            glossy: self.surface().glossy,
+            objects: self
+                .objects
+                .iter()
+                .map(|o| VirtualObject {
+                    mesh: o.mesh.to_model_mesh(),
+                    surface: o.surface,
+                })
+                .collect(),
             view: self.view,
             spp,
             seed,
@@ -194,16 +213,21 @@ impl SceneObjectView {
     }
 }
 
-/// A virtual object to render.
+/// One virtual object: its triangles in world coordinates (normals unused: shading uses the
+/// geometric normal, both sides reflect) and its reflectance.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VirtualObject {
+    /// The triangles.
+    pub mesh: Mesh,
+    /// Lambertian, glossy (`albedo + F₀` below 1 per channel) or a mirror.
+    pub surface: Surface,
+}
+
+/// Virtual objects to render.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ObjectRequest {
-    /// The object's triangles in world coordinates (normals unused: shading uses the
-    /// geometric normal, both sides reflect).
-    pub mesh: Mesh,
-    /// Lambertian albedo, each channel in [0, 1).
-    pub albedo: [f32; 3],
-    /// A glossy (GGX) lobe over the albedo, if any (`albedo + F₀` below 1 per channel).
-    pub glossy: Option<Ggx>,
+    /// The objects (one at least).
+    pub objects: Vec<VirtualObject>,
     /// The camera.
     pub view: PinholeView,
     /// Camera samples per pixel (stratified on a √spp grid when a perfect square).
@@ -212,14 +236,31 @@ pub struct ObjectRequest {
     pub seed: u64,
     /// Light-source samples per shading point.
     pub light_samples: u32,
-    /// Reflections on the object itself followed by indirect rays (1 = none: an indirect ray
-    /// that hits the object again contributes nothing).
+    /// Reflections on the objects themselves followed by indirect rays (1 = none: an
+    /// indirect ray that hits an object again contributes nothing).
     pub object_bounces: u32,
     /// Indirect resampling settings.
     pub resolve: ResolveSettings,
     /// A photograph of the empty room from this camera (the view's size): the composite is
     /// made on it by differential rendering. `None`: on the room rendered from the light field.
     pub plate: Option<HdrImage>,
+}
+
+impl ObjectRequest {
+    /// Every object's triangles in one mesh, in order, and per triangle the index of its
+    /// object.
+    fn joined(&self) -> (Mesh, Vec<u32>) {
+        let mut mesh = Mesh::default();
+        let mut owner = Vec::new();
+        for (k, o) in self.objects.iter().enumerate() {
+            let base = mesh.positions.len() as u32;
+            mesh.positions.extend_from_slice(&o.mesh.positions);
+            mesh.triangles
+                .extend(o.mesh.triangles.iter().map(|t| t.map(|v| v + base)));
+            owner.extend(std::iter::repeat_n(k as u32, o.mesh.triangles.len()));
+        }
+        (mesh, owner)
+    }
 }
 
 /// The rendered object.
@@ -240,14 +281,37 @@ pub struct ObjectRender {
     /// The room alone, rendered from the light field as if the object were not there; `None`
     /// on a plate (which is the room, and spares the reader resolving it).
     pub room: Option<HdrImage>,
-    /// Pixels whose centre ray first hits the object.
-    pub mask: Vec<bool>,
-    /// Pixels of `mask` whose eight neighbours are in `mask` too: covered by the object
+    /// Per pixel, the object (its index in the request) that the pixel's centre ray first
+    /// hits, if any.
+    pub seen: Vec<Option<u32>>,
+    /// Pixels of [`Self::mask`] whose eight neighbours are in it too: covered by the objects
     /// whole, so that no room shows through at the silhouette. Compare with a ground truth
     /// here: `direct`, `indirect` and `both` leave the room out, a true render has it.
     pub interior: Vec<bool>,
     /// The effects used.
     pub plan: ReaderPlan,
+}
+
+impl ObjectRender {
+    /// Pixels whose centre ray first hits an object.
+    pub fn mask(&self) -> Vec<bool> {
+        self.seen.iter().map(Option::is_some).collect()
+    }
+
+    /// The composite's scores against `truth`, the room with the objects, made on `plate`
+    /// ([`crate::composite_score`] over this render's mask and interior).
+    pub fn score(&self, truth: &HdrImage, plate: &HdrImage) -> Result<crate::CompositeScore> {
+        crate::composite_score(&self.composite, truth, plate, &self.mask(), &self.interior)
+    }
+
+    /// Pixels of [`Self::interior`] whose centre ray first hits object `k`.
+    pub fn interior_of(&self, k: u32) -> Vec<bool> {
+        self.seen
+            .iter()
+            .zip(&self.interior)
+            .map(|(s, &i)| i && *s == Some(k))
+            .collect()
+    }
 }
 
 fn validate(req: &ObjectRequest) -> Result<()> {
@@ -270,21 +334,17 @@ fn validate(req: &ObjectRequest) -> Result<()> {
     crate::check_range("spp", req.spp, 1, crate::MAX_SPP)?;
     crate::check_range("light samples", req.light_samples, 1, 1024)?;
     crate::check_range("object bounces", req.object_bounces, 1, 16)?;
-    if !req.albedo.iter().all(|a| (0.0..1.0).contains(a)) {
-        return Err(ReaderError::Invalid(format!(
-            "albedo {:?}: each channel in [0, 1)",
-            req.albedo
-        )));
+    if req.objects.is_empty() {
+        return Err(ReaderError::Invalid("no objects".into()));
     }
-    if let Some(g) = req.glossy {
-        let sum = Vec3::from_array(req.albedo) + g.f0();
-        if sum.max_element() >= 1.0 {
-            return Err(ReaderError::Invalid(format!(
-                "albedo {:?} + glossy F₀ {:?}: each channel below 1",
-                req.albedo,
-                g.f0().to_array()
-            )));
+    for (k, o) in req.objects.iter().enumerate() {
+        o.surface
+            .check()
+            .map_err(|why| ReaderError::Invalid(format!("object {k}: {why}")))?;
+        if o.mesh.triangles.is_empty() {
+            return Err(ReaderError::Invalid(format!("object {k} has no triangles")));
         }
+        o.mesh.validate()?;
     }
     if let Some(p) = &req.plate {
         if (p.width, p.height) != (v.width, v.height)
@@ -306,10 +366,6 @@ fn validate(req: &ObjectRequest) -> Result<()> {
             ));
         }
     }
-    if req.mesh.triangles.is_empty() {
-        return Err(ReaderError::Invalid("the object has no triangles".into()));
-    }
-    req.mesh.validate()?;
     req.resolve.validate()
 }
 
@@ -435,7 +491,8 @@ pub fn render_object(
         .view
         .camera()
         .ok_or_else(|| ReaderError::Invalid("degenerate camera (view parallel to up)".into()))?;
-    let convex = is_convex(&req.mesh.positions, &req.mesh.triangles);
+    let (mesh, owner) = req.joined();
+    let convex = is_convex(&mesh.positions, &mesh.triangles);
     let mut plan = scene.plan(Some(convex));
     let lights = distant_lights(scene, &mut plan)?;
     let (distant, sun) = (lights.map.as_deref(), lights.sun);
@@ -443,29 +500,27 @@ pub fn render_object(
     let n_scene = scene.mesh.triangles.len() as u32;
     let base = scene.mesh.positions.len() as u32;
     let mut positions = scene.mesh.positions.clone();
-    positions.extend_from_slice(&req.mesh.positions);
+    positions.extend_from_slice(&mesh.positions);
     let mut triangles = scene.mesh.triangles.clone();
-    triangles.extend(req.mesh.triangles.iter().map(|t| t.map(|v| v + base)));
+    triangles.extend(mesh.triangles.iter().map(|t| t.map(|v| v + base)));
     let shader = Shader {
         scene,
         resolver: Resolver::new(scene, req.resolve, &plan),
         caster: RayCaster::new(&positions, &triangles),
-        object: RayCaster::new(&req.mesh.positions, &req.mesh.triangles),
+        object: RayCaster::new(&mesh.positions, &mesh.triangles),
         n_scene,
         lights: LightSampler::new(scene),
         distant,
         sun,
         plan: &plan,
-        surface: Surface {
-            albedo: Vec3::from_array(req.albedo),
-            glossy: req.glossy,
-        },
+        surfaces: req.objects.iter().map(|o| o.surface).collect(),
+        owner,
         light_samples: req.light_samples,
         object_bounces: req.object_bounces,
     };
     let (w, h) = (req.view.width, req.view.height);
     let strata = square_strata(req.spp);
-    let on_screen = ScreenBox::of(&cam, &req.mesh.positions);
+    let on_screen = ScreenBox::of(&cam, &mesh.positions);
     let done = AtomicUsize::new(0);
     let rows: Vec<Vec<Px>> = (0..h)
         .into_par_iter()
@@ -492,13 +547,13 @@ pub fn render_object(
         both: HdrImage::new(w, h),
         composite: HdrImage::new(w, h),
         room: req.plate.is_none().then(|| HdrImage::new(w, h)),
-        mask: Vec::with_capacity((w * h) as usize),
+        seen: Vec::with_capacity((w * h) as usize),
         interior: Vec::new(),
         plan: plan.clone(),
     };
     let pixels: Vec<Px> = rows.into_iter().flatten().collect();
     let sums: Vec<_> = pixels.iter().map(|px| px.shadow).collect();
-    let bound = bounding_sphere(&req.mesh.positions);
+    let bound = bounding_sphere(&mesh.positions);
     let ratios = shadow::shared_ratios(&sums, w, h, req.view.position, bound);
     for (k, (px, ratio)) in pixels.into_iter().zip(ratios).enumerate() {
         out.direct.pixels[k] = px.direct.to_array();
@@ -514,9 +569,9 @@ pub fn render_object(
             None => px.room_seen,
         };
         out.composite.pixels[k] = (px.object + room * ratio).to_array();
-        out.mask.push(px.on_object);
+        out.seen.push(px.seen);
     }
-    out.interior = sslf_model::image::mask_erode(&out.mask, w, h);
+    out.interior = sslf_model::image::mask_erode(&out.mask(), w, h);
     scene.read_failure()?;
     Ok(out)
 }

@@ -69,8 +69,10 @@ pub(super) struct Shader<'a> {
     /// the irradiance it sends a surface facing it.
     pub(super) sun: Vec<(Vec3, Vec3)>,
     pub(super) plan: &'a ReaderPlan,
-    /// The object's reflectance.
-    pub(super) surface: Surface,
+    /// Each object's reflectance.
+    pub(super) surfaces: Vec<Surface>,
+    /// Per object triangle (the scene's come first), the index of its object.
+    pub(super) owner: Vec<u32>,
     pub(super) light_samples: u32,
     pub(super) object_bounces: u32,
 }
@@ -118,6 +120,14 @@ impl LightRay {
     }
 }
 
+/// An object point's shading frame: its unit normal (on the side of the arriving ray), the
+/// unit direction towards the viewer and its reflectance.
+struct Frame<'s> {
+    n: Vec3,
+    wo: Vec3,
+    surface: &'s Surface,
+}
+
 /// What a ray of the reflectance met, among the lights the direct pass samples.
 enum Met {
     /// A light-source triangle's front (its hit).
@@ -129,20 +139,31 @@ enum Met {
 }
 
 impl Shader<'_> {
-    /// (direct, indirect) radiance leaving object point `x` (unit normal `n` on the side of
-    /// the arriving ray) towards `wo` (unit, away from the surface) after `depth` earlier
-    /// reflections on the object.
+    /// The reflectance of object triangle `t` (numbered after the scene's).
+    fn surface_of(&self, t: u32) -> Surface {
+        self.owner
+            .get((t - self.n_scene) as usize)
+            .and_then(|&k| self.surfaces.get(k as usize))
+            .copied()
+            .unwrap_or(Surface::diffuse(Vec3::ZERO))
+    }
+
+    /// (direct, indirect) radiance leaving object point `x` of reflectance `surface` (unit
+    /// normal `n` on the side of the arriving ray) towards `wo` (unit, away from the surface)
+    /// after `depth` earlier reflections on the object.
     fn shade(
         &self,
         x: Vec3,
-        n: Vec3,
-        wo: Vec3,
+        at: &Frame<'_>,
         depth: u32,
         rng: &mut Pcg64Mcg,
         scratch: &mut Scratch,
     ) -> (Vec3, Vec3) {
+        let Frame { n, wo, surface } = *at;
         let p = self.caster.offset_ray_origin(x, n);
-        let direct = match self.surface.glossy {
+        let direct = match surface.glossy {
+            // A mirror: no light sample finds its one direction (its ray, below, does).
+            _ if surface.is_delta() => Vec3::ZERO,
             // Lambertian: albedo/π times the irradiance.
             None => {
                 let e = self.direct_irradiance(
@@ -153,24 +174,29 @@ impl Shader<'_> {
                     self.light_samples,
                     rng,
                 );
-                self.surface.albedo * std::f32::consts::FRAC_1_PI * e
+                surface.albedo * std::f32::consts::FRAC_1_PI * e
             }
-            Some(_) => self.direct_glossy(p, n, wo, depth, rng),
+            Some(_) => self.direct_glossy(p, at, depth, rng),
         };
         // The reflectance's own samples (cosine-distributed for a Lambertian surface, whose
-        // weight f cos / pdf is its albedo), several where the camera sees the object.
-        let draws = lobe_draws(depth);
+        // weight f cos / pdf is its albedo), several where the camera sees the object; a
+        // mirror's one reflected ray.
+        let draws = if surface.is_delta() {
+            1
+        } else {
+            lobe_draws(depth)
+        };
         let mut direct = direct;
         let mut indirect = Vec3::ZERO;
         for _ in 0..draws {
             let (u1, u2) = (rng.random::<f32>(), rng.random::<f32>());
-            let Some((wi, weight)) = self.surface.sample(n, wo, u1, u2) else {
+            let Some((wi, weight)) = surface.sample(n, wo, u1, u2) else {
                 continue;
             };
             let weight = weight / draws as f32;
             let (incoming, met) = self.incoming(p, wi, &self.caster, depth, rng, scratch);
             indirect += weight * incoming;
-            if self.surface.glossy.is_some() {
+            if surface.glossy.is_some() || surface.is_delta() {
                 // The lobe's own sample met a light the direct pass samples: its light along
                 // it, weighed against those samples (multiple importance sampling, below).
                 let light = match met {
@@ -185,7 +211,13 @@ impl Shader<'_> {
                     Met::Other => None,
                 };
                 if let Some((l, p_light)) = light {
-                    direct += weight * l * self.balance(n, wo, wi, p_light, depth, false);
+                    // A mirror's ray is the only way its light arrives.
+                    let w = if surface.is_delta() {
+                        1.0
+                    } else {
+                        self.balance(at, wi, p_light, depth, false)
+                    };
+                    direct += weight * l * w;
                 }
             }
         }
@@ -217,17 +249,9 @@ impl Shader<'_> {
     /// reflectance's. A sharp
     /// lobe seeing a wide lamp or opening is then lit by the lobe's draws, a wide lobe seeing
     /// a small bright light by the light's.
-    fn balance(
-        &self,
-        n: Vec3,
-        wo: Vec3,
-        wi: Vec3,
-        p_light: f32,
-        depth: u32,
-        light_draw: bool,
-    ) -> f32 {
+    fn balance(&self, at: &Frame<'_>, wi: Vec3, p_light: f32, depth: u32, light_draw: bool) -> f32 {
         let p_lights = self.light_samples as f32 * p_light;
-        let p_lobe = lobe_draws(depth) as f32 * self.surface.pdf(n, wo, wi);
+        let p_lobe = lobe_draws(depth) as f32 * at.surface.pdf(at.n, at.wo, wi);
         let sum = p_lights + p_lobe;
         match (sum > 0.0, light_draw) {
             (true, true) => p_lights / sum,
@@ -240,7 +264,8 @@ impl Shader<'_> {
     /// The direct light a glossy object point at `p` (offset, normal `n`) reflects towards
     /// `wo`: every light sample weighed by the reflectance from its direction and, where the
     /// lobe's own sample in [`Self::shade`] could have drawn it too, by [`Self::balance`].
-    fn direct_glossy(&self, p: Vec3, n: Vec3, wo: Vec3, depth: u32, rng: &mut Pcg64Mcg) -> Vec3 {
+    fn direct_glossy(&self, p: Vec3, at: &Frame<'_>, depth: u32, rng: &mut Pcg64Mcg) -> Vec3 {
+        let Frame { n, wo, surface } = *at;
         let mut l = Vec3::ZERO;
         let shadow = self.plan.shadow_rays;
         self.light_rays(p, n, self.light_samples, rng, |ray| {
@@ -250,15 +275,15 @@ impl Shader<'_> {
             if let Some(v) = self.light_ray_irradiance(ray) {
                 let w = match *ray {
                     LightRay::Distant { wi, pdf, .. } if pdf > 0.0 => {
-                        self.balance(n, wo, wi, pdf, depth, true)
+                        self.balance(at, wi, pdf, depth, true)
                     }
                     // geometry = cos θ / (density per steradian of the draw).
                     LightRay::Triangle { wi, geometry, .. } if geometry > 0.0 => {
-                        self.balance(n, wo, wi, n.dot(wi) / geometry, depth, true)
+                        self.balance(at, wi, n.dot(wi) / geometry, depth, true)
                     }
                     _ => 1.0,
                 };
-                l += self.surface.eval(n, wo, ray.wi()) * v * w;
+                l += surface.eval(n, wo, ray.wi()) * v * w;
             }
         });
         l / self.light_samples.max(1) as f32
@@ -394,7 +419,13 @@ impl Shader<'_> {
                 if depth + 1 < self.object_bounces {
                     let ng = h.geometric_normal;
                     let n2 = if ng.dot(wi) < 0.0 { ng } else { -ng };
-                    let (d2, i2) = self.shade(h.point, n2, -wi, depth + 1, rng, scratch);
+                    let surface = self.surface_of(h.triangle);
+                    let at = Frame {
+                        n: n2,
+                        wo: -wi,
+                        surface: &surface,
+                    };
+                    let (d2, i2) = self.shade(h.point, &at, depth + 1, rng, scratch);
                     (d2 + i2, Met::Other)
                 } else {
                     (Vec3::ZERO, Met::Other)
@@ -547,8 +578,8 @@ pub const SHADOW_SAMPLES: usize = 2;
 /// room where the object does not hide it (0 on a plate); the object's samples' sum over all
 /// samples (its share of the pixel, rendered), the share of samples on the room, its shadow
 /// sums (the change the object makes to the room's irradiance and that irradiance, pooled
-/// with the neighbours' into the shadow); and whether the pixel's centre ray meets the
-/// object.
+/// with the neighbours' into the shadow); and the object the pixel's centre ray meets first,
+/// if any.
 pub(super) struct Px {
     pub(super) direct: Vec3,
     pub(super) indirect: Vec3,
@@ -557,7 +588,7 @@ pub(super) struct Px {
     pub(super) object: Vec3,
     pub(super) room_share: f32,
     pub(super) shadow: ShadowSums,
-    pub(super) on_object: bool,
+    pub(super) seen: Option<u32>,
 }
 
 /// The random-stream key of object views.
@@ -583,10 +614,15 @@ impl Shader<'_> {
         let only_shadow = on_plate && apart;
         let pixel = u64::from(j) * u64::from(w) + u64::from(i);
         let centre = cam.ray_dir(i as f32 + 0.5, j as f32 + 0.5);
-        let on_object = self
+        let seen = self
             .caster
             .closest_hit(req.view.position, centre, f32::INFINITY)
-            .is_some_and(|h| h.triangle >= self.n_scene);
+            .filter(|h| h.triangle >= self.n_scene)
+            .and_then(|h| {
+                self.owner
+                    .get((h.triangle - self.n_scene) as usize)
+                    .copied()
+            });
         let (mut dsum, mut isum, mut osum) = (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO);
         let mut rsum = Vec3::ZERO;
         // The room alone (as if the object were not there), every sample.
@@ -606,7 +642,13 @@ impl Shader<'_> {
                 Some(hh) if hh.triangle >= self.n_scene => {
                     let ng = hh.geometric_normal;
                     let n = if ng.dot(d) < 0.0 { ng } else { -ng };
-                    let (dl, il) = self.shade(hh.point, n, -d, 0, &mut rng, scratch);
+                    let surface = self.surface_of(hh.triangle);
+                    let at = Frame {
+                        n,
+                        wo: -d,
+                        surface: &surface,
+                    };
+                    let (dl, il) = self.shade(hh.point, &at, 0, &mut rng, scratch);
                     dsum += dl;
                     isum += il;
                     osum += dl + il;
@@ -673,7 +715,7 @@ impl Shader<'_> {
                 room_samples as f32 * inv
             },
             shadow,
-            on_object,
+            seen,
         }
     }
 

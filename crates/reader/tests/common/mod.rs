@@ -211,11 +211,13 @@ pub fn capture_container(scene: &Scene, s: &RenderSettings, pos: &[Vec3], w: u32
     write_container(path, scene, &probes);
 }
 
-/// The sample scene file's first object view (the bunny), at the tests' 96 × 72 (the
-/// sample's view is 480 × 360, 25 times the work; the same camera and field of view).
+/// The sample scene file's first object view's bunny (its first object, without the spheres
+/// beside it), at the tests' 96 × 72 (the sample's view is 480 × 360, 25 times the work; the
+/// same camera and field of view).
 pub fn bunny() -> sslf_reader::SceneObjectView {
     let mut v = sslf_reader::SceneObjectView::load(&scene_path(), None).unwrap();
     (v.view.width, v.view.height) = (96, 72);
+    v.objects.truncate(1);
     v
 }
 
@@ -239,7 +241,12 @@ pub fn object_truth_and_plate(
     bounces: u32,
     plate: bool,
 ) -> (Rendered, Option<Rendered>) {
-    let with = scene.with_object(&view.object, view.surface()).unwrap();
+    let objects: Vec<_> = view
+        .objects
+        .iter()
+        .map(|o| (o.mesh.clone(), o.surface))
+        .collect();
+    let with = scene.with_objects(&objects).unwrap();
     let gs = settings(spp, bounces);
     let v = &view.view;
     let cam = view.view.camera().unwrap();

@@ -288,7 +288,7 @@ impl Ctx<'_> {
             response: None,
             slab: None,
             camera: None,
-            object: None,
+            objects: Vec::new(),
         }
     }
 }

@@ -39,17 +39,31 @@ pub(super) fn object_views(ctx: &Ctx<'_>, out: &mut Written) -> Result<(), SimEr
     for v in &spec.object_views {
         let dir = out_dir.join("objects").join(&v.name);
         mkdir(&dir)?;
-        let file = SceneFile::resolve(scene_path, &v.object.path);
-        let obj = sslf_io::scene::load_mesh_ref(&file, &v.object)?;
-        let surface = sslf_io::scene::object_surface(v.albedo, v.glossy.as_ref())
-            .ok_or_else(|| SimError::Invalid(format!("object view {}: material", v.name)))?;
-        let with = scene.with_object(&obj, surface)?;
+        let mut objects = Vec::with_capacity(v.objects.len());
+        for (k, o) in v.objects.iter().enumerate() {
+            let file = SceneFile::resolve(scene_path, &o.mesh.path);
+            let mesh = sslf_io::scene::load_mesh_ref(&file, &o.mesh)?;
+            if mesh.triangles.is_empty() {
+                return Err(SimError::Invalid(format!(
+                    "object view {}: objects[{k}] ({}) has no triangles",
+                    v.name, o.mesh.path
+                )));
+            }
+            let surface = o.surface().map_err(|why| {
+                SimError::Invalid(format!("object view {}: objects[{k}]: {why}", v.name))
+            })?;
+            objects.push((mesh, surface));
+        }
+        let with = scene.with_objects(&objects)?;
         let c = &v.camera;
         let vplan = analyse(&with, settings, &[Vec3::from_array(c.position)]);
         progress(Progress::Message(&format!(
             "object view {}: {} object triangles\n{}",
             v.name,
-            obj.triangles.len(),
+            objects
+                .iter()
+                .map(|(m, _)| m.triangles.len())
+                .sum::<usize>(),
             vplan.report()
         )));
         let cam = PinholeCamera::look_at(
@@ -80,10 +94,6 @@ pub(super) fn object_views(ctx: &Ctx<'_>, out: &mut Written) -> Result<(), SimEr
             settings.seed,
             key_of(&format!("object/{}", v.name)),
         );
-        let (lo, hi) = obj.positions.iter().fold(
-            (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
-            |(l, h), p| (l.min(*p), h.max(*p)),
-        );
         let mut sc = ctx.base(
             OutputKind::ObjectView,
             &v.name,
@@ -98,13 +108,22 @@ pub(super) fn object_views(ctx: &Ctx<'_>, out: &mut Written) -> Result<(), SimEr
             vfov_deg: c.vfov_deg,
             look_at: c.look_at,
         });
-        sc.object = Some(ObjectRecord {
-            path: v.object.path.clone(),
-            bounds: [lo.to_array(), hi.to_array()],
-            albedo: v.albedo,
-            glossy: v.glossy,
-            triangles: obj.triangles.len() as u32,
-        });
+        sc.objects = v
+            .objects
+            .iter()
+            .zip(&objects)
+            .map(|(o, (mesh, _))| {
+                let (lo, hi) = sslf_model::mesh::bounds(&mesh.positions);
+                ObjectRecord {
+                    path: o.mesh.path.clone(),
+                    bounds: [lo.to_array(), hi.to_array()],
+                    albedo: o.albedo,
+                    glossy: o.glossy,
+                    mirror: o.mirror,
+                    triangles: mesh.triangles.len() as u32,
+                }
+            })
+            .collect();
         let mut w = SetWriter {
             sidecar: sc,
             dir: dir.clone(),
