@@ -128,13 +128,24 @@ fn main() {
         std::hint::black_box(p.image(i).unwrap());
     }
     let ours = t.elapsed().as_secs_f64();
+    // The same through one reused buffer (`image_into`), as a caller decoding every probe in
+    // turn would.
+    let mut img = Vec::new();
+    let t = Instant::now();
+    for i in 0..p.len() {
+        p.image_into(i, &mut img).unwrap();
+        std::hint::black_box(&img);
+    }
+    let ours_into = t.elapsed().as_secs_f64();
     let chunks = c.chunks(kinds::PROBE_PIXELS).unwrap();
     let stored = c.stored_bytes(kinds::PROBE_PIXELS).unwrap();
+    // Raw zstd at its best: one context and one buffer for every chunk.
     let mut buf = vec![0u8; chunks.iter().map(|ch| ch.rows as usize * 12).max().unwrap()];
+    let mut dctx = zstd::bulk::Decompressor::new().unwrap();
     let t = Instant::now();
     for ch in chunks.iter() {
         let s = &stored[ch.offset as usize..ch.offset as usize + ch.stored_len as usize];
-        std::hint::black_box(zstd::bulk::decompress_to_buffer(s, &mut buf[..]).unwrap());
+        std::hint::black_box(dctx.decompress_to_buffer(s, &mut buf[..]).unwrap());
     }
     let raw = t.elapsed().as_secs_f64();
     let gib = |b: u64, s: f64| b as f64 / s / (1u64 << 30) as f64;
@@ -164,10 +175,16 @@ fn main() {
         one_probe.as_secs_f64() * 1e3
     );
     println!(
-        "| decode all probe pixels | {:.2} GiB/s | raw zstd of the same chunks {:.2} GiB/s | {:.2}× the time |",
+        "| decode all probe pixels (`image`, a new buffer each) | {:.2} GiB/s | raw zstd of the same chunks {:.2} GiB/s | {:.2}× the throughput |",
         gib(decoded_bytes, ours),
         gib(decoded_bytes, raw),
-        ours / raw
+        raw / ours
+    );
+    println!(
+        "| decode all probe pixels (`image_into`, one buffer) | {:.2} GiB/s | raw zstd of the same chunks {:.2} GiB/s | {:.2}× the throughput |",
+        gib(decoded_bytes, ours_into),
+        gib(decoded_bytes, raw),
+        raw / ours_into
     );
     if with_exr {
         let exr = exr_folder_size(&dir.path().join("exr"), &big);

@@ -73,11 +73,14 @@ fn unshuffle_span(data: &[u8], n: usize, size: usize, span: Range<usize>, out: &
     }
     let plane = |b: usize| &data[b * n + span.start..b * n + span.end];
     match size {
-        // The common cases get loops without bounds checks, which the compiler vectorizes.
+        // The common cases get loops without bounds checks that assemble each scalar as a
+        // word and store it whole, which the compiler vectorizes well (storing byte by byte
+        // it did not: about a third of the speed; the container bench's decode row shows
+        // the whole).
         2 => {
             for ((o, &a), &b) in out.chunks_exact_mut(2).zip(plane(0)).zip(plane(1)) {
-                o[0] = a;
-                o[1] = b;
+                let w = u16::from(a) | u16::from(b) << 8;
+                o.copy_from_slice(&w.to_le_bytes());
             }
         }
         4 => {
@@ -88,10 +91,8 @@ fn unshuffle_span(data: &[u8], n: usize, size: usize, span: Range<usize>, out: &
                 .zip(plane(2))
                 .zip(plane(3))
             {
-                o[0] = a;
-                o[1] = b;
-                o[2] = c;
-                o[3] = d;
+                let w = u32::from(a) | u32::from(b) << 8 | u32::from(c) << 16 | u32::from(d) << 24;
+                o.copy_from_slice(&w.to_le_bytes());
             }
         }
         _ => {
@@ -138,6 +139,27 @@ pub(crate) fn check_frame(stored: &[u8], want: u64, where_: &str, offset: u64) -
     }
 }
 
+thread_local! {
+    /// This thread's zstd decompression context, made once: a fresh one per block costs an
+    /// allocation and its set-up every time.
+    static DCTX: std::cell::RefCell<Option<zstd::bulk::Decompressor<'static>>> =
+        const { std::cell::RefCell::new(None) };
+}
+
+/// Runs `f` with this thread's zstd decompression context.
+fn with_dctx<R>(
+    f: impl FnOnce(&mut zstd::bulk::Decompressor<'static>) -> std::io::Result<R>,
+) -> std::io::Result<R> {
+    DCTX.with(|cell| {
+        let mut slot = cell.borrow_mut();
+        let d = match slot.as_mut() {
+            Some(d) => d,
+            None => slot.insert(zstd::bulk::Decompressor::new()?),
+        };
+        f(d)
+    })
+}
+
 /// Decompresses one zstd frame into `out`, replacing what it held, straight into capacity
 /// reserved for exactly `want` bytes (nothing is zero-filled first); the frame must produce
 /// exactly `want` bytes. Call [`check_frame`] first: this allocates `want` bytes.
@@ -164,10 +186,7 @@ pub(crate) fn decompress_to_vec(
             format!("zstd data does not decode to {want} bytes: {e}"),
         )
     };
-    let n = zstd::bulk::Decompressor::new()
-        .map_err(fail)?
-        .decompress_to_buffer(stored, out)
-        .map_err(fail)?;
+    let n = with_dctx(|d| d.decompress_to_buffer(stored, out)).map_err(fail)?;
     if n != want {
         out.clear();
         return Err(ContainerError::format(
@@ -188,7 +207,7 @@ pub(crate) fn decompress_into(
     offset: u64,
 ) -> Result<()> {
     let want = out.len();
-    let n = zstd::bulk::decompress_to_buffer(stored, out).map_err(|e| {
+    let n = with_dctx(|d| d.decompress_to_buffer(stored, out)).map_err(|e| {
         ContainerError::format(
             where_,
             offset,

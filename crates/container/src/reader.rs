@@ -431,6 +431,38 @@ impl Container {
         i: usize,
         rows: Range<u64>,
     ) -> Result<Cow<'_, [T]>> {
+        let (a, b) = self.row_span::<T>(i, &rows)?;
+        if self.entries[i].codec() == Some(Codec::Raw) {
+            self.verify_section(i)?;
+            let bytes = &self.stored(i)[a as usize..b as usize];
+            return Ok(match bytemuck::try_cast_slice(bytes) {
+                Ok(s) => Cow::Borrowed(s),
+                Err(_) => Cow::Owned(bytemuck::pod_collect_to_vec(bytes)),
+            });
+        }
+        let mut out = Vec::new();
+        self.fill_entry_rows(i, rows, (a, b), &mut out)?;
+        Ok(Cow::Owned(out))
+    }
+
+    /// Rows `rows` of section `kind` as values of type `T` (as [`Self::read_rows`]) into
+    /// `out`, replacing what it held: a caller decoding many blocks of one size in turn (every
+    /// probe image of a file, say) reuses one buffer, so that no block pays for fresh pages.
+    /// `out` is resized only when its length differs; every value is then overwritten.
+    pub fn read_rows_into<T: Pod>(
+        &self,
+        kind: Kind,
+        rows: Range<u64>,
+        out: &mut Vec<T>,
+    ) -> Result<()> {
+        let i = self.require(kind)?;
+        let span = self.row_span::<T>(i, &rows)?;
+        self.fill_entry_rows(i, rows, span, out)
+    }
+
+    /// The byte span `(a, b)` of rows `rows` of entry `i` read as `T` values, with the type's
+    /// size, the range and the read budget checked.
+    fn row_span<T: Pod>(&self, i: usize, rows: &Range<u64>) -> Result<(u64, u64)> {
         let e = &self.entries[i];
         let w = e.kind.name();
         let size = e.dtype().map_or(1, DType::size);
@@ -459,57 +491,74 @@ impl Container {
         let rb = e.row_bytes();
         let (a, b) = (rows.start * rb, rows.end * rb);
         self.check_alloc(e, b - a, self.limits.max_read_bytes, "max_read_bytes")?;
+        Ok((a, b))
+    }
+
+    /// Fills `out` with bytes `a..b` (rows `rows`) of entry `i`, checked by
+    /// [`Self::row_span`].
+    fn fill_entry_rows<T: Pod>(
+        &self,
+        i: usize,
+        rows: Range<u64>,
+        (a, b): (u64, u64),
+        out: &mut Vec<T>,
+    ) -> Result<()> {
+        let e = &self.entries[i];
+        let n = ((b - a) / std::mem::size_of::<T>() as u64) as usize;
+        if out.len() != n {
+            out.clear();
+            out.resize(n, T::zeroed());
+        }
+        let dst: &mut [u8] = bytemuck::cast_slice_mut(out);
         match e.codec() {
             Some(Codec::Raw) => {
                 self.verify_section(i)?;
-                let bytes = &self.stored(i)[a as usize..b as usize];
-                Ok(match bytemuck::try_cast_slice(bytes) {
-                    Ok(s) => Cow::Borrowed(s),
-                    Err(_) => Cow::Owned(bytemuck::pod_collect_to_vec(bytes)),
-                })
+                dst.copy_from_slice(&self.stored(i)[a as usize..b as usize]);
+                Ok(())
             }
             Some(Codec::Zstd) => {
                 let d = self.decoded_chunk(i, 0)?;
-                Ok(Cow::Owned(bytemuck::pod_collect_to_vec(
-                    &d[a as usize..b as usize],
-                )))
+                dst.copy_from_slice(&d[a as usize..b as usize]);
+                Ok(())
             }
-            Some(Codec::ChunkedZstd) => {
-                let ix = self.chunk_index(i)?;
-                let mut out: Vec<T> = vec![T::zeroed(); ((b - a) / tsize) as usize];
-                let dst: &mut [u8] = bytemuck::cast_slice_mut(&mut out);
-                let mut at = 0usize;
-                if rows.start < rows.end {
-                    let first =
-                        ix.partition_point(|c| c.first_row + u64::from(c.rows) <= rows.start);
-                    for (ci, ch) in ix.iter().enumerate().skip(first) {
-                        if ch.first_row >= rows.end {
-                            break;
-                        }
-                        let lo = (rows.start.max(ch.first_row) - ch.first_row) * rb;
-                        let hi =
-                            (rows.end.min(ch.first_row + u64::from(ch.rows)) - ch.first_row) * rb;
-                        let n = (hi - lo) as usize;
-                        let whole = lo == 0 && hi == u64::from(ch.rows) * rb;
-                        if whole && !self.cached(i, ci as u32) {
-                            // A whole chunk goes straight to the caller: caching it would only
-                            // keep a second copy of what the caller now owns.
-                            self.decode_chunk_into(i, ci as u32, &mut dst[at..at + n])?;
-                        } else {
-                            let d = self.decoded_chunk(i, ci as u32)?;
-                            dst[at..at + n].copy_from_slice(&d[lo as usize..hi as usize]);
-                        }
-                        at += n;
-                    }
-                }
-                Ok(Cow::Owned(out))
-            }
+            Some(Codec::ChunkedZstd) => self.fill_chunked(i, rows, dst),
             None => Err(ContainerError::format(
-                &w,
+                e.kind.name(),
                 e.offset,
                 format!("unknown codec {}", e.codec),
             )),
         }
+    }
+
+    /// Decodes rows `rows` of chunked entry `i` into `dst` (their bytes exactly), touching
+    /// only the chunks that hold them.
+    fn fill_chunked(&self, i: usize, rows: Range<u64>, dst: &mut [u8]) -> Result<()> {
+        let rb = self.entries[i].row_bytes();
+        let ix = self.chunk_index(i)?;
+        let mut at = 0usize;
+        if rows.start >= rows.end {
+            return Ok(());
+        }
+        let first = ix.partition_point(|c| c.first_row + u64::from(c.rows) <= rows.start);
+        for (ci, ch) in ix.iter().enumerate().skip(first) {
+            if ch.first_row >= rows.end {
+                break;
+            }
+            let lo = (rows.start.max(ch.first_row) - ch.first_row) * rb;
+            let hi = (rows.end.min(ch.first_row + u64::from(ch.rows)) - ch.first_row) * rb;
+            let n = (hi - lo) as usize;
+            let whole = lo == 0 && hi == u64::from(ch.rows) * rb;
+            if whole && !self.cached(i, ci as u32) {
+                // A whole chunk goes straight to the caller: caching it would only keep a
+                // second copy of what the caller now owns.
+                self.decode_chunk_into(i, ci as u32, &mut dst[at..at + n])?;
+            } else {
+                let d = self.decoded_chunk(i, ci as u32)?;
+                dst[at..at + n].copy_from_slice(&d[lo as usize..hi as usize]);
+            }
+            at += n;
+        }
+        Ok(())
     }
 
     /// Rows of a float section as `[f32; N]` rows (N = its component count), widening half floats.

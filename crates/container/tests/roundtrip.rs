@@ -147,6 +147,26 @@ fn reading_one_probe_decodes_only_its_chunk() {
 }
 
 #[test]
+fn decoding_into_a_reused_buffer_gives_the_same_images() {
+    // Full and half precision; the buffer starts longer than an image and full of other
+    // values, then goes from probe to probe.
+    for half_radiance in [false, true] {
+        let opts = WriteOptions {
+            half_radiance,
+            ..WriteOptions::default()
+        };
+        let c = open(&SPEC, opts);
+        let p = c.probes().unwrap().unwrap();
+        let mut buf = vec![[7.0f32; 3]; 5000];
+        for i in (0..SPEC.probes).rev() {
+            p.image_into(i, &mut buf).unwrap();
+            assert_eq!(bits3(&buf), bits3(&p.image(i).unwrap()), "probe {i}");
+        }
+        assert!(p.image_into(SPEC.probes, &mut buf).is_err());
+    }
+}
+
+#[test]
 fn tables_share_chunks_through_the_cache() {
     let c = open(&SPEC, WriteOptions::default());
     let t = c.tables().unwrap().unwrap();

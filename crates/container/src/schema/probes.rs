@@ -214,6 +214,15 @@ impl ProbesView<'_> {
 
     /// Probe `i`'s image as radiance (scale applied), decoding only its chunks.
     pub fn image(&self, i: usize) -> Result<Vec<[f32; 3]>> {
+        let mut px = Vec::new();
+        self.image_into(i, &mut px)?;
+        Ok(px)
+    }
+
+    /// [`Self::image`] into `out`, replacing what it held: decoding every probe in turn
+    /// through one buffer spares each image fresh pages (a full-precision file's pixels are
+    /// decoded straight into it). On an error `out` holds no image.
+    pub fn image_into(&self, i: usize, out: &mut Vec<[f32; 3]>) -> Result<()> {
         if i >= self.len() {
             return Err(ContainerError::format(
                 "probe",
@@ -222,32 +231,59 @@ impl ProbesView<'_> {
             ));
         }
         let rows = self.pixel_offsets[i]..self.pixel_offsets[i + 1];
-        let scale = self.params[i][0];
-        let mut px = self
-            .container
-            .read_f32_rows::<3>(kinds::PROBE_PIXELS, rows)?
-            .into_owned();
-        if scale != 1.0 {
-            px.iter_mut().flatten().for_each(|v| *v *= scale);
+        let c = self.container;
+        let f32_pixels = c
+            .section(kinds::PROBE_PIXELS)
+            .is_some_and(|e| e.dtype() == Some(crate::DType::F32));
+        if f32_pixels {
+            c.read_rows_into(kinds::PROBE_PIXELS, rows, out)?;
+        } else {
+            let px = c.read_f32_rows::<3>(kinds::PROBE_PIXELS, rows)?;
+            out.clear();
+            out.extend_from_slice(&px);
         }
         // Spec §6.3: radiance is finite and non-negative (a damaged file whose checksum
         // still holds, or a writer that broke the rule, is refused here, not rendered).
-        if let Some(k) = px
-            .iter()
-            .position(|p| p.iter().any(|v| !(v.is_finite() && *v >= 0.0)))
-        {
-            return Err(ContainerError::format(
+        if let Some(k) = scale_and_check(out, self.params[i][0]) {
+            let e = ContainerError::format(
                 "probe.pixels",
-                self.container
-                    .section(kinds::PROBE_PIXELS)
-                    .map_or(0, |e| e.offset),
+                c.section(kinds::PROBE_PIXELS).map_or(0, |e| e.offset),
                 format!(
                     "probe {i}: pixel {k} is {:?}, not finite and non-negative",
-                    px[k]
+                    out[k]
                 ),
-            ));
+            );
+            out.clear();
+            return Err(e);
         }
-        Ok(px)
+        Ok(())
+    }
+}
+
+/// Multiplies `px` by `scale` and returns the first pixel with a value that is not finite and
+/// non-negative, if any (−0 is non-negative). One pass, without an early exit and on the
+/// values' bits so that it vectorizes (twice the speed of the same test on floats); the pixel
+/// is looked for only when there is one.
+fn scale_and_check(px: &mut [[f32; 3]], scale: f32) -> Option<usize> {
+    // Bad: an exponent of all ones (infinite or NaN), or the sign bit on anything but −0.
+    let bad_bits = |v: f32| {
+        let b = v.to_bits();
+        u32::from((b & 0x7fff_ffff) >= 0x7f80_0000) | u32::from(b > 0x8000_0000)
+    };
+    let flat = px.as_flattened_mut();
+    let any_bad = if scale != 1.0 {
+        flat.iter_mut().fold(0, |acc, v| {
+            *v *= scale;
+            acc | bad_bits(*v)
+        })
+    } else {
+        flat.iter().fold(0, |acc, &v| acc | bad_bits(v))
+    } != 0;
+    let bad = |v: f32| !(v.abs() < f32::INFINITY && v >= 0.0);
+    if any_bad {
+        px.iter().position(|p| p.iter().any(|&v| bad(v)))
+    } else {
+        None
     }
 }
 
@@ -334,5 +370,27 @@ impl Container {
             pixel_offsets,
             windows,
         }))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::scale_and_check;
+
+    #[test]
+    fn the_pixel_check_finds_the_first_bad_value_and_applies_the_scale() {
+        let good = [[0.0, 1.0, 2.0], [-0.0, 3.5, f32::MAX]];
+        for scale in [1.0, 0.5] {
+            let mut px = good;
+            assert_eq!(scale_and_check(&mut px, scale), None);
+            assert_eq!(px[0][2], 2.0 * scale);
+        }
+        for bad in [-1e-30, f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            let mut px = [[1.0; 3], [1.0; 3], [1.0, bad, 1.0], [bad; 3]];
+            assert_eq!(scale_and_check(&mut px, 1.0), Some(2), "{bad}");
+        }
+        // A scale that overflows a finite value makes it infinite: refused.
+        let mut px = [[1.0; 3], [f32::MAX, 0.0, 0.0]];
+        assert_eq!(scale_and_check(&mut px, 2.0), Some(1));
     }
 }
