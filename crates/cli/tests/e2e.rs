@@ -519,3 +519,37 @@ fn render_scene_on_a_plate_scores_the_composite_against_the_truth() {
         files(&off)
     );
 }
+
+#[test]
+fn simulate_view_renders_only_the_named_object_views() {
+    // `--view` picks object views by name (to render one view's truth again at length); a
+    // name the scene file does not hold is refused, naming the views it does.
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../samples/room/scene.json");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("cap");
+    let args = |view: &str| {
+        vec![
+            "simulate".into(),
+            scene.clone().into_os_string(),
+            "--only".into(),
+            "objects".into(),
+            "--view".into(),
+            view.into(),
+            "--spp".into(),
+            "1".into(),
+            "-o".into(),
+            out.clone().into_os_string(),
+        ]
+    };
+    let (code, said) = sslf_said(&args("nope"));
+    assert_eq!(code, Some(1), "{said}");
+    assert!(
+        said.contains("no object view \"nope\"") && said.contains("bunny, glossy-bunny"),
+        "{said}"
+    );
+    assert!(!out.join("objects").exists());
+    let (code, said) = sslf_said(&args("glossy-bunny"));
+    assert_eq!(code, Some(0), "{said}");
+    assert!(out.join("objects/glossy-bunny/both.exr").is_file());
+    assert!(!out.join("objects/bunny").exists());
+}

@@ -26,7 +26,8 @@ use crate::image::luminance;
 use crate::sampling::{basis, cosine_dir};
 
 /// Roughness below which a surface is refused: the distribution becomes a spike no light
-/// sample finds and no probe pixel resolves (a mirror needs its own, delta, treatment).
+/// sample finds and no probe pixel resolves (a mirror is [`Surface::mirror`], shaded by its
+/// one reflected ray).
 pub const MIN_ROUGHNESS: f32 = 0.05;
 
 /// A GGX reflector.
