@@ -151,12 +151,13 @@ fn main() {
     let gib = |b: u64, s: f64| b as f64 / s / (1u64 << 30) as f64;
 
     println!(
-        "sslf-container bench: {} probes of {}×{} lat-long, {} tables, file {:.1} MiB (written in {write_s:.2} s)",
+        "sslf-container bench: {} probes of {}×{} lat-long, {} tables, file {:.1} MiB (written in {write_s:.2} s); decoder's hot loops: {}",
         big.probes,
         width,
         width / 2,
         big.tables,
-        big_len as f64 / (1u64 << 20) as f64
+        big_len as f64 / (1u64 << 20) as f64,
+        sslf_container::simd_path()
     );
     println!();
     println!("| measure | value | reference | ratio |");

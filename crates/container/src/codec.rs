@@ -73,28 +73,10 @@ fn unshuffle_span(data: &[u8], n: usize, size: usize, span: Range<usize>, out: &
     }
     let plane = |b: usize| &data[b * n + span.start..b * n + span.end];
     match size {
-        // The common cases get loops without bounds checks that assemble each scalar as a
-        // word and store it whole, which the compiler vectorizes well (storing byte by byte
-        // it did not: about a third of the speed; the container bench's decode row shows
-        // the whole).
-        2 => {
-            for ((o, &a), &b) in out.chunks_exact_mut(2).zip(plane(0)).zip(plane(1)) {
-                let w = u16::from(a) | u16::from(b) << 8;
-                o.copy_from_slice(&w.to_le_bytes());
-            }
-        }
-        4 => {
-            for ((((o, &a), &b), &c), &d) in out
-                .chunks_exact_mut(4)
-                .zip(plane(0))
-                .zip(plane(1))
-                .zip(plane(2))
-                .zip(plane(3))
-            {
-                let w = u32::from(a) | u32::from(b) << 8 | u32::from(c) << 16 | u32::from(d) << 24;
-                o.copy_from_slice(&w.to_le_bytes());
-            }
-        }
+        // The common cases: each scalar assembled as a word and stored whole, built for the
+        // CPU it runs on (crate::kernels).
+        2 => crate::kernels::interleave2(plane(0), plane(1), out),
+        4 => crate::kernels::interleave4(plane(0), plane(1), plane(2), plane(3), out),
         _ => {
             for b in 0..size {
                 for (o, &v) in out[b..].iter_mut().step_by(size).zip(plane(b)) {

@@ -16,6 +16,7 @@ pub mod codec;
 pub mod error;
 pub mod fuzzing;
 pub mod header;
+mod kernels;
 pub mod limits;
 mod mapped;
 pub mod reader;
@@ -26,6 +27,7 @@ pub mod validate;
 pub mod writer;
 
 pub use error::{ContainerError, Result};
+pub use kernels::simd_path;
 pub use limits::Limits;
 pub use reader::{Container, ReadStats};
 pub use schema::kdtree::{KdTreeArrays, KdTreeData};

@@ -262,23 +262,10 @@ impl ProbesView<'_> {
 
 /// Multiplies `px` by `scale` and returns the first pixel with a value that is not finite and
 /// non-negative, if any (−0 is non-negative). One pass, without an early exit and on the
-/// values' bits so that it vectorizes (twice the speed of the same test on floats); the pixel
-/// is looked for only when there is one.
+/// values' bits so that it vectorizes (crate::kernels); the pixel is looked for only when
+/// there is one.
 fn scale_and_check(px: &mut [[f32; 3]], scale: f32) -> Option<usize> {
-    // Bad: an exponent of all ones (infinite or NaN), or the sign bit on anything but −0.
-    let bad_bits = |v: f32| {
-        let b = v.to_bits();
-        u32::from((b & 0x7fff_ffff) >= 0x7f80_0000) | u32::from(b > 0x8000_0000)
-    };
-    let flat = px.as_flattened_mut();
-    let any_bad = if scale != 1.0 {
-        flat.iter_mut().fold(0, |acc, v| {
-            *v *= scale;
-            acc | bad_bits(*v)
-        })
-    } else {
-        flat.iter().fold(0, |acc, &v| acc | bad_bits(v))
-    } != 0;
+    let any_bad = crate::kernels::scale_and_find_bad(px.as_flattened_mut(), scale);
     let bad = |v: f32| !(v.abs() < f32::INFINITY && v >= 0.0);
     if any_bad {
         px.iter().position(|p| p.iter().any(|&v| bad(v)))
