@@ -84,6 +84,15 @@ fn a_flipped_bit_in_a_chunk_is_caught_by_its_checksum_when_read() {
             "{}",
             errs[0]
         );
+        // Decoding into a reused buffer: the damaged probe leaves nothing in it.
+        let mut buf = vec![[1.0f32; 3]; 4];
+        for i in 0..p.len() {
+            if p.image_into(i, &mut buf).is_err() {
+                assert!(buf.is_empty(), "byte {byte}, probe {i}");
+            } else {
+                assert!(!buf.is_empty());
+            }
+        }
     }
 }
 

@@ -236,11 +236,14 @@ impl ProbesView<'_> {
             .section(kinds::PROBE_PIXELS)
             .is_some_and(|e| e.dtype() == Some(crate::DType::F32));
         if f32_pixels {
-            c.read_rows_into(kinds::PROBE_PIXELS, rows, out)?;
+            // A failed decode may have filled part of it: nothing is left.
+            if let Err(e) = c.read_rows_into(kinds::PROBE_PIXELS, rows, out) {
+                out.clear();
+                return Err(e);
+            }
         } else {
-            let px = c.read_f32_rows::<3>(kinds::PROBE_PIXELS, rows)?;
             out.clear();
-            out.extend_from_slice(&px);
+            out.extend_from_slice(&c.read_f32_rows::<3>(kinds::PROBE_PIXELS, rows)?);
         }
         // Spec §6.3: radiance is finite and non-negative (a damaged file whose checksum
         // still holds, or a writer that broke the rule, is refused here, not rendered).
