@@ -32,6 +32,12 @@ fn bad_bits(v: f32) -> u32 {
     u32::from((b & 0x7fff_ffff) >= 0x7f80_0000) | u32::from(b > 0x8000_0000)
 }
 
+/// Whether `v` is not finite and non-negative (−0 is non-negative): the rule
+/// [`scale_and_find_bad`] applies, one value at a time.
+pub(crate) fn is_bad(v: f32) -> bool {
+    bad_bits(v) != 0
+}
+
 /// Multiplies every value by `scale` (unless it is 1) and says whether any is not finite and
 /// non-negative; one pass without an early exit.
 #[multiversion(targets("x86_64+avx2"))]

@@ -161,6 +161,15 @@ fn decoding_into_a_reused_buffer_gives_the_same_images() {
         for i in (0..SPEC.probes).rev() {
             p.image_into(i, &mut buf).unwrap();
             assert_eq!(bits3(&buf), bits3(&p.image(i).unwrap()), "probe {i}");
+            // Full precision: the very values written (half precision: within the bound of
+            // the test below).
+            if !half_radiance {
+                assert_eq!(
+                    bits3(&buf),
+                    bits3(&synthetic::probe_image(&SPEC, i)),
+                    "probe {i}"
+                );
+            }
         }
         assert!(p.image_into(SPEC.probes, &mut buf).is_err());
     }

@@ -268,10 +268,9 @@ impl ProbesView<'_> {
 /// values' bits so that it vectorizes (crate::kernels); the pixel is looked for only when
 /// there is one.
 fn scale_and_check(px: &mut [[f32; 3]], scale: f32) -> Option<usize> {
-    let any_bad = crate::kernels::scale_and_find_bad(px.as_flattened_mut(), scale);
-    let bad = |v: f32| !(v.abs() < f32::INFINITY && v >= 0.0);
-    if any_bad {
-        px.iter().position(|p| p.iter().any(|&v| bad(v)))
+    if crate::kernels::scale_and_find_bad(px.as_flattened_mut(), scale) {
+        px.iter()
+            .position(|p| p.iter().any(|&v| crate::kernels::is_bad(v)))
     } else {
         None
     }

@@ -3,7 +3,7 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use super::types::{Material, MeshRef, SceneFile};
+use super::types::{Material, MeshRef, ObjectViewSpec, SceneFile};
 use crate::mesh::{MeshSoup, UpAxis, group_map, load_mesh_with};
 use crate::{IoError, Limits, Result};
 
@@ -64,7 +64,7 @@ impl SceneFile {
             // What the geometry so far holds: the mesh, and 4 bytes a triangle's material.
             let held = MeshSoup::bytes_for(v, t) + 8 * t;
             let mesh = load_mesh_ref_with(&file, mref, &limits.less(t, v, held))
-                .map_err(|e| with_meshes_before(e, t, v, held))?;
+                .map_err(|e| with_meshes_before(e, t, v, held, "the scene's meshes"))?;
             // Each group's material, found at its first triangle.
             let mut group_material: Vec<Option<u32>> = vec![None; mesh.groups.len()];
             for &g in &mesh.triangle_groups {
@@ -96,9 +96,68 @@ impl SceneFile {
     }
 }
 
-/// Restates a limit error of one mesh of a scene, loaded within what the meshes before it
+/// One object of an object view, loaded: its mesh placed in the world and its reflectance.
+#[derive(Clone, Debug)]
+pub struct SceneObject {
+    /// The mesh's path as the scene file gives it.
+    pub path: String,
+    /// The mesh after the file's placement.
+    pub mesh: MeshSoup,
+    /// Its reflectance (checked).
+    pub surface: sslf_model::brdf::Surface,
+}
+
+impl ObjectViewSpec {
+    /// Loads the view's objects (paths relative to the scene file at `scene_path`), within
+    /// [`Limits::default()`]; see [`Self::load_objects_with`].
+    pub fn load_objects(&self, scene_path: &Path) -> Result<Vec<SceneObject>> {
+        self.load_objects_with(scene_path, &Limits::default())
+    }
+
+    /// Loads the view's objects within `limits`, as [`SceneFile::load_geometry_with`] loads
+    /// the scene's meshes: together they must stay within [`Limits::max_triangles`],
+    /// [`Limits::max_vertices`] and [`Limits::max_alloc_bytes`] (each loaded within what the
+    /// ones before it left), and each must have a triangle and a valid material.
+    pub fn load_objects_with(
+        &self,
+        scene_path: &Path,
+        limits: &Limits,
+    ) -> Result<Vec<SceneObject>> {
+        let mut out = Vec::new();
+        let (mut t, mut v) = (0u64, 0u64);
+        for (k, o) in self.objects.iter().enumerate() {
+            let what = format!("object view {}: objects[{k}]", self.name);
+            let surface = o
+                .surface()
+                .map_err(|why| IoError::invalid(scene_path, format!("{what}: {why}")))?;
+            let file = SceneFile::resolve(scene_path, &o.mesh.path);
+            let held = MeshSoup::bytes_for(v, t);
+            let mesh = load_mesh_ref_with(&file, &o.mesh, &limits.less(t, v, held))
+                .map_err(|e| with_meshes_before(e, t, v, held, "the view's objects"))?;
+            if mesh.triangles.is_empty() {
+                return Err(IoError::invalid(&file, format!("{what} has no triangles")));
+            }
+            t += mesh.triangles.len() as u64;
+            v += mesh.positions.len() as u64;
+            out.push(SceneObject {
+                path: o.mesh.path.clone(),
+                mesh,
+                surface,
+            });
+        }
+        Ok(out)
+    }
+}
+
+/// Restates a limit error of one mesh, loaded within what the meshes before it (`whose`)
 /// left, against the whole limit: the value and the limit with what those meshes hold.
-fn with_meshes_before(e: IoError, triangles: u64, vertices: u64, bytes: u64) -> IoError {
+fn with_meshes_before(
+    e: IoError,
+    triangles: u64,
+    vertices: u64,
+    bytes: u64,
+    whose: &str,
+) -> IoError {
     match e {
         IoError::Limit {
             path,
@@ -115,7 +174,7 @@ fn with_meshes_before(e: IoError, triangles: u64, vertices: u64, bytes: u64) -> 
             };
             IoError::Limit {
                 path,
-                what: format!("{what}, with the {before} {unit} of the scene's meshes before it"),
+                what: format!("{what}, with the {before} {unit} of {whose} before it"),
                 value: value.saturating_add(before),
                 unit,
                 limit: limit.saturating_add(before),
@@ -151,6 +210,36 @@ pub fn load_mesh_ref_with(file: &Path, mref: &MeshRef, limits: &Limits) -> Resul
 mod tests {
     use crate::scene::load_scene_file;
     use crate::scene::tests::minimal;
+
+    #[test]
+    fn a_views_objects_share_one_budget() {
+        // Two one-triangle objects: each within a budget of one triangle, not both.
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(
+            dir.path().join("t.obj"),
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+        )
+        .unwrap();
+        let scene = dir.path().join("s.json");
+        let view: super::ObjectViewSpec = serde_json::from_str(
+            r#"{"name":"v","objects":[{"mesh":{"path":"t.obj"},"albedo":[0.5,0.5,0.5]},
+                {"mesh":{"path":"t.obj"},"mirror":[0.9,0.9,0.9]}],
+                "camera":{"position":[0,0,1],"look_at":[0,0,0],"up":[0,1,0],"vfov_deg":40,"width":4,"height":4}}"#,
+        )
+        .unwrap();
+        let all = view.load_objects(&scene).unwrap();
+        assert_eq!(all.len(), 2);
+        assert!(all[1].surface.is_delta());
+        let one = crate::Limits {
+            max_triangles: 1,
+            ..crate::Limits::default()
+        };
+        let e = view
+            .load_objects_with(&scene, &one)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("the view's objects before it"), "{e}");
+    }
 
     #[test]
     fn defaults_fill_in_and_geometry_resolves_materials() {

@@ -16,7 +16,7 @@ use std::path::Path;
 
 use crate::{Limits, Result};
 
-pub use self::geometry::{SceneGeometry, load_mesh_ref, load_mesh_ref_with};
+pub use self::geometry::{SceneGeometry, SceneObject, load_mesh_ref, load_mesh_ref_with};
 pub use self::types::{
     BracketSpec, CaptureSpec, Environment, Glossy, IlfSpec, Material, MeshRef, ObjectSpec,
     ObjectViewSpec, PerspectiveCamera, ProbeFormat, RenderDefaults, SceneFile, SlabSpec,

@@ -41,6 +41,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use glam::Vec3;
 use rayon::prelude::*;
+pub use sslf_io::scene::SceneObject;
 use sslf_model::brdf::Surface;
 use sslf_model::camera::Pinhole;
 use sslf_model::sampling::square_strata;
@@ -110,17 +111,6 @@ pub struct SceneObjectView {
     pub spp: Option<u32>,
 }
 
-/// One object of a [`SceneObjectView`].
-#[derive(Clone, Debug)]
-pub struct SceneObject {
-    /// The mesh's path as the scene file gives it.
-    pub path: String,
-    /// The mesh after the file's placement, as the simulator reads it.
-    pub mesh: sslf_io::mesh::MeshSoup,
-    /// Its reflectance (checked when the scene file was read).
-    pub surface: Surface,
-}
-
 impl SceneObjectView {
     /// Loads the view called `name` (the first when `None`) of the scene file at `scene_path`.
     pub fn load(scene_path: &std::path::Path, name: Option<&str>) -> Result<Self> {
@@ -160,18 +150,7 @@ impl SceneObjectView {
     }
 
     fn from_spec(scene_path: &std::path::Path, v: &sslf_io::scene::ObjectViewSpec) -> Result<Self> {
-        let mut objects = Vec::with_capacity(v.objects.len());
-        for (k, o) in v.objects.iter().enumerate() {
-            let mesh_path = sslf_io::scene::SceneFile::resolve(scene_path, &o.mesh.path);
-            let surface = o.surface().map_err(|why| {
-                ReaderError::Invalid(format!("object view {}: objects[{k}]: {why}", v.name))
-            })?;
-            objects.push(SceneObject {
-                path: o.mesh.path.clone(),
-                mesh: sslf_io::scene::load_mesh_ref(&mesh_path, &o.mesh)?,
-                surface,
-            });
-        }
+        let objects = v.load_objects(scene_path)?;
         let c = &v.camera;
         Ok(SceneObjectView {
             name: v.name.clone(),

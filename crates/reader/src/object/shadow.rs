@@ -243,15 +243,20 @@ mod tests {
         assert_eq!(r, vec![Vec3::ONE, Vec3::ZERO]);
     }
 
+    /// A floor pixel with one sample whose rays never met the object (no pair).
+    fn no_pair() -> ShadowSums {
+        ShadowSums {
+            samples: 1,
+            surface: Some((Vec3::ZERO, Vec3::Z)),
+            ..ShadowSums::default()
+        }
+    }
+
     #[test]
     fn samples_that_never_met_the_object_count_as_no_change() {
         // Three floor pixels: one pair with change −3 (direct 4) between two samples whose
         // rays never met the object (no pair: change 0, irradiance unknown).
-        let none = ShadowSums {
-            samples: 1,
-            surface: Some((Vec3::ZERO, Vec3::Z)),
-            ..ShadowSums::default()
-        };
+        let none = no_pair();
         let r = shared_ratios(&[none, floor(0.0, -3.0, 4.0, 0.0), none], 3, 1, EYE, NEAR);
         // The middle: 1 + (−3 / 3 samples) / 4; the others keep their plate.
         assert_eq!(r[0], Vec3::ONE);
@@ -261,11 +266,7 @@ mod tests {
 
     #[test]
     fn no_change_and_no_pairs_give_exactly_one() {
-        let none = ShadowSums {
-            samples: 1,
-            surface: Some((Vec3::ZERO, Vec3::Z)),
-            ..ShadowSums::default()
-        };
+        let none = no_pair();
         let sums = [
             floor(0.0, 0.0, 0.3, 0.1),
             none,

@@ -2,7 +2,6 @@
 //! the plate of the empty room from the same camera, and the object's mask.
 
 use glam::Vec3;
-use sslf_io::scene::SceneFile;
 use sslf_io::sidecar::{CameraRecord, ImageProjection, ImageRecord, ObjectRecord, OutputKind};
 use sslf_model::pose::mat3_to_row_major;
 
@@ -39,21 +38,8 @@ pub(super) fn object_views(ctx: &Ctx<'_>, out: &mut Written) -> Result<(), SimEr
     for v in &spec.object_views {
         let dir = out_dir.join("objects").join(&v.name);
         mkdir(&dir)?;
-        let mut objects = Vec::with_capacity(v.objects.len());
-        for (k, o) in v.objects.iter().enumerate() {
-            let file = SceneFile::resolve(scene_path, &o.mesh.path);
-            let mesh = sslf_io::scene::load_mesh_ref(&file, &o.mesh)?;
-            if mesh.triangles.is_empty() {
-                return Err(SimError::Invalid(format!(
-                    "object view {}: objects[{k}] ({}) has no triangles",
-                    v.name, o.mesh.path
-                )));
-            }
-            let surface = o.surface().map_err(|why| {
-                SimError::Invalid(format!("object view {}: objects[{k}]: {why}", v.name))
-            })?;
-            objects.push((mesh, surface));
-        }
+        let loaded = v.load_objects(scene_path)?;
+        let objects: Vec<_> = loaded.into_iter().map(|o| (o.mesh, o.surface)).collect();
         let with = scene.with_objects(&objects)?;
         let c = &v.camera;
         let vplan = analyse(&with, settings, &[Vec3::from_array(c.position)]);
