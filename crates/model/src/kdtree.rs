@@ -25,11 +25,6 @@ impl Neighbor {
     pub fn distance(&self) -> f32 {
         self.dist2.sqrt()
     }
-
-    /// Total order used for ties: by distance, then by probe number.
-    fn key(&self) -> (f32, u32) {
-        (self.dist2, self.probe)
-    }
 }
 
 fn dist2(a: [f32; 3], b: [f32; 3]) -> f32 {
@@ -149,6 +144,11 @@ impl<'a> KdTreeView<'a> {
                 axis.len()
             )));
         }
+        if u32::try_from(n).is_err() {
+            return Err(ModelError::InvalidKdTree(format!(
+                "{n} slots: more than u32::MAX"
+            )));
+        }
         if let Some(s) = axis.iter().position(|&a| a > 2) {
             return Err(ModelError::InvalidKdTree(format!(
                 "axis {} at slot {s}",
@@ -192,15 +192,38 @@ impl<'a> KdTreeView<'a> {
         } else {
             max_distance * max_distance
         };
-        let mut search = Search {
-            view: self,
+        // One comparison rejects both a candidate past the k-th best and one at or past the
+        // limit: the bound starts just below the limit (the strict radius) and, once `k` are
+        // held, is the k-th best's distance, itself below the limit.
+        let bound = limit.next_down();
+        if k <= FEW {
+            let mut s = self.search(
+                q,
+                FewBest {
+                    items: [Neighbor {
+                        probe: 0,
+                        dist2: 0.0,
+                    }; FEW],
+                    len: 0,
+                    k,
+                    bound,
+                },
+            );
+            s.run();
+            out.extend_from_slice(&s.best.items[..s.best.len]);
+        } else {
+            self.search(q, ManyBest { out, k, bound }).run();
+        }
+    }
+
+    fn search<B: Best>(&self, q: Vec3, best: B) -> Search<'a, B> {
+        Search {
+            pos: self.pos,
+            index: self.index,
+            axis: self.axis,
             q: q.to_array(),
-            k,
-            limit,
-            bound: limit,
-            out,
-        };
-        search.range(0, self.index.len());
+            best,
+        }
     }
 
     /// All probes with distance strictly below `max_distance`, nearest first (a radius
@@ -217,64 +240,168 @@ impl<'a> KdTreeView<'a> {
     }
 }
 
-struct Search<'v, 'a, 'o> {
-    view: &'v KdTreeView<'a>,
-    q: [f32; 3],
-    k: usize,
-    limit: f32,
-    /// Squared distance bound for pruning: the current k-th best, or the radius limit.
-    bound: f32,
-    out: &'o mut Vec<Neighbor>,
+/// Ranges this short are scanned rather than split further.
+const LEAF: usize = 8;
+
+/// Whether `a` comes before `b` in the result order: by distance, then by probe number.
+fn before(a: &Neighbor, b: &Neighbor) -> bool {
+    a.dist2 < b.dist2 || (a.dist2 == b.dist2 && a.probe < b.probe)
 }
 
-impl Search<'_, '_, '_> {
-    #[inline]
-    fn offer(&mut self, slot: usize) {
-        let d2 = dist2(self.q, self.view.pos[slot]);
-        // Fast reject; equality goes on to the tie-break by probe number.
-        if d2 > self.bound || d2 >= self.limit {
-            return;
-        }
-        let cand = Neighbor {
-            probe: self.view.index[slot],
-            dist2: d2,
-        };
-        if self.out.len() == self.k {
-            if cand.key() >= self.out[self.k - 1].key() {
+/// The best candidates found so far, in result order, at most `k` of them.
+trait Best {
+    /// A candidate farther than this (squared) cannot be among the results.
+    fn bound(&self) -> f32;
+    /// Takes a candidate within the bound, dropping the last if `k` are held.
+    fn insert(&mut self, cand: Neighbor);
+}
+
+/// Results that fit in a few registers' worth of stack: the usual `k` (1 to [`FEW`]).
+const FEW: usize = 8;
+
+struct FewBest {
+    items: [Neighbor; FEW],
+    len: usize,
+    k: usize,
+    bound: f32,
+}
+
+impl Best for FewBest {
+    #[inline(always)]
+    fn bound(&self) -> f32 {
+        self.bound
+    }
+
+    #[inline(never)]
+    fn insert(&mut self, cand: Neighbor) {
+        if self.len >= self.k {
+            if !before(&cand, &self.items[self.k - 1]) {
                 return;
             }
-            self.out.pop();
+            self.len = self.k - 1;
         }
-        // Insertion keeps `out` sorted by (dist2, probe); k is small.
-        let pos = self.out.partition_point(|n| n.key() < cand.key());
-        self.out.insert(pos, cand);
+        let mut i = self.len;
+        while i > 0 && before(&cand, &self.items[i - 1]) {
+            self.items[i] = self.items[i - 1];
+            i -= 1;
+        }
+        self.items[i] = cand;
+        self.len += 1;
+        if self.len == self.k {
+            self.bound = self.items[self.k - 1].dist2;
+        }
+    }
+}
+
+/// Results of any count, straight into the caller's vector (radius searches).
+struct ManyBest<'o> {
+    out: &'o mut Vec<Neighbor>,
+    k: usize,
+    bound: f32,
+}
+
+impl Best for ManyBest<'_> {
+    #[inline(always)]
+    fn bound(&self) -> f32 {
+        self.bound
+    }
+
+    #[inline(never)]
+    fn insert(&mut self, cand: Neighbor) {
+        if self.out.len() >= self.k {
+            match self.out.last() {
+                Some(last) if before(&cand, last) => {
+                    self.out.pop();
+                }
+                _ => return,
+            }
+        }
+        // From the back: most candidates land near the end.
+        let mut i = self.out.len();
+        self.out.push(cand);
+        while i > 0 && before(&cand, &self.out[i - 1]) {
+            self.out[i] = self.out[i - 1];
+            i -= 1;
+        }
+        self.out[i] = cand;
         if self.out.len() == self.k {
             self.bound = self.out[self.k - 1].dist2;
         }
     }
+}
 
-    fn range(&mut self, lo: usize, hi: usize) {
+struct Search<'a, B> {
+    pos: &'a [[f32; 3]],
+    index: &'a [u32],
+    axis: &'a [u8],
+    q: [f32; 3],
+    best: B,
+}
+
+impl<B: Best> Search<'_, B> {
+    /// Offers a probe: the distance test inline, the insertion out of line (it is rare once
+    /// `k` candidates are held). Equality goes on to the tie-break by probe number.
+    #[inline(always)]
+    fn offer(&mut self, p: [f32; 3], probe: u32) {
+        let d2 = dist2(self.q, p);
+        if d2 <= self.best.bound() {
+            self.best.insert(Neighbor { probe, dist2: d2 });
+        }
+    }
+
+    /// Searches the whole tree (slot numbers are `u32`: a view holds at most `u32::MAX`).
+    fn run(&mut self) {
+        let n = u32::try_from(self.index.len()).unwrap_or(u32::MAX);
+        self.range(0, n, [0.0; 3]);
+    }
+
+    /// Searches slots `[lo, hi)`, a cell whose points are each at least `off[a]` from the
+    /// query along axis `a` (the offsets to the splitting planes crossed on the way down, zero
+    /// where none was): the near half first, then the splitting probe and the far half if the
+    /// bound still allows them. Ranges halve at each level: at most 33 levels deep.
+    fn range(&mut self, lo: u32, hi: u32, off: [f32; 3]) {
+        let (pos, index, axis) = (self.pos, self.index, self.axis);
         // Small ranges: scan (exact, cheaper than descending).
-        if hi - lo <= 8 {
-            for s in lo..hi {
-                self.offer(s);
+        if ((hi - lo) as usize) <= LEAF {
+            let leaf = lo as usize..hi as usize;
+            if let (Some(ps), Some(ids)) = (pos.get(leaf.clone()), index.get(leaf)) {
+                for (p, &probe) in ps.iter().zip(ids) {
+                    self.offer(*p, probe);
+                }
             }
             return;
         }
         let m = lo + (hi - lo) / 2;
-        self.offer(m);
-        let ax = self.view.axis[m] as usize;
-        let diff = self.q[ax] - self.view.pos[m][ax];
-        let (near, far) = if diff <= 0.0 {
-            ((lo, m), (m + 1, hi))
-        } else {
-            ((m + 1, hi), (lo, m))
+        let slot = m as usize;
+        let (Some(&ax), Some(p), Some(&probe)) = (axis.get(slot), pos.get(slot), index.get(slot))
+        else {
+            return;
         };
-        self.range(near.0, near.1);
-        // Spec pruning rule: skip the far child when (q[axis] − pos[m][axis])² > best. Equality
-        // is searched, so ties by probe number come out exactly as the brute force's.
-        if diff * diff <= self.bound {
-            self.range(far.0, far.1);
+        let ax = usize::from(ax).min(2);
+        let diff = self.q[ax] - p[ax];
+        // Which side is near is a coin toss to the branch predictor: computed, not branched.
+        let right = u32::from(diff > 0.0);
+        let near = (lo + right * (m + 1 - lo), m + right * (hi - m));
+        let far = (lo + (1 - right) * (m + 1 - lo), m + (1 - right) * (hi - m));
+        // The near half first: the first candidates held are its leaf's, which tightens the
+        // bound soonest.
+        self.range(near.0, near.1, off);
+        // The splitting probe and the far half lie on or beyond the plane: their points are
+        // at least `diff` away along `ax` and at least the inherited offsets along the others.
+        // The bound is summed in the order `dist2` sums (x, y, z) from offsets no larger than
+        // any point's, so in floats too none of them is nearer than it: the search stays
+        // exact. Equality is searched, so ties by probe number come out as the brute force's.
+        // (The offsets are selected per axis, not stored at `off[ax]`: a store at a run-time
+        // index and a load of the whole array stall on store forwarding.)
+        let far_off = [
+            if ax == 0 { diff } else { off[0] },
+            if ax == 1 { diff } else { off[1] },
+            if ax == 2 { diff } else { off[2] },
+        ];
+        let rd = far_off[0] * far_off[0] + far_off[1] * far_off[1] + far_off[2] * far_off[2];
+        if rd <= self.best.bound() {
+            self.offer(*p, probe);
+            self.range(far.0, far.1, far_off);
         }
     }
 }
@@ -375,6 +502,41 @@ mod tests {
         );
     }
 
+    /// On an integer lattice, distances and plane offsets are exact and tie everywhere: a
+    /// search that prunes a cell whose bound equals the k-th best (or gets a bound wrong by
+    /// one rounding) loses a tied probe of lower number, which the brute force keeps.
+    #[test]
+    fn knn_matches_brute_force_on_a_lattice_of_ties() {
+        let mut pts = Vec::new();
+        for x in 0..7 {
+            for y in 0..6 {
+                for z in 0..5 {
+                    pts.push([x as f32, y as f32, z as f32]);
+                }
+            }
+        }
+        let t = KdTree::build(&pts).unwrap();
+        let mut n = 0;
+        for qx in -2..16 {
+            for qy in -2..14 {
+                for qz in [-1, 2, 5, 9] {
+                    let q = Vec3::new(qx as f32 * 0.5, qy as f32 * 0.5, qz as f32 * 0.5);
+                    for k in [1, 2, 3, 5, 8, 9, 27] {
+                        for d in [1.0, 1.5, f32::INFINITY] {
+                            assert_eq!(
+                                t.view().knn_vec(q, k, d),
+                                knn_brute_force(&pts, q, k, d),
+                                "{q} {k} {d}"
+                            );
+                            n += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert_eq!(n, 18 * 16 * 4 * 7 * 3);
+    }
+
     #[test]
     fn max_distance_is_strict_and_edge_cases() {
         let pts = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]];
@@ -412,7 +574,7 @@ mod tests {
         fn prop_knn_exact(
             pts in prop::collection::vec((-10.0f32..10.0, -10.0f32..10.0, -1.0f32..1.0), 0..200),
             q in (-12.0f32..12.0, -12.0f32..12.0, -2.0f32..2.0),
-            k in 1usize..6,
+            k in 1usize..12,
             d in 0.1f32..30.0,
         ) {
             // Quantize to force duplicates and ties.
