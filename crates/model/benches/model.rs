@@ -5,8 +5,11 @@
 //! `cargo bench -p sslf-model --bench model -- --full` runs more queries (1 M kd-tree queries
 //! over 1 000 probes); `-- --peers` times the kd-tree's 3-NN against scipy's cKDTree (run by
 //! `python3`, or the interpreter `SSLF_PYTHON` names; `pip install scipy`) and a plain
-//! hand-written kd-tree on the same probes and queries, and checks their answers agree.
+//! hand-written kd-tree, and ray casting against Embree (`pip install embreex`), on the same
+//! inputs, and checks their answers agree.
 
+#[path = "support/peers.rs"]
+mod peers;
 #[path = "support/plain_kdtree.rs"]
 mod plain_kdtree;
 
@@ -75,7 +78,8 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let full = args.iter().any(|a| a == "--full");
     if args.iter().any(|a| a == "--peers") {
-        kdtree_peers();
+        peers::kdtree();
+        peers::rays();
         return;
     }
     // `--only <word>` runs only the sections whose name contains the word.
@@ -267,165 +271,4 @@ fn main() {
         });
         row("IDW k=3 (d = 4 m)", n, Some(reference), fast);
     }
-}
-
-/// The kd-tree's 3-NN beside its peers: scipy's cKDTree (one worker) and the plain tree of
-/// `support/plain_kdtree.rs`, 1 000 probes in the hall, 1 M queries (4 096 distinct ones
-/// repeated), best of 5 passes each; the answers of the distinct queries compared.
-fn kdtree_peers() {
-    const N: usize = 1000;
-    const DISTINCT: usize = 4096;
-    const QUERIES: usize = 1_000_000;
-    const ROUNDS: usize = 5;
-    let mut rng = Rng(0x5eed);
-    let pts: Vec<[f32; 3]> = (0..N)
-        .map(|_| [rng.f32() * 20.0, rng.f32() * 20.0, rng.f32() * 3.0])
-        .collect();
-    let qs: Vec<[f32; 3]> = (0..DISTINCT)
-        .map(|_| [rng.f32() * 20.0, rng.f32() * 20.0, rng.f32() * 3.0])
-        .collect();
-    let best_of = |f: &mut dyn FnMut()| {
-        (0..ROUNDS)
-            .map(|_| {
-                let t = Instant::now();
-                f();
-                t.elapsed().as_nanos() as f64 / QUERIES as f64
-            })
-            .fold(f64::INFINITY, f64::min)
-    };
-
-    let t0 = Instant::now();
-    let tree = KdTree::build(&pts).expect("tree");
-    let ours_build = t0.elapsed().as_nanos() as f64;
-    let view = tree.view();
-    let mut out = Vec::with_capacity(4);
-    let ours = best_of(&mut || {
-        for i in 0..QUERIES {
-            view.knn(
-                Vec3::from_array(black_box(qs[i % DISTINCT])),
-                3,
-                f32::INFINITY,
-                &mut out,
-            );
-            black_box(&out);
-        }
-    });
-    let ours_ids: Vec<[u32; 3]> = qs
-        .iter()
-        .map(|q| {
-            let r = view.knn_vec(Vec3::from_array(*q), 3, f32::INFINITY);
-            [r[0].probe, r[1].probe, r[2].probe]
-        })
-        .collect();
-
-    let t0 = Instant::now();
-    let plain = plain_kdtree::PlainKdTree::build(&pts);
-    let plain_build = t0.elapsed().as_nanos() as f64;
-    let plain_ns = best_of(&mut || {
-        for i in 0..QUERIES {
-            black_box(plain.knn3(black_box(qs[i % DISTINCT])));
-        }
-    });
-    let plain_agree = qs
-        .iter()
-        .zip(&ours_ids)
-        .filter(|(q, o)| plain.knn3(**q).map(|b| b.1) == **o)
-        .count();
-
-    let scipy = scipy_knn3(&pts, &qs, QUERIES, ROUNDS);
-
-    println!(
-        "kd-tree 3-NN beside its peers: {N} probes in a 20 m x 20 m x 3 m hall, {QUERIES} queries"
-    );
-    println!("({DISTINCT} distinct, uniform in the hall), one thread, best of {ROUNDS} passes\n");
-    println!(
-        "| {:<34} | {:>10} | {:>8} | {:>10} | {:>9} | {:>13} |",
-        "tree", "build us", "ns/query", "M q/s", "vs scipy", "same 3 probes"
-    );
-    println!(
-        "|{:-<36}|{:-<12}|{:-<10}|{:-<12}|{:-<11}|{:-<15}|",
-        "", "", "", "", "", ""
-    );
-    let peer_ns = scipy.as_ref().ok().map(|s| s.1);
-    let line = |name: &str, build: f64, ns: f64, agree: String| {
-        let ratio = peer_ns.map_or("-".to_string(), |p| format!("{:.2}x", p / ns));
-        println!(
-            "| {name:<34} | {:>10.1} | {ns:>8.1} | {:>10.2} | {ratio:>9} | {agree:>13} |",
-            build / 1e3,
-            1e3 / ns
-        );
-    };
-    line("sslf (implicit-median-v1)", ours_build, ours, "-".into());
-    line(
-        "plain hand-written (support/)",
-        plain_build,
-        plain_ns,
-        format!("{plain_agree}/{DISTINCT}"),
-    );
-    match scipy {
-        Ok((build, ns, ids)) => {
-            let agree = ids.iter().zip(&ours_ids).filter(|(s, o)| s == o).count();
-            line(
-                "scipy cKDTree (workers=1)",
-                build,
-                ns,
-                format!("{agree}/{DISTINCT}"),
-            );
-        }
-        Err(e) => println!("| scipy cKDTree: not run ({e})"),
-    }
-}
-
-/// Runs `peers/kdtree_scipy.py` on the same probes and queries: (build ns, ns per query, the
-/// 3 probes of each distinct query).
-fn scipy_knn3(
-    pts: &[[f32; 3]],
-    qs: &[[f32; 3]],
-    queries: usize,
-    rounds: usize,
-) -> Result<(f64, f64, Vec<[u32; 3]>), String> {
-    let dir = std::env::temp_dir().join(format!("sslf-kdtree-peer-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
-    let write = |name: &str, v: &[[f32; 3]]| {
-        let bytes: Vec<u8> = v.iter().flatten().flat_map(|x| x.to_le_bytes()).collect();
-        std::fs::write(dir.join(name), bytes)
-    };
-    write("points.f32", pts).map_err(|e| e.to_string())?;
-    write("queries.f32", qs).map_err(|e| e.to_string())?;
-    let python = std::env::var("SSLF_PYTHON").unwrap_or_else(|_| "python3".into());
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/benches/peers/kdtree_scipy.py");
-    let run = std::process::Command::new(&python)
-        .arg(script)
-        .arg(dir.join("points.f32"))
-        .arg(dir.join("queries.f32"))
-        .arg(dir.join("ids.u32"))
-        .arg(queries.to_string())
-        .arg(rounds.to_string())
-        .output()
-        .map_err(|e| format!("{python}: {e}"))?;
-    let result = (|| {
-        if !run.status.success() {
-            let err = String::from_utf8_lossy(&run.stderr);
-            return Err(format!(
-                "{python} failed: {} (pip install scipy, or set SSLF_PYTHON)",
-                err.lines().last().unwrap_or("")
-            ));
-        }
-        let text = String::from_utf8_lossy(&run.stdout);
-        let mut it = text.split_whitespace().map(str::parse::<f64>);
-        let (Some(Ok(build)), Some(Ok(ns))) = (it.next(), it.next()) else {
-            return Err(format!("unexpected output {text:?}"));
-        };
-        let raw = std::fs::read(dir.join("ids.u32")).map_err(|e| e.to_string())?;
-        let ids = raw
-            .chunks_exact(12)
-            .map(|c| {
-                let u = |k: usize| u32::from_le_bytes([c[k], c[k + 1], c[k + 2], c[k + 3]]);
-                [u(0), u(4), u(8)]
-            })
-            .collect();
-        Ok((build, ns, ids))
-    })();
-    let _ = std::fs::remove_dir_all(&dir);
-    result
 }

@@ -3,9 +3,12 @@
 //! 1. rays per second of the BVH ray caster against the brute-force reference on the same
 //!    rays (the sample room, and the room with the bunny), with their agreement;
 //! 2. render time against held-out error for samples per pixel, k and d (Eq. 6), on a small
-//!    capture of the daylight sample room made by the simulator in the same run.
+//!    capture of the daylight sample room made by the simulator in the same run;
+//! 3. the reader's samples per second on a panorama beside its own ray caster's closest hits
+//!    along the same primary rays, on one thread and on two (caches warm: a first render
+//!    fills them), on that capture or on the container `--file F` names (at `--at X,Y,Z`).
 //!
-//! `cargo bench -p sslf-reader --bench render [-- --full]`
+//! `cargo bench -p sslf-reader --bench render [-- --full] [--file F --at X,Y,Z]`
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -174,8 +177,103 @@ fn render_table(full: bool) {
     println!("held-out reference noise_rms (radiance): {noise:.4}");
 }
 
+/// The reader's samples per second on a `w × h` lat-long panorama at `at` (`spp` rays a pixel,
+/// no edge refinement), beside the caster's closest hits along the same pixels' centre rays,
+/// each ray `spp` times; on one thread, then two.
+fn speed_table(lf: &LightFieldScene, label: &str, at: Vec3, (w, h, spp): (u32, u32, u32)) {
+    let mut req = PanoramaRequest::lat_long(at, w, h);
+    req.spp = spp;
+    req.edge_spp = spp;
+    req.resolve = ResolveSettings::stored(&lf.light_field().metadata().unwrap().reconstruction);
+    let pool = |n| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .unwrap()
+    };
+    // Warm: the distant-light map, every probe decoded, the probe pixels' classes filled.
+    render_panorama(lf, &req, &no_progress).unwrap();
+    let samples = f64::from(w * h * spp);
+    let time_render = |threads: usize| {
+        (0..3)
+            .map(|_| {
+                let t = Instant::now();
+                pool(threads).install(|| render_panorama(lf, &req, &no_progress).unwrap());
+                t.elapsed().as_secs_f64()
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let one = time_render(1);
+    let two = time_render(2);
+    let dirs: Vec<Vec3> = (0..h)
+        .flat_map(|j| (0..w).map(move |i| (i, j)))
+        .filter_map(|(i, j)| {
+            sslf_model::Projection::LatLong.image_to_dir(i as f32 + 0.5, j as f32 + 0.5, w, h)
+        })
+        .collect();
+    let caster = (0..3)
+        .map(|_| {
+            let t = Instant::now();
+            for _ in 0..spp {
+                for d in &dirs {
+                    std::hint::black_box(lf.caster.closest_hit(at, *d, f32::INFINITY));
+                }
+            }
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min);
+    let caster_rate = f64::from(spp) * dirs.len() as f64 / caster;
+    println!(
+        "reader against its ray caster: {label}, {w}×{h} lat-long at {at}, {spp} spp, k = {}, d = {}",
+        req.resolve.k, req.resolve.max_distance
+    );
+    println!(
+        "{:<34} {:>12} {:>12} {:>9}",
+        "", "samples/s", "vs caster", "scaling"
+    );
+    println!(
+        "{:<34} {:>12.0} {:>11.3}× {:>9}",
+        format!("caster closest hit ({})", lf.caster.structure()),
+        caster_rate,
+        1.0,
+        "-"
+    );
+    println!(
+        "{:<34} {:>12.0} {:>11.3}× {:>9}",
+        "reader, 1 thread",
+        samples / one,
+        samples / one / caster_rate,
+        "-"
+    );
+    println!(
+        "{:<34} {:>12.0} {:>11.3}× {:>8.2}×",
+        "reader, 2 threads",
+        samples / two,
+        samples / two / caster_rate,
+        one / two
+    );
+    println!();
+}
+
 fn main() {
-    let full = std::env::args().any(|a| a == "--full");
+    let args: Vec<String> = std::env::args().collect();
+    let full = args.iter().any(|a| a == "--full");
+    let value = |flag: &str| {
+        args.iter()
+            .position(|a| a == flag)
+            .and_then(|k| args.get(k + 1).cloned())
+    };
+    if let Some(file) = value("--file") {
+        let lf = LightFieldScene::open(&file).unwrap();
+        let at = value("--at")
+            .map(|s| {
+                let v: Vec<f32> = s.split(',').map(|x| x.parse().unwrap()).collect();
+                Vec3::new(v[0], v[1], v[2])
+            })
+            .unwrap_or_else(|| lf.probe_position(0).unwrap());
+        speed_table(&lf, &file, at, (256, 128, 4));
+        return;
+    }
     ray_table(full);
     render_table(full);
 }

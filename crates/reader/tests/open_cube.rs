@@ -97,9 +97,13 @@ fn pixels_across_an_edge_see_two_surfaces() {
         let (i, j) = pixel(d);
         assert!(scene.pixel_is_one_surface(0, i, j), "{d}");
     }
-    // Towards the vertical edge where the +x and +y walls meet, and the edge between the
-    // floor and the -y wall: the pixel each edge's direction falls in straddles two faces.
-    for d in [Vec3::new(1.0, 1.0, 0.0), Vec3::new(0.0, -1.0, -1.0)] {
+    // Towards points on the edges between the floor and the +x wall, (1, 0.65, 0), and the
+    // floor and the -y wall, (0.6, 0, 0): the pixel each edge's direction falls in straddles
+    // two faces. (Not the vertical edges, nor (0.5, 0, 0): from the centre at 256 × 128 they
+    // lie on pixel boundaries, 45° of azimuth and 135° from +Z being whole pixels, so the
+    // pixel either side sees one face and the edge only along its border, where which face
+    // a ray exactly through the edge reports is a tie.)
+    for d in [Vec3::new(1.0, 0.3, -1.0), Vec3::new(0.2, -1.0, -1.0)] {
         let (i, j) = pixel(d);
         assert!(!scene.pixel_is_one_surface(0, i, j), "{d}");
     }

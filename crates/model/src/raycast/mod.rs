@@ -1,5 +1,5 @@
-//! Ray casting against the scene mesh: an obvhs BVH2 for traversal, a watertight ray–triangle
-//! test in `f64` for the leaves.
+//! Ray casting against the scene mesh: an obvhs wide BVH for traversal ([`accel`]), a
+//! watertight ray–triangle test in `f64` for the leaves.
 //!
 //! obvhs's own `Triangle::intersect` is a Möller–Trumbore test whose source notes it is not
 //! watertight (rays through shared edges can slip between triangles). The leaf test here is
@@ -9,15 +9,12 @@
 //! and a ray through the edge (or a shared vertex) hits at least one of them; `f64` keeps it
 //! precise for scenes far from the origin.
 
-use std::time::Duration;
+mod accel;
 
 use glam::{DVec3, Vec3, Vec3A};
-use obvhs::{
-    BvhBuildParams,
-    aabb::Aabb,
-    bvh2::{Bvh2, builder::build_bvh2},
-    ray::{Ray, RayHit},
-};
+use obvhs::aabb::Aabb;
+
+use accel::Accel;
 
 /// A ray's closest intersection with the mesh.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -38,7 +35,7 @@ pub struct Hit {
 #[derive(Clone)]
 pub struct RayCaster {
     /// `None` when no triangle can be hit (empty mesh or all degenerate).
-    bvh: Option<Bvh2>,
+    bvh: Option<Accel>,
     /// Triangle corners in BVH primitive order.
     tris: Vec<[Vec3; 3]>,
     /// Input index of each entry of `tris`.
@@ -150,6 +147,12 @@ impl RayCaster {
     /// by a few ulps of its coordinates so the `f32` box test of obvhs never culls a ray that
     /// the `f64` triangle test would hit.
     pub fn new(positions: &[Vec3], triangles: &[[u32; 3]]) -> Self {
+        Self::build(positions, triangles, true)
+    }
+
+    /// [`Self::new`], with `wide` false forcing the binary BVH (which a tree too deep for the
+    /// wide traversal gets), so tests reach both structures.
+    fn build(positions: &[Vec3], triangles: &[[u32; 3]], wide: bool) -> Self {
         let mut tris = Vec::new();
         let mut ids = Vec::new();
         let mut lo = Vec3::splat(f32::INFINITY);
@@ -190,26 +193,16 @@ impl RayCaster {
                     Aabb::new(Vec3A::from(mn - pad), Vec3A::from(mx + pad))
                 })
                 .collect();
-            let bvh = build_bvh2(
-                &aabbs,
-                BvhBuildParams::fast_build(),
-                &mut Duration::default(),
-            );
-            Some(bvh)
+            Some(Accel::build(&aabbs, wide))
         };
         // Reorder triangles into BVH primitive order.
-        let (tris, ids) = match &bvh {
-            Some(b) => (
-                b.primitive_indices
-                    .iter()
-                    .map(|&k| tris[k as usize])
-                    .collect(),
-                b.primitive_indices
-                    .iter()
-                    .map(|&k| ids[k as usize])
-                    .collect(),
+        let (bvh, tris, ids) = match bvh {
+            Some((b, order)) => (
+                Some(b),
+                order.iter().map(|&k| tris[k as usize]).collect(),
+                order.iter().map(|&k| ids[k as usize]).collect(),
             ),
-            None => (tris, ids),
+            None => (None, tris, ids),
         };
         RayCaster {
             bvh,
@@ -219,6 +212,12 @@ impl RayCaster {
             magnitude,
             extent,
         }
+    }
+
+    /// The acceleration structure traversed, in words: the wide BVH, or the binary one for a
+    /// tree too deep for the wide traversal's stack; `"none"` for a mesh nothing can hit.
+    pub fn structure(&self) -> &'static str {
+        self.bvh.as_ref().map_or("none", Accel::name)
     }
 
     /// Number of triangles the caster was built over (including unhittable ones).
@@ -246,10 +245,8 @@ impl RayCaster {
             return None;
         }
         let wray = WatertightRay::new(origin, dir);
-        let ray = Ray::new(Vec3A::from(origin), Vec3A::from(dir), t_min.max(0.0), t_max);
         let mut best: Option<(f64, usize, [f64; 3])> = None;
-        let mut hit = RayHit::none();
-        bvh.ray_traverse(ray, &mut hit, |_ray, k| {
+        bvh.closest(origin, dir, t_min, t_max, |k| {
             let limit = best.map_or(t_max as f64, |b| b.0);
             match wray.intersect(&self.tris[k], t_min as f64, limit) {
                 Some((t, w)) => {
@@ -319,14 +316,10 @@ impl RayCaster {
             return false;
         }
         let wray = WatertightRay::new(origin, dir);
-        let ray = Ray::new(Vec3A::from(origin), Vec3A::from(dir), t_min.max(0.0), t_max);
         // Strictly below t_max: an end point lying on a surface does not occlude itself.
         let limit = (t_max as f64).next_down();
-        !bvh.ray_traverse_miss(ray, |_ray, k| {
-            match wray.intersect(&self.tris[k], t_min as f64, limit) {
-                Some((t, _)) => (t as f32).min(t_max.next_down()),
-                None => f32::INFINITY,
-            }
+        bvh.any(origin, dir, t_min, t_max, |k| {
+            wray.intersect(&self.tris[k], t_min as f64, limit).is_some()
         })
     }
 
@@ -344,55 +337,30 @@ impl RayCaster {
         if !len.is_finite() || len == 0.0 {
             return false;
         }
+        let (Some(dir), Some(bvh)) = (unit_dir(a, d), self.bvh.as_ref()) else {
+            return false;
+        };
         let ea = self.offset_distance(a);
         let eb = self.offset_distance(b);
-        if ea + eb < len && self.occluded_in(a, d, ea, len - eb) {
-            return true;
-        }
-        // Near the probe end: front-face entries only.
-        let Some(dir) = unit_dir(a, d) else {
-            return false;
-        };
-        let near = ea.min(len - eb.min(len));
-        self.any_hit_where(a, dir, -(ea as f64), near as f64, |tri| {
-            let n = (tri[1] - tri[0]).cross(tri[2] - tri[0]);
-            n.dot(dir) < 0.0
-        })
-    }
-
-    /// Any hit with `t_min < t ≤ t_max` (`t_min` may be negative) on a triangle accepted by
-    /// `accept`.
-    fn any_hit_where(
-        &self,
-        origin: Vec3,
-        dir: Vec3,
-        t_min: f64,
-        t_max: f64,
-        accept: impl Fn(&[Vec3; 3]) -> bool,
-    ) -> bool {
-        let Some(bvh) = self.bvh.as_ref() else {
-            return false;
-        };
-        if t_min.is_nan() || t_max.is_nan() || t_max <= t_min || t_max < 0.0 {
-            return false;
-        }
-        let wray = WatertightRay::new(origin, dir);
-        let ray = Ray::new(
-            Vec3A::from(origin),
-            Vec3A::from(dir),
-            0.0,
-            t_max as f32 * 2.0 + f32::MIN_POSITIVE,
+        // Between the ends' offsets any hit blocks (strictly before `len − eb`).
+        let middle = (ea + eb < len).then(|| (f64::from(ea), f64::from(len - eb).next_down()));
+        // Near the probe end, from `−ea` to `near`, front-face entries only.
+        let near = f64::from(ea.min(len - eb.min(len)));
+        let (lo, hi) = (-f64::from(ea), middle.map_or(near, |m| m.1.max(near)));
+        let wray = WatertightRay::new(a, dir);
+        // One traversal for both ranges; the f64 test and the rules above decide. The
+        // traversal's range is padded around the near one.
+        let range = (
+            lo as f32 * 2.0 - f32::MIN_POSITIVE,
+            (len - eb).max(near as f32 * 2.0 + f32::MIN_POSITIVE),
         );
-        let mut found = false;
-        bvh.ray_traverse_anyhit(ray, |_ray, k| {
-            if !found
-                && accept(&self.tris[k])
-                && wray.intersect(&self.tris[k], t_min, t_max).is_some()
-            {
-                found = true;
-            }
-        });
-        found
+        bvh.any(a, dir, range.0, range.1, |k| {
+            let tri = &self.tris[k];
+            wray.intersect(tri, lo, hi).is_some_and(|(t, _)| {
+                middle.is_some_and(|(m0, m1)| t > m0 && t <= m1)
+                    || (t <= near && (tri[1] - tri[0]).cross(tri[2] - tri[0]).dot(dir) < 0.0)
+            })
+        })
     }
 
     /// The self-intersection offset distance at `p`: `8 ε (|p|∞ + scene size)`, about 8 ulps
@@ -607,19 +575,59 @@ pub(crate) mod tests {
         ) {
             let p: Vec<Vec3> = verts.iter().map(|v| Vec3::new(v.0, v.1, v.2)).collect();
             let t: Vec<[u32; 3]> = tris.iter().map(|t| [t.0 % p.len() as u32, t.1 % p.len() as u32, t.2 % p.len() as u32]).collect();
-            let rc = RayCaster::new(&p, &t);
-            for (o, d) in rays {
-                let (o, d) = (Vec3::new(o.0, o.1, o.2), Vec3::new(d.0, d.1, d.2));
-                let a = rc.closest_hit(o, d, 20.0);
-                let b = rc.closest_hit_brute_force(o, d, 20.0);
-                proptest::prop_assert_eq!(a.is_some(), b.is_some());
-                if let (Some(a), Some(b)) = (a, b) {
-                    proptest::prop_assert_eq!(a.t, b.t);
-                    proptest::prop_assert!(a.point.is_finite() && a.barycentric.iter().all(|w| w.is_finite()));
-                    proptest::prop_assert!(rc.occluded(o, d, a.t * 1.001 + 1e-6));
-                    proptest::prop_assert!(!rc.occluded(o, d, a.t * 0.999));
+            for wide in [true, false] {
+                let rc = RayCaster::build(&p, &t, wide);
+                for &(o, d) in &rays {
+                    let (o, d) = (Vec3::new(o.0, o.1, o.2), Vec3::new(d.0, d.1, d.2));
+                    let a = rc.closest_hit(o, d, 20.0);
+                    let b = rc.closest_hit_brute_force(o, d, 20.0);
+                    proptest::prop_assert_eq!(a.is_some(), b.is_some());
+                    if let (Some(a), Some(b)) = (a, b) {
+                        proptest::prop_assert_eq!(a.t, b.t);
+                        proptest::prop_assert!(a.point.is_finite() && a.barycentric.iter().all(|w| w.is_finite()));
+                        proptest::prop_assert!(rc.occluded(o, d, a.t * 1.001 + 1e-6));
+                        proptest::prop_assert!(!rc.occluded(o, d, a.t * 0.999));
+                    }
                 }
             }
+        }
+    }
+
+    /// Hits closer to the origin than the wide BVH's node test starts (1e-4) are found, on
+    /// both structures, along axis-aligned rays (whose zero components are `-0.0` here).
+    #[test]
+    fn hits_just_ahead_of_the_origin() {
+        let (p, t) = box_room(Vec3::ZERO, Vec3::splat(2.0));
+        for wide in [true, false] {
+            let rc = RayCaster::build(&p, &t, wide);
+            assert_eq!(
+                rc.structure(),
+                if wide {
+                    "wide BVH (CWBVH)"
+                } else {
+                    "binary BVH"
+                }
+            );
+            for (o, d) in [
+                (Vec3::new(0.5, 1.0, 1e-6), -Vec3::Z),
+                (Vec3::new(2.0 - 3e-6, 1.0, 0.7), Vec3::X),
+                (Vec3::new(0.3, 5e-5, 1.1), -Vec3::Y),
+            ] {
+                let h = rc.closest_hit(o, d, 10.0).expect("the wall just ahead");
+                assert!(h.t < 1e-4 && h.t > 0.0, "{wide} {o} {d}: {h:?}");
+                assert!(rc.occluded(o, d, 2e-4), "{wide} {o} {d}");
+                assert!(!rc.occluded(o, d, h.t * 0.5), "{wide} {o} {d}");
+            }
+            // A probe lying on the floor does not see under it.
+            let probe = Vec3::new(0.5, 1.0, 0.0);
+            assert!(
+                rc.segment_occluded(probe, Vec3::new(0.6, 1.0, -1.0)),
+                "{wide}"
+            );
+            assert!(
+                !rc.segment_occluded(probe, Vec3::new(0.6, 1.0, 1.0)),
+                "{wide}"
+            );
         }
     }
 
