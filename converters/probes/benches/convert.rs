@@ -181,7 +181,8 @@ fn sample(rows: &mut Vec<Row>) {
     let mut m: serde_json::Value =
         serde_json::from_slice(&std::fs::read(room().join("manifest.json")).unwrap()).unwrap();
     m["mesh"]["path"] = serde_json::json!(room().join("room.obj").to_str().unwrap());
-    let manifest = dir.path().join("manifest.json");
+    // Beside the capture: the manifest names its images relative to itself.
+    let manifest = dir.path().join("capture/manifest.json");
     std::fs::write(&manifest, serde_json::to_string(&m).unwrap()).unwrap();
 
     // Ground truth: emitting triangles, held-out probes.

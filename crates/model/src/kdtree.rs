@@ -256,8 +256,9 @@ trait Best {
     fn insert(&mut self, cand: Neighbor);
 }
 
-/// Results that fit in a few registers' worth of stack: the usual `k` (1 to [`FEW`]).
-const FEW: usize = 8;
+/// Results kept on the stack: the usual `k` (1 to [`FEW`]: the reader asks for up to
+/// `max(4k, 16)` candidates, 32 at the sample's k = 8).
+const FEW: usize = 32;
 
 struct FewBest {
     items: [Neighbor; FEW],

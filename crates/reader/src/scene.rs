@@ -440,8 +440,9 @@ impl LightFieldScene {
     /// The probe kd-tree, searchable (`None` only if its arrays were rejected, which
     /// loading already rules out).
     pub fn tree(&self) -> Option<KdTreeView<'_>> {
-        // The arrays were validated when loaded; `new` only repeats its cheap checks.
-        KdTreeView::new(&self.tree.pos, &self.tree.index, &self.tree.axis).ok()
+        // The arrays were validated when loaded (and a search never panics on any arrays):
+        // not checked again on every query.
+        Some(self.tree.view())
     }
 
     /// Position of probe `i`.

@@ -56,11 +56,14 @@ pub fn spherical_angles(d: Vec3) -> (f32, f32) {
     if !d.is_finite() || d == Vec3::ZERO {
         return (0.0, 0.0);
     }
-    let rho = d.x.hypot(d.y);
-    // atan2 form of θ = acos(z/|d|): same value, accurate near the poles.
-    let theta = rho.atan2(d.z);
     let phi = wrap_angle(d.y.atan2(d.x));
-    (theta, phi)
+    (polar_angle(d), phi)
+}
+
+/// θ of [`spherical_angles`] alone (one `atan2` fewer), for a finite non-zero `d`.
+fn polar_angle(d: Vec3) -> f32 {
+    // atan2 form of θ = acos(z/|d|): same value, accurate near the poles.
+    d.x.hypot(d.y).atan2(d.z)
 }
 
 /// The unit direction of spherical angles `(θ, φ)`: `(sin θ cos φ, sin θ sin φ, cos θ)`.
@@ -81,7 +84,11 @@ pub fn in_missing_cone(d: Vec3, alpha: f32) -> bool {
     if alpha <= 0.0 || alpha.is_nan() {
         return false;
     }
-    let (theta, _) = spherical_angles(d);
+    let theta = if !d.is_finite() || d == Vec3::ZERO {
+        0.0
+    } else {
+        polar_angle(d)
+    };
     theta > PI - alpha
 }
 
@@ -344,8 +351,17 @@ impl Projection {
         })
     }
 
-    /// The direction through the centre of pixel (i, j); `None` when the centre is outside the
-    /// valid region or the pixel is outside the image.
+    /// Whether pixel (i, j)'s centre has a direction ([`Self::pixel_dir`] is `Some`), cheaply.
+    pub fn pixel_is_valid(self, i: u32, j: u32, width: u32, height: u32) -> bool {
+        match self {
+            // Every pixel centre of a lat-long image has a direction: no trigonometry.
+            Projection::LatLong => i < width && j < height,
+            _ => self.pixel_dir(i, j, width, height).is_some(),
+        }
+    }
+
+    /// The probe-frame direction through the centre of pixel (i, j); `None` outside the image
+    /// or the valid region.
     pub fn pixel_dir(self, i: u32, j: u32, width: u32, height: u32) -> Option<Vec3> {
         if i >= width || j >= height {
             return None;
@@ -538,6 +554,39 @@ mod tests {
         assert!(in_missing_cone(-Vec3::Z, 0.3));
         assert!(!in_missing_cone(Vec3::new(1.0, 0.0, -1.0), 0.3));
         assert!(sample_world(&img, Projection::LatLong, &pose, 0.3, -Vec3::Z).is_none());
+    }
+
+    /// The cheap validity test agrees with computing the direction, for every projection,
+    /// inside and outside the image; the cone test agrees with the full angles.
+    #[test]
+    fn cheap_tests_agree_with_the_full_ones() {
+        let window = Window::new(Vec3::X, -Vec3::Y * 0.5, Vec3::Z * 0.5).unwrap();
+        for p in [
+            Projection::AngularMap,
+            Projection::AngularMapDebevec,
+            Projection::LatLong,
+            Projection::MirrorBall,
+            Projection::TwoPlane(window),
+        ] {
+            for (w, h) in [(16, 8), (7, 7), (1, 1)] {
+                for j in 0..h + 2 {
+                    for i in 0..w + 2 {
+                        assert_eq!(
+                            p.pixel_is_valid(i, j, w, h),
+                            p.pixel_dir(i, j, w, h).is_some(),
+                            "{p:?} {i} {j} {w}x{h}"
+                        );
+                    }
+                }
+            }
+        }
+        for k in 0..2000 {
+            let d = from_spherical(k as f32 * 0.0016, k as f32 * 0.7) * (1.0 + k as f32);
+            for alpha in [0.0, 0.3, 1.2, 3.0] {
+                let (theta, _) = spherical_angles(d);
+                assert_eq!(in_missing_cone(d, alpha), alpha > 0.0 && theta > PI - alpha);
+            }
+        }
     }
 
     fn close(a: Vec3, b: Vec3, tol: f32) -> bool {

@@ -29,7 +29,9 @@ pub(super) fn nearest(
     let c = info.projection.dir_to_image(dp, w, h)?;
     let i = (c.x.floor().max(0.0) as u32).min(w.saturating_sub(1));
     let j = (c.y.floor().max(0.0) as u32).min(h.saturating_sub(1));
-    info.projection.pixel_dir(i, j, w, h)?;
+    if !info.projection.pixel_is_valid(i, j, w, h) {
+        return None;
+    }
     img.index(i, j).map(|k| img.pixels[k])
 }
 
