@@ -195,10 +195,12 @@ fn speed_table(lf: &LightFieldScene, label: &str, at: Vec3, (w, h, spp): (u32, u
     render_panorama(lf, &req, &no_progress).unwrap();
     let samples = f64::from(w * h * spp);
     let time_render = |threads: usize| {
+        // The pool is made before the clock starts: its threads' start-up is not the render's.
+        let pool = pool(threads);
         (0..3)
             .map(|_| {
                 let t = Instant::now();
-                pool(threads).install(|| render_panorama(lf, &req, &no_progress).unwrap());
+                pool.install(|| render_panorama(lf, &req, &no_progress).unwrap());
                 t.elapsed().as_secs_f64()
             })
             .fold(f64::INFINITY, f64::min)
