@@ -3,6 +3,13 @@
 //!
 //! `cargo bench -p sslf-sim` (quick: a 32 × 16 probe); `SSLF_BENCH_FULL=1 cargo bench -p
 //! sslf-sim` also renders the sample's whole capture into a temporary folder and times it.
+//! `cargo bench -p sslf-sim --bench sim -- --peers` renders the closed box's panorama beside
+//! Mitsuba 3 instead, at equal error against a converged reference (`support/mitsuba.rs`; run
+//! by `python3` or the interpreter `SSLF_PYTHON` names, with `pip install mitsuba==3.9.1
+//! numpy` and Debian's `libllvm19` for its LLVM variant).
+
+#[path = "support/mitsuba.rs"]
+mod mitsuba;
 
 use std::path::Path;
 use std::time::Instant;
@@ -25,11 +32,15 @@ fn rmse(a: &HdrImage, b: &HdrImage) -> f64 {
 }
 
 fn main() {
-    // `cargo bench` passes `--bench`; nothing else is parsed.
+    // `cargo bench` passes `--bench`; `--peers` is the only argument read.
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let scene_path = root.join("samples/room/scene.json");
     let (scene, file) = Scene::load(&scene_path).expect("sample scene");
     let settings = RenderSettings::from_defaults(&file.render);
+    if std::env::args().any(|a| a == "--peers") {
+        mitsuba::run(closed_box(), &settings);
+        return;
+    }
     let p = Vec3::new(2.2, 2.2, 0.35);
     let cam = ProbeCamera {
         pose: Pose {
@@ -79,7 +90,7 @@ fn main() {
     }
 
     // Forcing the sun and the sky on inside a closed room: same image, more time.
-    let (closed, _) = closed_room();
+    let closed = closed_room();
     let c = Vec3::splat(1.0);
     let cam = ProbeCamera {
         pose: Pose::at(c),
@@ -127,9 +138,33 @@ fn main() {
 }
 
 /// A closed 2 m box with a lamp, a sun and a sky outside.
-fn closed_room() -> (Scene, ()) {
+fn closed_room() -> Scene {
+    use sslf_io::scene::{Environment, Sun};
+    let mut sky = HdrImage::new(8, 4);
+    sky.pixels.iter_mut().for_each(|p| *p = [1.0; 3]);
+    let env = sslf_sim::scene::EnvLight::new(
+        sky,
+        &Environment {
+            path: String::new(),
+            projection: sslf_model::Projection::LatLong,
+            scale: 1.0,
+            rotate_z_deg: 0.0,
+            clamp: None,
+        },
+    );
+    let sun = sslf_sim::scene::SunLight::new(&Sun {
+        direction: [0.3, 0.2, 0.9],
+        radiance: [5e4; 3],
+        angular_radius: 0.01,
+    });
+    Scene::new(closed_box(), Some(sun), Some(env), "m").expect("scene")
+}
+
+/// The closed room's geometry: a 2 m box of grey walls (albedo 0.6, faces inward) and a
+/// 0.4 m square lamp of radiance 4 facing down 0.1 m under the ceiling.
+fn closed_box() -> sslf_io::scene::SceneGeometry {
     use sslf_io::mesh::MeshSoup;
-    use sslf_io::scene::{Environment, Material, SceneGeometry, Sun};
+    use sslf_io::scene::{Material, SceneGeometry};
     let mut mesh = MeshSoup {
         groups: vec!["all".into()],
         ..Default::default()
@@ -202,7 +237,7 @@ fn closed_room() -> (Scene, ()) {
             Vec3::new(1.2, 0.8, 1.9),
         ],
     );
-    let geo = SceneGeometry {
+    SceneGeometry {
         mesh,
         materials: vec![
             Material {
@@ -216,26 +251,5 @@ fn closed_room() -> (Scene, ()) {
         ],
         material_names: vec!["wall".into(), "lamp".into()],
         triangle_materials: tri_mat,
-    };
-    let mut sky = HdrImage::new(8, 4);
-    sky.pixels.iter_mut().for_each(|p| *p = [1.0; 3]);
-    let env = sslf_sim::scene::EnvLight::new(
-        sky,
-        &Environment {
-            path: String::new(),
-            projection: sslf_model::Projection::LatLong,
-            scale: 1.0,
-            rotate_z_deg: 0.0,
-            clamp: None,
-        },
-    );
-    let sun = sslf_sim::scene::SunLight::new(&Sun {
-        direction: [0.3, 0.2, 0.9],
-        radiance: [5e4; 3],
-        angular_radius: 0.01,
-    });
-    (
-        Scene::new(geo, Some(sun), Some(env), "m").expect("scene"),
-        (),
-    )
+    }
 }

@@ -4,7 +4,6 @@
 //! each the same as ours; their answers come back and are compared.
 
 use std::hint::black_box;
-use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use glam::Vec3;
@@ -12,73 +11,16 @@ use sslf_model::kdtree::KdTree;
 use sslf_model::projection::from_spherical;
 use sslf_model::raycast::RayCaster;
 
+#[path = "exchange.rs"]
+mod exchange;
+
+use exchange::Exchange;
+
 use super::Rng;
 use super::plain_kdtree::PlainKdTree;
 
 /// Timed passes per measurement; the best is reported.
 const ROUNDS: usize = 5;
-
-/// A temporary folder of inputs and answers shared with a peer, removed when dropped.
-struct Exchange(PathBuf);
-
-impl Exchange {
-    fn new(what: &str) -> Result<Exchange, String> {
-        let dir = std::env::temp_dir().join(format!("sslf-{what}-peer-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-        Ok(Exchange(dir))
-    }
-
-    fn path(&self, name: &str) -> PathBuf {
-        self.0.join(name)
-    }
-
-    fn write<T: Copy, const N: usize>(
-        &self,
-        name: &str,
-        v: &[[T; N]],
-        bytes: fn(T) -> [u8; 4],
-    ) -> Result<(), String> {
-        let raw: Vec<u8> = v.iter().flatten().flat_map(|x| bytes(*x)).collect();
-        std::fs::write(self.path(name), raw).map_err(|e| format!("{name}: {e}"))
-    }
-
-    fn read(&self, name: &str) -> Result<Vec<u8>, String> {
-        std::fs::read(self.path(name)).map_err(|e| format!("{name}: {e}"))
-    }
-
-    /// Runs `benches/peers/<script>` with `args`; the numbers it prints.
-    fn run(&self, script: &str, args: &[String], install: &str) -> Result<Vec<f64>, String> {
-        let python = std::env::var("SSLF_PYTHON").unwrap_or_else(|_| "python3".into());
-        let script = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("benches/peers")
-            .join(script);
-        let run = std::process::Command::new(&python)
-            .arg(&script)
-            .args(args)
-            .output()
-            .map_err(|e| format!("{python}: {e}"))?;
-        if !run.status.success() {
-            let err = String::from_utf8_lossy(&run.stderr);
-            return Err(format!(
-                "{python} failed: {} ({install}, or set SSLF_PYTHON)",
-                err.lines().last().unwrap_or("")
-            ));
-        }
-        let text = String::from_utf8_lossy(&run.stdout);
-        text.split_whitespace()
-            .map(|w| {
-                w.parse::<f64>()
-                    .map_err(|_| format!("unexpected output {text:?}"))
-            })
-            .collect()
-    }
-}
-
-impl Drop for Exchange {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
 
 fn f32_bytes(x: f32) -> [u8; 4] {
     x.to_le_bytes()
@@ -469,7 +411,7 @@ fn embree(case: &RayCase, t_occluded: f32) -> Result<EmbreeRun, String> {
     ex.write("origins.f32", &origins, f32_bytes)?;
     ex.write("dirs.f32", &dirs, f32_bytes)?;
     let args = [
-        ex.0.display().to_string(),
+        ex.dir().display().to_string(),
         case.t_closest.to_string(),
         t_occluded.to_string(),
         ROUNDS.to_string(),
