@@ -4,10 +4,11 @@
 //! cores, every image's error measured against one converged reference (Mitsuba's LLVM variant
 //! at many samples, rendered as two independent halves so that its own noise is known).
 //!
-//! At equal error is what the goal asks: for an unbiased renderer the squared error in excess
-//! of the reference's noise falls as 1/spp, so `excess² × CPU-seconds` is a cost per unit of
-//! accuracy that does not depend on the spp it was measured at. The ratio of Mitsuba's to ours
-//! is how many times Mitsuba's CPU time ours needs to reach the same error (> 1: we are faster).
+//! At equal error is what the goal asks, and equal spp is not equal error (both stratified
+//! renderers converge faster than 1/√spp here). So for each of our renders the bench reads the
+//! CPU time each Mitsuba configuration needs for the same error in excess of the reference's
+//! noise off that configuration's own error-against-time curve; peer / ours > 1 means we reach
+//! that error sooner.
 
 use std::time::Instant;
 
@@ -305,6 +306,9 @@ fn peers(
 /// The log time at which a renderer's curve of (log time, log error), in order of time,
 /// reaches log error `e`, and whether that lies outside its measured range.
 fn time_at_error(curve: &[(f64, f64)], e: f64) -> (f64, bool) {
+    if curve.len() < 2 {
+        return (f64::NAN, true);
+    }
     let seg = |(t0, e0): (f64, f64), (t1, e1): (f64, f64)| {
         if e1 == e0 {
             t1
