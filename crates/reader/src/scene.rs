@@ -4,13 +4,12 @@
 
 use std::collections::HashMap;
 use std::path::Path;
+use std::sync::OnceLock;
 use std::sync::atomic::{AtomicU16, AtomicU64, Ordering};
-use std::sync::{Arc, OnceLock};
 
 use glam::Vec3;
 use sslf_field::{LightField, ProbeInfo};
-use sslf_model::projection::LatLongDirs;
-use sslf_model::{HdrImage, KdTree, KdTreeView, Mesh, Projection, RadianceTable, RayCaster};
+use sslf_model::{HdrImage, KdTree, KdTreeView, Mesh, RadianceTable, RayCaster};
 
 use crate::distant::{DistantMap, DistantSettings};
 use crate::error::{ReaderError, Result};
@@ -100,8 +99,6 @@ pub struct LightFieldScene {
     mixed: Vec<OnceLock<Vec<AtomicU16>>>,
     /// Per probe, per pixel: where its centre ray meets the mesh ([`Self::pixel_centre_hit`]).
     centre_hits: Vec<OnceLock<Vec<AtomicU64>>>,
-    /// Per lat-long probe: its pixels' centre directions (one table per image size).
-    latlong_dirs: Vec<Option<Arc<LatLongDirs>>>,
     /// The distant-light map's sun, found on first use.
     sun: OnceLock<Option<crate::sun::Sun>>,
     /// Leave out probe images that cannot be read instead of failing ([`Self::set_best_effort`]).
@@ -168,18 +165,6 @@ impl LightFieldScene {
         let images = (0..probes.len()).map(|_| OnceLock::new()).collect();
         let mixed = (0..probes.len()).map(|_| OnceLock::new()).collect();
         let centre_hits = (0..probes.len()).map(|_| OnceLock::new()).collect();
-        let mut sizes: HashMap<(u32, u32), Arc<LatLongDirs>> = HashMap::new();
-        let latlong_dirs = probes
-            .iter()
-            .map(|p| {
-                (p.projection == Projection::LatLong).then(|| {
-                    sizes
-                        .entry((p.width, p.height))
-                        .or_insert_with(|| Arc::new(LatLongDirs::new(p.width, p.height)))
-                        .clone()
-                })
-            })
-            .collect();
         Ok(LightFieldScene {
             lf,
             mesh,
@@ -194,7 +179,6 @@ impl LightFieldScene {
             distant: OnceLock::new(),
             mixed,
             centre_hits,
-            latlong_dirs,
             sun: OnceLock::new(),
             best_effort: false,
         })
@@ -322,11 +306,9 @@ impl LightFieldScene {
     pub fn pixel_centre_hit(&self, probe: u32, i: u32, j: u32) -> Option<(u32, Vec3)> {
         let info = self.probes.get(probe as usize)?;
         let (w, h) = (info.width, info.height);
-        let d = match &self.latlong_dirs[probe as usize] {
-            Some(t) => t.dir(i, j),
-            None => info.projection.pixel_dir(i, j, w, h),
-        };
-        let d = info.pose.dir_to_world(d?);
+        let d = info
+            .pose
+            .dir_to_world(info.projection.pixel_dir(i, j, w, h)?);
         let cells = self.centre_hits[probe as usize].get_or_init(|| {
             (0..w as usize * h as usize)
                 .map(|_| AtomicU64::new(0))

@@ -99,60 +99,6 @@ fn normalized(px: f32, py: f32, width: u32, height: u32) -> (f32, f32) {
     (2.0 * u - 1.0, 1.0 - 2.0 * v)
 }
 
-/// A lat-long image's (u, v) ∈ [0, 1]² of normalized coordinates (x, y): u runs with x, v
-/// down from the top.
-fn latlong_uv(x: f32, y: f32) -> (f32, f32) {
-    ((x + 1.0) * 0.5, (1.0 - y) * 0.5)
-}
-
-/// A lat-long image's polar angle at v (0 at the top row, +Z).
-fn latlong_theta(v: f32) -> f32 {
-    PI * v
-}
-
-/// A lat-long image's azimuth at u (π at the left edge, 0 at the centre column).
-fn latlong_phi(u: f32) -> f32 {
-    wrap_angle(PI - TAU * u)
-}
-
-/// The centre directions of a lat-long image's pixels from tables of its columns' azimuths
-/// and its rows' polar angles (their sines and cosines, `width + height` pairs): what
-/// [`Projection::pixel_dir`] gives, bit for bit, without its trigonometry, for a caller that
-/// asks about many pixels of one image size.
-#[derive(Clone, Debug, PartialEq)]
-pub struct LatLongDirs {
-    /// Per column: sin φ, cos φ.
-    cols: Vec<(f32, f32)>,
-    /// Per row: sin θ, cos θ.
-    rows: Vec<(f32, f32)>,
-}
-
-impl LatLongDirs {
-    /// The tables of a `width × height` lat-long image.
-    pub fn new(width: u32, height: u32) -> Self {
-        let cols = (0..width)
-            .map(|i| {
-                let (x, y) = normalized(i as f32 + 0.5, 0.5, width, height);
-                latlong_phi(latlong_uv(x, y).0).sin_cos()
-            })
-            .collect();
-        let rows = (0..height)
-            .map(|j| {
-                let (x, y) = normalized(0.5, j as f32 + 0.5, width, height);
-                latlong_theta(latlong_uv(x, y).1).sin_cos()
-            })
-            .collect();
-        LatLongDirs { cols, rows }
-    }
-
-    /// The direction through the centre of pixel (i, j); `None` outside the image.
-    pub fn dir(&self, i: u32, j: u32) -> Option<Vec3> {
-        let (sp, cp) = *self.cols.get(i as usize)?;
-        let (st, ct) = *self.rows.get(j as usize)?;
-        Some(Vec3::new(st * cp, st * sp, ct))
-    }
-}
-
 /// Continuous pixel coordinates of normalized image coordinates.
 fn to_pixels(x: f32, y: f32, width: u32, height: u32) -> Vec2 {
     Vec2::new(
@@ -258,11 +204,13 @@ impl Projection {
         }
         match self {
             Projection::LatLong => {
-                let (u, v) = latlong_uv(x, y);
+                let u = (x + 1.0) * 0.5;
+                let v = (1.0 - y) * 0.5;
                 if !(0.0..=1.0).contains(&u) || !(0.0..=1.0).contains(&v) {
                     return None;
                 }
-                Some(from_spherical(latlong_theta(v), latlong_phi(u)))
+                let phi = wrap_angle(PI - TAU * u);
+                Some(from_spherical(PI * v, phi))
             }
             Projection::TwoPlane(w) => w.dir((x + 1.0) * 0.5, (y + 1.0) * 0.5),
             _ => {
@@ -647,24 +595,6 @@ mod tests {
                 assert_eq!(in_missing_cone(d, alpha), alpha > 0.0 && theta > PI - alpha);
             }
         }
-    }
-
-    #[test]
-    fn latlong_tables_give_pixel_dir_bit_for_bit() {
-        for (w, h) in [(256, 128), (500, 250), (7, 3), (1, 1), (3, 9)] {
-            let t = LatLongDirs::new(w, h);
-            for j in 0..h + 1 {
-                for i in 0..w + 1 {
-                    let (a, b) = (t.dir(i, j), Projection::LatLong.pixel_dir(i, j, w, h));
-                    assert_eq!(
-                        a.map(|d| d.to_array()),
-                        b.map(|d| d.to_array()),
-                        "{i} {j} {w}x{h}"
-                    );
-                }
-            }
-        }
-        assert_eq!(LatLongDirs::new(0, 4).dir(0, 0), None);
     }
 
     fn close(a: Vec3, b: Vec3, tol: f32) -> bool {
