@@ -266,28 +266,21 @@ pub fn extract_light_triangles(probes: &[ProbeView<'_>], caster: &RayCaster) -> 
             continue;
         }
         // Valid pixels only: outside the disk or in the missing cone there is no light, and
-        // their zeros would skew the histogram. Without a cone no direction is needed (the
-        // projection's cheap test); a pixel's direction is computed when its ray is cast.
-        let cone = probe.missing_cone;
-        let ij = |k: usize| ((k % w as usize) as u32, (k / w as usize) as u32);
-        let valid: Vec<bool> = (0..img.pixels.len())
+        // their zeros would skew the histogram.
+        let dirs: Vec<Option<Vec3>> = (0..img.pixels.len())
             .map(|k| {
-                let (i, j) = ij(k);
-                if cone > 0.0 {
-                    probe
-                        .projection
-                        .pixel_dir(i, j, w, h)
-                        .is_some_and(|d| !in_missing_cone(d, cone))
-                } else {
-                    probe.projection.pixel_is_valid(i, j, w, h)
-                }
+                let (i, j) = ((k % w as usize) as u32, (k / w as usize) as u32);
+                probe
+                    .projection
+                    .pixel_dir(i, j, w, h)
+                    .filter(|d| !in_missing_cone(*d, probe.missing_cone))
             })
             .collect();
         let thr = luminance_thresholds(
             img.pixels
                 .iter()
-                .zip(&valid)
-                .filter(|(_, v)| **v)
+                .zip(&dirs)
+                .filter(|(_, d)| d.is_some())
                 .map(|(p, _)| luminance(*p)),
         );
         pixel_thresholds.push(thr.map(|t| t.0));
@@ -297,23 +290,16 @@ pub fn extract_light_triangles(probes: &[ProbeView<'_>], caster: &RayCaster) -> 
         if !probe.pose.position.is_finite() {
             continue;
         }
-        for (k, (p, _)) in img
-            .pixels
-            .iter()
-            .zip(&valid)
-            .enumerate()
-            .filter(|(_, (_, v))| **v)
-        {
+        for (p, d) in img.pixels.iter().zip(&dirs) {
+            let Some(d) = d else {
+                continue;
+            };
             let y = luminance(*p);
             if !is_bright(y, low) {
                 continue;
             }
-            let (i, j) = ij(k);
-            let Some(d) = probe.projection.pixel_dir(i, j, w, h) else {
-                continue;
-            };
             let bright = is_bright(y, thr);
-            let w: Vec3 = probe.pose.dir_to_world(d);
+            let w: Vec3 = probe.pose.dir_to_world(*d);
             rays_cast += u64::from(bright);
             if let Some(h) = caster.closest_hit(probe.pose.position, w, f32::INFINITY) {
                 if let Some(c) = candidate_counts.get_mut(h.triangle as usize) {
