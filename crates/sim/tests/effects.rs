@@ -4,14 +4,12 @@
 
 mod common;
 
-use common::{Builder, rmse, sample_scene_path};
+use common::{Builder, closed_box_with_sun_and_sky, rmse, sample_scene_path, sun};
 use glam::{Mat3, Vec3};
-use sslf_io::scene::{Environment, Sun};
+use sslf_model::Pose;
 use sslf_model::projection::Projection;
-use sslf_model::{HdrImage, Pose};
 use sslf_sim::camera::ProbeCamera;
 use sslf_sim::render::render;
-use sslf_sim::scene::{EnvLight, SunLight};
 use sslf_sim::{EffectOverrides, RenderSettings, Scene, analyse};
 
 fn probe(p: Vec3, w: u32, h: u32) -> ProbeCamera {
@@ -25,46 +23,6 @@ fn probe(p: Vec3, w: u32, h: u32) -> ProbeCamera {
         height: h,
         missing_cone: 0.0,
     }
-}
-
-fn sun() -> SunLight {
-    SunLight::new(&Sun {
-        direction: [0.3, 0.2, 0.9],
-        radiance: [5e4; 3],
-        angular_radius: 0.01,
-    })
-}
-
-fn white_env() -> EnvLight {
-    let mut img = HdrImage::new(8, 4);
-    img.pixels.iter_mut().for_each(|p| *p = [1.0; 3]);
-    EnvLight::new(
-        img,
-        &Environment {
-            path: String::new(),
-            projection: sslf_model::Projection::LatLong,
-            scale: 1.0,
-            rotate_z_deg: 0.0,
-            clamp: None,
-        },
-    )
-}
-
-/// A closed, lit box with a sun and a sky outside: neither can reach the inside.
-fn closed_box_with_sun_and_sky() -> Scene {
-    let mut b = Builder::default();
-    let wall = b.material(0.6, 0.0);
-    let lamp = b.material(0.0, 4.0);
-    b.cube(wall, Vec3::ZERO, Vec3::new(2.0, 2.0, 2.0), true);
-    // A small emitter under the ceiling, facing down.
-    b.quad(
-        lamp,
-        Vec3::new(0.8, 0.8, 1.9),
-        Vec3::new(0.8, 1.2, 1.9),
-        Vec3::new(1.2, 1.2, 1.9),
-        Vec3::new(1.2, 0.8, 1.9),
-    );
-    Scene::new(b.geo, Some(sun()), Some(white_env()), "m").unwrap()
 }
 
 /// A ground plane under the sun (convex: nothing sees anything else).

@@ -107,6 +107,53 @@ pub fn rmse(a: &sslf_model::HdrImage, b: &sslf_model::HdrImage) -> f64 {
     (s / n as f64).sqrt()
 }
 
+/// A closed 2 m box of grey walls (albedo 0.6, faces inward) with a 0.4 m square lamp of
+/// radiance 4 facing down 0.1 m under the ceiling.
+pub fn closed_box() -> SceneGeometry {
+    let mut b = Builder::default();
+    let wall = b.material(0.6, 0.0);
+    let lamp = b.material(0.0, 4.0);
+    b.cube(wall, Vec3::ZERO, Vec3::new(2.0, 2.0, 2.0), true);
+    b.quad(
+        lamp,
+        Vec3::new(0.8, 0.8, 1.9),
+        Vec3::new(0.8, 1.2, 1.9),
+        Vec3::new(1.2, 1.2, 1.9),
+        Vec3::new(1.2, 0.8, 1.9),
+    );
+    b.geo
+}
+
+/// A bright sun high in the south-east sky.
+pub fn sun() -> sslf_sim::scene::SunLight {
+    sslf_sim::scene::SunLight::new(&sslf_io::scene::Sun {
+        direction: [0.3, 0.2, 0.9],
+        radiance: [5e4; 3],
+        angular_radius: 0.01,
+    })
+}
+
+/// A uniform white sky (radiance 1 everywhere).
+pub fn white_env() -> sslf_sim::scene::EnvLight {
+    let mut img = sslf_model::HdrImage::new(8, 4);
+    img.pixels.iter_mut().for_each(|p| *p = [1.0; 3]);
+    sslf_sim::scene::EnvLight::new(
+        img,
+        &sslf_io::scene::Environment {
+            path: String::new(),
+            projection: sslf_model::Projection::LatLong,
+            scale: 1.0,
+            rotate_z_deg: 0.0,
+            clamp: None,
+        },
+    )
+}
+
+/// [`closed_box`] with [`sun`] and [`white_env`] outside: neither can reach the inside.
+pub fn closed_box_with_sun_and_sky() -> sslf_sim::Scene {
+    sslf_sim::Scene::new(closed_box(), Some(sun()), Some(white_env()), "m").unwrap()
+}
+
 pub fn sample_scene_path() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../samples/room/scene.json")
 }
