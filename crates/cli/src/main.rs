@@ -61,6 +61,13 @@ enum Command {
     /// container, check it against held-out ground truth, render the virtual object, and write
     /// a report.
     Pipeline(cmd::pipeline::PipelineArgs),
+    /// Show what accuracy costs in time: sweep one knob at a time from the defaults (the
+    /// capture's probe count, spp and size; the conversion's settings; the read's k, d,
+    /// visibility, spp and distant-light map) on scenes with converged held-out references,
+    /// and write tradeoffs.md (a table per knob: every stage's time, the container's size,
+    /// peak memory, the held-out error in excess of the noise floor) with an SVG plot per knob
+    /// and a Pareto plot per scene.
+    Tradeoffs(cmd::tradeoffs::TradeoffsArgs),
 }
 
 #[derive(Subcommand)]
@@ -137,6 +144,7 @@ fn main() -> ExitCode {
         Command::Render(args) => cmd::render::run(&args),
         Command::Check(args) => cmd::check::run(&args).map(|_| ()),
         Command::Pipeline(args) => cmd::pipeline::run(&args),
+        Command::Tradeoffs(args) => cmd::tradeoffs::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

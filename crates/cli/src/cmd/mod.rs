@@ -7,6 +7,7 @@ pub mod info;
 pub mod pipeline;
 pub mod render;
 pub mod simulate;
+pub mod tradeoffs;
 pub mod validate;
 
 /// Writes `text` to standard output; a closed pipe (`sslf info f | head`) ends quietly.

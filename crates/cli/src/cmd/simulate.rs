@@ -47,6 +47,24 @@ pub struct SimulateArgs {
     /// without the others' [default: every view].
     #[arg(long, value_delimiter = ',')]
     pub view: Vec<String>,
+    /// Width × height of the stage and held-out probes, replacing the plan's
+    /// `capture.probes` size (e.g. `--probe-size 64x32`; each side 1–16384): to see what a
+    /// coarser or finer capture costs and gives (`sslf tradeoffs`).
+    #[arg(long, value_name = "WxH", value_parser = parse_size)]
+    pub probe_size: Option<(u32, u32)>,
+}
+
+/// Parses `WxH` (each side 1–16384).
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let bad = || format!("{s:?} is not a probe size WxH with sides 1–16384 (e.g. 64x32)");
+    let (w, h) = s.split_once(['x', 'X', '×']).ok_or_else(bad)?;
+    let side = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|n| (1..=16384).contains(n))
+    };
+    Ok((side(w).ok_or_else(bad)?, side(h).ok_or_else(bad)?))
 }
 
 impl SimulateArgs {
@@ -59,6 +77,7 @@ impl SimulateArgs {
             skip: Vec::new(),
             spp: None,
             view: Vec::new(),
+            probe_size: None,
         }
     }
 
@@ -69,6 +88,19 @@ impl SimulateArgs {
 
 /// Renders the capture with a progress bar on a terminal and prints the effect plan and summary.
 pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
+    let summary = capture(args)?;
+    super::emit(&format!(
+        "wrote {} images and {} sidecars into {} in {:.1} s\n",
+        summary.images,
+        summary.sidecars.len(),
+        args.out.display(),
+        summary.seconds
+    ))
+}
+
+/// Renders the capture with a progress bar on a terminal (the effect plan among its
+/// messages) and returns the simulator's summary without printing it.
+pub fn capture(args: &SimulateArgs) -> anyhow::Result<sslf_sim::CaptureSummary> {
     let (scene, file) =
         Scene::load(&args.scene).with_context(|| format!("loading {}", args.scene.display()))?;
     let mut spec = file
@@ -115,6 +147,10 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     if !args.view.is_empty() {
         spec.object_views.retain(|o| args.view.contains(&o.name));
     }
+    if let Some((w, h)) = args.probe_size {
+        spec.probes.width = w;
+        spec.probes.height = h;
+    }
     let mut settings = RenderSettings::from_defaults(&file.render);
     if let Some(spp) = args.spp {
         settings.spp = spp;
@@ -134,11 +170,18 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     let summary = sslf_sim::capture(&scene, &spec, &settings, &args.scene, &args.out, &progress)
         .with_context(|| format!("simulating {}", args.scene.display()))?;
     bar.finish_and_clear();
-    super::emit(&format!(
-        "wrote {} images and {} sidecars into {} in {:.1} s\n",
-        summary.images,
-        summary.sidecars.len(),
-        args.out.display(),
-        summary.seconds
-    ))
+    Ok(summary)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn probe_sizes_parse_and_bad_ones_are_named() {
+        assert_eq!(super::parse_size("64x32"), Ok((64, 32)));
+        assert_eq!(super::parse_size("256×128"), Ok((256, 128)));
+        for bad in ["64", "0x32", "64x", "x32", "64x16385", "ax b"] {
+            let e = super::parse_size(bad).unwrap_err();
+            assert!(e.contains(&format!("{bad:?}")), "{e}");
+        }
+    }
 }

@@ -48,6 +48,11 @@ pub struct ResolveSettings {
     /// (`crate::sun`). Building the map reads every probe once; off, a render reads only the
     /// probes it uses.
     pub distant_share: bool,
+    /// Test whether a probe sees the surface point before blending it, where the plan calls
+    /// for it (a mesh that is not a convex room). Off, the `k` nearest probes are blended
+    /// whether or not they see the point: cheaper, and wrong behind walls (what `sslf
+    /// tradeoffs` measures).
+    pub probe_visibility: bool,
 }
 
 impl ResolveSettings {
@@ -60,6 +65,7 @@ impl ResolveSettings {
             candidates: (4 * k).max(16),
             beyond_d: true,
             distant_share: true,
+            probe_visibility: true,
         }
     }
 
@@ -214,7 +220,7 @@ impl<'a> Resolver<'a> {
             scene,
             settings,
             lights: plan.light_sources,
-            visibility: plan.probe_visibility,
+            visibility: plan.probe_visibility && settings.probe_visibility,
             zero: ZERO_DISTANCE_RELATIVE * scene.caster.scene_extent(),
             sun: if settings.distant_share && plan.probes {
                 scene.sun()
