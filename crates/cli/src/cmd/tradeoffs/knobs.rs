@@ -44,7 +44,7 @@ pub enum Capture {
 }
 
 /// How the container is read.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Read {
     /// Samples per pixel of the check (the object view renders 4 × as many).
     pub spp: u32,

@@ -8,7 +8,7 @@ use anyhow::Context;
 use sslf_reader::metrics::excess_over;
 
 /// What one stage took.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Cost {
     /// Wall-clock seconds.
     pub seconds: f64,
@@ -47,7 +47,7 @@ fn high_water_mark(status: &str) -> Option<u64> {
 }
 
 /// The held-out check's scores.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct CheckScore {
     /// Mean over the held-out probes of the relative RMSE of luminance.
     pub rel_rmse: f64,
@@ -88,7 +88,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// The object view's errors over the objects' interiors, in 5 × 5 blocks
 /// ([`sslf_reader::SCORE_BLOCK`]: the truth's noise a fifth of a pixel's), in excess of that
 /// noise.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct ObjectErrors {
     /// Direct light on the objects.
     pub direct: f64,

@@ -13,6 +13,7 @@ mod knobs;
 mod measure;
 mod plot;
 mod report;
+mod stage;
 mod variant;
 
 use knobs::{Capture, CaptureDefaults, Point};
@@ -40,6 +41,10 @@ pub struct TradeoffsArgs {
     /// Keep `work/` (the containers and the simulated captures) after the run.
     #[arg(long)]
     pub keep_work: bool,
+    /// Internal: run one conversion or read of a sweep in this process (a stage spec the
+    /// sweep wrote) and write its result beside it.
+    #[arg(long, hide = true, value_name = "SPEC")]
+    pub stage: Option<PathBuf>,
 }
 
 /// One swept scene.
@@ -151,6 +156,7 @@ struct Sweep<'a> {
     captures: Vec<(Capture, PathBuf, Option<Cost>)>,
     made: Vec<Made>,
     measured: Vec<Measured>,
+    spawned: usize,
 }
 
 impl Sweep<'_> {
@@ -217,21 +223,31 @@ impl Sweep<'_> {
         std::fs::write(&manifest, serde_json::to_string_pretty(&m)?)
             .with_context(|| format!("cannot write {}", manifest.display()))?;
         let path = self.work.join(format!("c{n}.sslf"));
-        let (summary, convert) = measure::cost(|| {
-            sslf_convert_probes::convert(&manifest, &path, &Default::default(), &|_| {})
-                .with_context(|| format!("converting {}", manifest.display()))
-        })?;
-        let size = std::fs::metadata(&path)?.len();
+        let k = self.stages();
+        let c: stage::Converted = stage::spawn(
+            &stage::Spec::Convert {
+                manifest,
+                container: path.clone(),
+            },
+            &self.work,
+            k,
+        )?;
         self.made.push(Made {
             capture: point.capture.clone(),
             params: point.params.clone(),
             path,
-            convert,
-            size,
-            lights: summary.light_triangles.len(),
-            probes: summary.probes,
+            convert: c.cost,
+            size: c.size,
+            lights: c.lights,
+            probes: c.probes,
         });
         Ok(n)
+    }
+
+    /// A number for the next stage process's spec file.
+    fn stages(&mut self) -> usize {
+        self.spawned += 1;
+        self.spawned
     }
 
     /// Measures `point` (once: a point met again is looked up).
@@ -241,43 +257,19 @@ impl Sweep<'_> {
         }
         let i = self.container(point)?;
         let capture = self.capture(&point.capture)?.1;
+        let spec = stage::Spec::Read {
+            container: self.made[i].path.clone(),
+            held_out: self.scene.held_out.clone(),
+            object: self
+                .scene
+                .object
+                .as_ref()
+                .map(|(_, truth)| (self.scene.scene.clone(), truth.clone())),
+            read: point.read.clone(),
+        };
+        let k = self.stages();
+        let read: stage::ReadOut = stage::spawn(&spec, &self.work, k)?;
         let made = &self.made[i];
-        let r = &point.read;
-        let options = crate::cmd::RenderOptions {
-            spp: Some(r.spp),
-            edge_spp: sslf_reader::panorama::DEFAULT_EDGE_SPP,
-            seed: 0,
-            k: r.k,
-            max_distance: r.max_distance,
-            best_effort: false,
-        };
-        let lf = sslf_field::LightField::open(&made.path)?;
-        let mut resolve = options.resolve(&lf)?.settings;
-        drop(lf);
-        resolve.distant_share = r.distant_map;
-        resolve.probe_visibility = r.visibility;
-        let settings = sslf_reader::CheckSettings {
-            resolve,
-            spp: r.spp,
-            edge_spp: options.edge_spp,
-            seed: 0,
-            out_dir: None,
-            best_effort: false,
-        };
-        let (report, check) = measure::cost(|| {
-            sslf_reader::check(&made.path, &self.scene.held_out, &settings, &|_| {})
-                .context("checking against the held-out references")
-        })?;
-        let object = match &self.scene.object {
-            Some((view, truth)) => {
-                let (errors, cost) = measure::cost(|| {
-                    let lf = sslf_reader::LightFieldScene::open(&made.path)?;
-                    measure::object_view(&lf, view, truth, 4 * r.spp, resolve)
-                })?;
-                Some((cost, errors))
-            }
-            None => None,
-        };
         let m = Measured {
             point: point.clone(),
             probes: made.probes,
@@ -285,9 +277,9 @@ impl Sweep<'_> {
             convert: made.convert,
             size: made.size,
             lights: made.lights,
-            check,
-            score: CheckScore::of(&report),
-            object,
+            check: read.check,
+            score: read.score,
+            object: read.object,
         };
         self.measured.push(m.clone());
         Ok(m)
@@ -307,6 +299,9 @@ pub struct SceneResult {
 
 /// Runs the sweep and writes the page and the plots.
 pub fn run(args: &TradeoffsArgs) -> anyhow::Result<()> {
+    if let Some(spec) = &args.stage {
+        return stage::run(spec);
+    }
     let dirs: Vec<PathBuf> = if !args.scene.is_empty() {
         args.scene.clone()
     } else if args.quick {
@@ -344,6 +339,7 @@ pub fn run(args: &TradeoffsArgs) -> anyhow::Result<()> {
             captures: Vec::new(),
             made: Vec::new(),
             measured: Vec::new(),
+            spawned: 0,
         };
         let mut done = 0;
         let mut one = |sweep: &mut Sweep, label: &str, point: &Point| -> anyhow::Result<Measured> {

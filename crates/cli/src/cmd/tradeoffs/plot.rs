@@ -128,21 +128,14 @@ pub fn error_against_time(
         .draw_series(LineSeries::new(line, blue.stroke_width(2)))
         .map_err(|er| e(&er))?;
     let font = ("sans-serif", 12).into_font();
-    // Labels of points in the right third go to their left, so that they stay on the plot
-    // (an estimate of 6.5 pixels a character at 12 px).
-    let right = x.lo + 0.66 * (x.hi - x.lo);
+    let shown = legible(dots, |d| at(d), (x, y));
     chart
-        .draw_series(dots.iter().map(|d| {
+        .draw_series(dots.iter().zip(shown).map(|(d, (dx, show))| {
             let colour = if d.is_default { RED } else { blue };
-            let p = at(d);
-            let dx = if p.0 > right {
-                -6 - (6.5 * d.label.chars().count() as f64) as i32
-            } else {
-                6
-            };
-            EmptyElement::at(p)
+            let label = if show { d.label.clone() } else { String::new() };
+            EmptyElement::at(at(d))
                 + Circle::new((0, 0), 4, colour.filled())
-                + Text::new(d.label.clone(), (dx, -14), font.clone())
+                + Text::new(label, (dx, -14), font.clone())
         }))
         .map_err(|er| e(&er))?;
     root.present().map_err(|er| e(&er))?;
@@ -150,6 +143,40 @@ pub fn error_against_time(
     drop(root);
     std::fs::rename(&tmp, path).map_err(|er| e(&er))?;
     Ok(())
+}
+
+/// Where each dot's label goes and whether it is drawn: labels of dots in the right third go
+/// to their left, so that they stay on the plot, and a label that would overlap one already
+/// placed (the default's first, then in order) is left out. Sizes are estimates for the
+/// chart's plotting area (about 718 × 414 pixels) and 6.5 pixels a character.
+fn legible(
+    dots: &[Dot],
+    at: impl Fn(&Dot) -> (f64, f64),
+    (x, y): (Axis, Axis),
+) -> Vec<(i32, bool)> {
+    let (w, h) = (718.0, 414.0);
+    let mut order: Vec<usize> = (0..dots.len()).collect();
+    order.sort_by_key(|&i| !dots[i].is_default);
+    let mut placed: Vec<[f64; 4]> = Vec::new();
+    let mut out = vec![(6, false); dots.len()];
+    for i in order {
+        let d = &dots[i];
+        let (px, py) = at(d);
+        let px = (px - x.lo) / (x.hi - x.lo) * w;
+        let py = (1.0 - (py - y.lo) / (y.hi - y.lo)) * h;
+        let len = 6.5 * d.label.chars().count() as f64;
+        let dx = if px > 0.66 * w { -6.0 - len } else { 6.0 };
+        let b = [px + dx, py - 14.0, px + dx + len, py - 2.0];
+        let overlaps = placed
+            .iter()
+            .any(|p| b[0] < p[2] && p[0] < b[2] && b[1] < p[3] && p[1] < b[3]);
+        let show = !d.label.is_empty() && !overlaps;
+        if show {
+            placed.push(b);
+        }
+        out[i] = (dx as i32, show);
+    }
+    out
 }
 
 /// Indices of the points on the Pareto front of error against time, fastest first: each one
@@ -198,6 +225,21 @@ mod tests {
             dot(5.0, 0.2),
         ];
         assert_eq!(pareto(&dots), vec![1, 0, 3]);
+    }
+
+    #[test]
+    fn overlapping_labels_are_left_out_but_the_defaults_is_kept() {
+        let mut dots = vec![dot(1.0, 0.5), dot(1.001, 0.5), dot(9.0, 0.1)];
+        dots[1].is_default = true;
+        let x = Axis::of(dots.iter().map(|d| d.time));
+        let y = Axis::of(dots.iter().map(|d| d.error));
+        let shown = legible(&dots, |d| (x.to(d.time), y.to(d.error)), (x, y));
+        assert_eq!(
+            shown.iter().map(|s| s.1).collect::<Vec<_>>(),
+            [false, true, true]
+        );
+        // The right-hand dot's label goes to its left.
+        assert!(shown[2].0 < 0 && shown[0].0 > 0);
     }
 
     #[test]

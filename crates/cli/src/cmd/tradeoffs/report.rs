@@ -158,9 +158,10 @@ are the first object view's direct and indirect light over the objects' interior
 blocks, in excess of the truth's noise there. Times are wall-clock seconds on all cores: \
 capture is the simulator's (measured where it rendered the probes; `~`: the run that rendered \
 the committed capture's settings again, scaled by its share of the probes; `committed`: not \
-rendered in this run), read is the check of the held-out probes plus the object view. Peak \
-memory is the process's resident high-water mark during the stage (reset before it). Lights: \
-light-source triangles the converter found.\n\n";
+rendered in this run), read is the check of the held-out probes plus the object view. Each \
+conversion and each read runs in a process of its own (`sslf tradeoffs --stage`); peak memory \
+is that process's resident high-water mark (the read's over the check and the object view). \
+Lights: light-source triangles the converter found.\n\n";
     for r in results {
         let objects = r.scene.object.is_some();
         writeln!(md, "## {}\n", r.scene.name)?;
