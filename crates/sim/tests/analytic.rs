@@ -331,22 +331,6 @@ fn sun_seen_directly_carries_its_solid_angle() {
     assert_eq!(integral(&lat, &walled), 0.0);
 }
 
-/// A uniform white sky of radiance 1.
-fn white_sky() -> sslf_sim::scene::EnvLight {
-    let mut sky = sslf_model::HdrImage::new(8, 4);
-    sky.pixels.iter_mut().for_each(|p| *p = [1.0; 3]);
-    sslf_sim::scene::EnvLight::new(
-        sky,
-        &sslf_io::scene::Environment {
-            path: String::new(),
-            projection: Projection::LatLong,
-            scale: 1.0,
-            rotate_z_deg: 0.0,
-            clamp: None,
-        },
-    )
-}
-
 /// A glossy plane (diffuse albedo 0.2 under a GGX lobe of roughness 0.4, F₀ 0.6) under a
 /// white sky of radiance 1, seen from 1 m above it: each pixel shows the plane's directional
 /// reflectance `∫ f(wo, wi) cos θᵢ dωᵢ` for its view angle, which a quadrature of the BRDF
@@ -355,7 +339,7 @@ fn white_sky() -> sslf_sim::scene::EnvLight {
 #[test]
 fn a_glossy_plane_under_a_white_sky_shows_its_directional_reflectance() {
     use sslf_model::brdf::{Ggx, Surface};
-    let env = white_sky();
+    let env = common::white_env();
     // A black speck far below (a scene has geometry), then the plane as the virtual object.
     let mut b = Builder::default();
     let black = b.material(0.0, 0.0);
@@ -448,7 +432,7 @@ fn a_glossy_plane_under_a_white_sky_shows_its_directional_reflectance() {
 #[test]
 fn a_mirror_floor_shows_the_lamp_and_the_sky_times_its_reflectance() {
     use sslf_model::brdf::Surface;
-    let env = white_sky();
+    let env = common::white_env();
     let (le, refl, half) = (3.0f32, 0.8f32, 1.0f32);
     let mut b = Builder::default();
     let lamp = b.material(0.0, le);

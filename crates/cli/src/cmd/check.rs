@@ -25,21 +25,10 @@ pub struct CheckArgs {
 /// Runs `sslf check`: prints the effect plan and the error table; writes renders, references
 /// and error maps under `out` when given. Returns the report for callers that summarize it.
 pub fn run(args: &CheckArgs) -> anyhow::Result<sslf_reader::CheckReport> {
-    let (file, against, r) = (&args.file, &args.against, &args.render);
-    let spp = r.spp.unwrap_or(super::DEFAULT_SPP);
-    let resolved = r.resolve(
-        &sslf_field::LightField::open(file)
-            .with_context(|| format!("cannot read {}", file.display()))?,
-    )?;
+    let (file, against) = (&args.file, &args.against);
     let out = args.out.as_deref();
-    let settings = CheckSettings {
-        resolve: resolved.settings,
-        spp,
-        edge_spp: r.edge_spp,
-        seed: r.seed,
-        out_dir: out.map(Path::to_path_buf),
-        best_effort: r.best_effort,
-    };
+    let (settings, resolved) = settings(file, &args.render, out)?;
+    let spp = settings.spp;
     let bar = super::progress_bar();
     let report = sslf_reader::check(file, against, &settings, &super::reader_progress(&bar))
         .with_context(|| format!("checking {} against {}", file.display(), against.display()))?;
@@ -63,4 +52,27 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<sslf_reader::CheckReport> {
     }
     super::emit(&text)?;
     Ok(report)
+}
+
+/// The reader's check settings for the container `file` from the render options `r` (k and d
+/// resolved against the container's metadata, [`super::RenderOptions::resolve`]), its renders
+/// written under `out` when given; with the note of where k and d came from.
+pub fn settings(
+    file: &Path,
+    r: &super::RenderOptions,
+    out: Option<&Path>,
+) -> anyhow::Result<(CheckSettings, super::Resolved)> {
+    let resolved = r.resolve(
+        &sslf_field::LightField::open(file)
+            .with_context(|| format!("cannot read {}", file.display()))?,
+    )?;
+    let settings = CheckSettings {
+        resolve: resolved.settings,
+        spp: r.spp.unwrap_or(super::DEFAULT_SPP),
+        edge_spp: r.edge_spp,
+        seed: r.seed,
+        out_dir: out.map(Path::to_path_buf),
+        best_effort: r.best_effort,
+    };
+    Ok((settings, resolved))
 }

@@ -363,7 +363,7 @@ fn material_text(s: &sslf_model::brdf::Surface) -> String {
 
 /// The per-pixel noise of the truth image at `truth` that the simulator's sidecar beside it
 /// records (`noise_rms`); `None` without one (a photograph, or a truth from elsewhere).
-fn truth_noise(truth: &Path) -> Option<f32> {
+pub(crate) fn truth_noise(truth: &Path) -> Option<f32> {
     let sidecar = sslf_io::sidecar::Sidecar::read(&truth.parent()?.join("sidecar.json")).ok()?;
     let file = truth.file_name()?.to_str()?;
     sidecar
@@ -374,7 +374,7 @@ fn truth_noise(truth: &Path) -> Option<f32> {
 }
 
 /// Reads the HDR image at `path` (the view's `what`: its plate or truth), of the view's size.
-fn read_view_image(
+pub(crate) fn read_view_image(
     path: &Path,
     what: &str,
     view: &SceneObjectView,

@@ -4,7 +4,6 @@
 use std::path::Path;
 use std::time::Instant;
 
-use anyhow::Context;
 use sslf_reader::metrics::excess_over;
 
 /// What one stage took.
@@ -105,26 +104,21 @@ pub fn object_view(
     spp: u32,
     resolve: sslf_reader::ResolveSettings,
 ) -> anyhow::Result<ObjectErrors> {
-    let read = |name: &str| {
-        let p = truth_dir.join(name);
-        sslf_io::hdr::read_hdr_image(&p).with_context(|| format!("cannot read {}", p.display()))
-    };
+    use crate::cmd::render::{read_view_image, truth_noise};
     let mut req = view.request(spp, 0, resolve);
-    req.plate = Some(read("plate.exr")?);
+    req.plate = Some(read_view_image(
+        &truth_dir.join("plate.exr"),
+        "plate",
+        view,
+    )?);
     let r = sslf_reader::render_object(lf, &req, &|_| {})?;
-    let sidecar = sslf_io::sidecar::Sidecar::read(&truth_dir.join("sidecar.json"))?;
-    let noise = |file: &str| {
-        sidecar
-            .images
-            .iter()
-            .find(|i| i.file == file)
-            .map_or(0.0, |i| f64::from(i.noise_rms))
-    };
     let b = sslf_reader::SCORE_BLOCK;
     let score = |ours: &sslf_model::HdrImage, file: &str| -> anyhow::Result<f64> {
-        let truth = read(file)?;
+        let path = truth_dir.join(file);
+        let truth = read_view_image(&path, "truth", view)?;
         let s = sslf_reader::object_block_score(ours, &truth, &r.interior, b)?;
-        let floor = noise(file) / f64::from(s.mean_truth) / f64::from(b);
+        let noise = f64::from(truth_noise(&path).unwrap_or(0.0));
+        let floor = noise / f64::from(s.mean_truth) / f64::from(b);
         Ok(f64::from(excess_over(s.rel_rmse, floor as f32)))
     };
     Ok(ObjectErrors {
@@ -164,6 +158,10 @@ mod tests {
             Ok(())
         })
         .unwrap();
+        // Linux reports it (the CI machines are Linux); elsewhere there is nothing to check.
+        if cfg!(target_os = "linux") {
+            assert!(c.peak.is_some(), "no peak on Linux");
+        }
         if let Some(p) = c.peak {
             assert!(p >= 64 << 20, "peak {p} bytes");
         }

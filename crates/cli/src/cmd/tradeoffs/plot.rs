@@ -250,11 +250,7 @@ mod tests {
         dots[1].is_default = true;
         error_against_time(&p, "knob", "seconds", &dots, true).unwrap();
         let svg = std::fs::read_to_string(&p).unwrap();
-        assert!(
-            svg.starts_with("<svg") || svg.contains("<svg"),
-            "{}",
-            &svg[..100]
-        );
+        assert!(svg.contains("<svg"), "{}", &svg[..100]);
         // plotters writes each text element's content on a line of its own.
         let texts: Vec<&str> = svg
             .split("<text")

@@ -142,19 +142,10 @@ fn read_stage(
         max_distance: r.max_distance,
         best_effort: false,
     };
-    let mut resolve = options
-        .resolve(&sslf_field::LightField::open(container)?)?
-        .settings;
-    resolve.distant_share = r.distant_map;
-    resolve.probe_visibility = r.visibility;
-    let settings = sslf_reader::CheckSettings {
-        resolve,
-        spp: r.spp,
-        edge_spp: options.edge_spp,
-        seed: 0,
-        out_dir: None,
-        best_effort: false,
-    };
+    let (mut settings, _) = crate::cmd::check::settings(container, &options, None)?;
+    settings.resolve.distant_share = r.distant_map;
+    settings.resolve.probe_visibility = r.visibility;
+    let resolve = settings.resolve;
     let (report, check) = measure::cost(|| {
         sslf_reader::check(container, held_out, &settings, &|_| {})
             .context("checking against the held-out references")

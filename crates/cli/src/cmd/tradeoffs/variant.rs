@@ -6,7 +6,7 @@ use std::path::Path;
 
 use anyhow::{Context, bail};
 use serde_json::Value;
-use sslf_convert_probes::manifest::expand_pattern;
+use sslf_convert_probes::manifest::{DEFAULT_MAX_PROBES, expand_pattern};
 
 /// Reads a manifest as JSON (its schema is checked by the converter).
 pub fn load(path: &Path) -> anyhow::Result<Value> {
@@ -87,6 +87,7 @@ pub fn subsample(m: &mut Value, stride: u32) -> anyhow::Result<()> {
         return Ok(());
     }
     let s = stride as usize;
+    let max_probes = m.pointer("/parameters/max_probes").and_then(Value::as_u64);
     for stage in array(m, "stages") {
         let name = stage
             .get("name")
@@ -97,7 +98,16 @@ pub fn subsample(m: &mut Value, stride: u32) -> anyhow::Result<()> {
         let n = stage
             .get("count")
             .and_then(Value::as_u64)
-            .ok_or_else(|| bad("no count"))? as usize;
+            .ok_or_else(|| bad("no count"))?;
+        // Checked before the images are listed by it (the converter checks the same budget,
+        // but only after this expansion).
+        let max = max_probes.unwrap_or(DEFAULT_MAX_PROBES);
+        if n == 0 || n > max {
+            bail!(bad(&format!(
+                "count {n}: must be 1 … {max} (parameters.max_probes)"
+            )));
+        }
+        let n = n as usize;
         let kept = n.div_ceil(s);
         let point = |key: &str| -> anyhow::Result<[f64; 3]> {
             let v = stage
@@ -217,6 +227,21 @@ mod tests {
         subsample(&mut m, 2).unwrap();
         assert_eq!(m["stages"][1]["images"], json!(["x.exr", "z.exr"]));
         assert_eq!(m["stages"][1]["end"], json!([4.0 / 3.0, 0.0, 0.0]));
+    }
+
+    #[test]
+    fn a_count_past_the_probe_budget_is_refused_before_anything_is_listed() {
+        let stage = |count: u64| {
+            json!({"stages": [{"name": "s", "start": [0, 0, 0], "end": [1, 0, 0],
+                "count": count, "images": "p_{k}.exr"}]})
+        };
+        let e = subsample(&mut stage(u64::MAX), 2).unwrap_err().to_string();
+        assert!(e.contains("stage \"s\"") && e.contains("max_probes"), "{e}");
+        assert!(subsample(&mut stage(0), 2).is_err());
+        let mut m = stage(8);
+        m["parameters"] = json!({"max_probes": 4});
+        assert!(subsample(&mut m, 2).is_err());
+        assert!(subsample(&mut stage(8), 2).is_ok());
     }
 
     #[test]
