@@ -176,7 +176,7 @@ impl DistantMap {
     }
 
     /// The cells of [`Self::bright_cells`], brightest first.
-    fn bright_cell_indices(&self, contrast: f32, max: usize) -> Vec<u32> {
+    pub(crate) fn bright_cell_indices(&self, contrast: f32, max: usize) -> Vec<u32> {
         let mut lum: Vec<(f32, u32)> = self
             .cells
             .iter()
@@ -254,12 +254,22 @@ impl DistantMap {
     /// cell wide in the part counts fully, one behind a frame not at all, and a uniform sky
     /// reads as the pixel (the viewer's rays that meet the frame already stand for the part
     /// it hides).
+    ///
+    /// `sun`: the cells (sorted) that hold a compact source whose direction is known more
+    /// finely than the map's cells, and the share of its light the viewer sees
+    /// (`sun_open`, asked only when such a cell lies in the footprint). Their light counts as
+    /// open by that share rather than by each cell's centre: where few probes saw the sun
+    /// past a frame, the solve leaves its light spread over cells up to a few degrees apart,
+    /// and a viewer that sees one of them past the frame would otherwise see a sun that is
+    /// hidden from it.
     pub fn open_ratio(
         &self,
         d: Vec3,
         radius: f32,
         inside: impl Fn(Vec3) -> bool,
         open: impl Fn(Vec3) -> bool,
+        sun: &[u32],
+        sun_open: impl FnOnce() -> f32,
     ) -> Option<f32> {
         let (w, h) = (self.w as i64, self.h as i64);
         let c = cell_index(self.w, self.h, d) as i64;
@@ -270,6 +280,8 @@ impl DistantMap {
         // Luminance × solid angle and solid angle, of all the footprint's cells and of the
         // open ones.
         let (mut all, mut seen, mut all_sa, mut seen_sa) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        // The light of the footprint's sun cells, counted open by `sun_open`'s share.
+        let mut sun_light = 0.0f64;
         for j in (cj - rows).max(0)..=(cj + rows).min(h - 1) {
             let theta = pi * (j as f32 + 0.5) / h as f32;
             let sin = theta.sin().max(1e-3);
@@ -291,11 +303,19 @@ impl DistantMap {
                 let e = (luminance(self.radiance[k as usize]) as f64).max(0.0) * sa;
                 all += e;
                 all_sa += sa;
-                if open(dc) {
-                    seen += e;
+                let is_open = open(dc);
+                if is_open {
                     seen_sa += sa;
                 }
+                if sun.binary_search(&k).is_ok() {
+                    sun_light += e;
+                } else if is_open {
+                    seen += e;
+                }
             }
+        }
+        if sun_light > 0.0 {
+            seen += sun_light * f64::from(sun_open().clamp(0.0, 1.0));
         }
         (all > 0.0 && seen_sa > 0.0).then(|| ((seen / all) / (seen_sa / all_sa)) as f32)
     }
@@ -625,6 +645,49 @@ mod tests {
                 .split_bright(SUN_CONTRAST_FOR_TEST, 16)
                 .is_none()
         );
+    }
+
+    #[test]
+    fn a_spread_sun_counts_open_by_its_known_direction_not_by_its_cells() {
+        // The solve left the sun's light over two cells of one row (equal solid angles); the
+        // sun is in the first, which the viewer does not see; the second and the sky at and
+        // right of its column it does.
+        let (w, h) = (64, 32);
+        let (c1, c2) = (10 * w + 20, 10 * w + 21);
+        let mut spread = map_with_sun(w, h, 1.0, c1, 1e4);
+        spread.radiance[c2 as usize] = [1e4; 3];
+        let d = Projection::LatLong.pixel_dir(c1 % w, c1 / w, w, h).unwrap();
+        let radius = 4.0 * std::f32::consts::PI / h as f32;
+        let right_of = |col: u32| {
+            move |dc: Vec3| cell_index(w, h, dc) as u32 % w >= col && dc.dot(d) > radius.cos()
+        };
+        let open = right_of(21);
+        let ratio = |m: &DistantMap, open: &dyn Fn(Vec3) -> bool, sun: &[u32], share: f32| {
+            m.open_ratio(d, radius, |_| true, open, sun, || share)
+                .unwrap()
+        };
+        // The same light in one cell (twice the radiance; a sun cell's light is all the
+        // sun's, so the other holds none), read cell by cell: in the hidden c1, the truth for
+        // a viewer that does not see the sun's direction (share 0); in the open c2, for one
+        // that does (share 1; the cells' solid angles are equal).
+        let placed = |at: u32, other: u32| {
+            let mut m = map_with_sun(w, h, 1.0, at, 2e4);
+            m.radiance[other as usize] = [0.0; 3];
+            m
+        };
+        let hidden = ratio(&placed(c1, c2), &open, &[], 0.0);
+        let seen = ratio(&placed(c2, c1), &open, &[], 0.0);
+        let sun = [c1, c2];
+        for (got, want) in [
+            (ratio(&spread, &open, &sun, 0.0), hidden),
+            (ratio(&spread, &open, &sun, 1.0), seen),
+        ] {
+            // The same sums in another order: f32 rounding of f64 sums.
+            assert!((got - want).abs() <= 1e-4 * want, "{got} vs {want}");
+        }
+        // Read by its cells, the spread sun leaks half its light into the open part.
+        let leak = ratio(&spread, &open, &[], 0.0);
+        assert!(leak > 10.0 * hidden, "{leak} vs {hidden}");
     }
 
     /// `crate::sun::SUN_CONTRAST`.

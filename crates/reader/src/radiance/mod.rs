@@ -376,6 +376,8 @@ impl<'a> Resolver<'a> {
             .dir_to_pixel(info.pose.dir_to_probe(dir), w, h)?;
         let radius = 2.0 * std::f32::consts::PI / h.min(w / 2).max(1) as f32;
         let caster = &self.scene.caster;
+        // The sun's light is placed by its fitted direction, not by the map's cells.
+        let sun_cells = self.sun.map_or(&[][..], Sun::cells);
         map.open_ratio(
             dir,
             radius,
@@ -385,6 +387,8 @@ impl<'a> Resolver<'a> {
                     == Some(pixel)
             },
             |c| !caster.occluded(viewer, c, f32::INFINITY),
+            sun_cells,
+            || self.sun.map_or(0.0, |s| s.open_share(caster, viewer)),
         )
     }
 

@@ -65,6 +65,8 @@ impl SunState {
 /// The sun's directions and, per probe pixel asked about, its [`SunState`] (kept).
 #[derive(Debug)]
 pub struct Sun {
+    /// The distant-light map's cells that hold the sun's light, sorted.
+    cells: Vec<u32>,
     dirs: Vec<Vec3>,
     /// Each direction's share of the sun's light (summing to 1).
     shares: Vec<f32>,
@@ -77,6 +79,8 @@ impl Sun {
     /// the cells themselves where the probes show no such edge. `None` when no cell stands
     /// out [`SUN_CONTRAST`] times above the median.
     pub fn from_map(map: &DistantMap, scene: &LightFieldScene) -> Option<Sun> {
+        let mut ids = map.bright_cell_indices(SUN_CONTRAST, MAX_SUN_CELLS);
+        ids.sort_unstable();
         let cells = map.bright_cells(SUN_CONTRAST, MAX_SUN_CELLS);
         let centre = cells
             .iter()
@@ -87,6 +91,7 @@ impl Sun {
             None => cells.into_iter().unzip(),
         };
         Some(Sun {
+            cells: ids,
             dirs,
             shares,
             pixels: (0..scene.probes.len()).map(|_| OnceLock::new()).collect(),
@@ -101,6 +106,22 @@ impl Sun {
     /// Each of [`Self::directions`]' share of the sun's light (summing to 1).
     pub fn shares(&self) -> &[f32] {
         &self.shares
+    }
+
+    /// The distant-light map's cells that hold the sun's light (sorted cell indices).
+    pub fn cells(&self) -> &[u32] {
+        &self.cells
+    }
+
+    /// The share of the sun's light that leaves the mesh from `p` (rays towards
+    /// [`Self::directions`], weighted by [`Self::shares`]).
+    pub fn open_share(&self, caster: &RayCaster, p: Vec3) -> f32 {
+        self.dirs
+            .iter()
+            .zip(&self.shares)
+            .filter(|(s, _)| !caster.occluded(p, **s, f32::INFINITY))
+            .map(|(_, share)| share)
+            .sum()
     }
 
     /// Whether surface point `p` of unit normal `n` (facing the side it is seen from) is
