@@ -316,9 +316,16 @@ impl Scene {
     /// directions both cross that component's surface an odd number of times. Any doubt
     /// answers `false`, which only makes the planner keep distant lights on.
     pub fn encloses(&self, p: Vec3) -> bool {
+        self.enclosing(p).iter().any(|&c| c)
+    }
+
+    /// Per connected component of the mesh ([`Topology`]), whether it is closed and `p` lies
+    /// inside it by [`Scene::encloses`]' test: two points in the same free space of a scene
+    /// (not inside a piece of furniture, on the same side of a closed shell) answer alike.
+    pub fn enclosing(&self, p: Vec3) -> Vec<bool> {
         let topo = &self.topology;
         if !topo.closed.iter().any(|&c| c) {
-            return false;
+            return vec![false; topo.closed.len()];
         }
         let dirs = [
             Vec3::new(0.267_261_24, 0.534_522_5, 0.801_783_7),
@@ -339,7 +346,9 @@ impl Scene {
             n
         };
         let (a, b) = (crossings(dirs[0]), crossings(dirs[1]));
-        (0..topo.closed.len()).any(|c| topo.closed[c] && a[c] % 2 == 1 && b[c] % 2 == 1)
+        (0..topo.closed.len())
+            .map(|c| topo.closed[c] && a[c] % 2 == 1 && b[c] % 2 == 1)
+            .collect()
     }
 }
 

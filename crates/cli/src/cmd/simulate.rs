@@ -52,6 +52,13 @@ pub struct SimulateArgs {
     /// coarser or finer capture costs and gives (`sslf tradeoffs`).
     #[arg(long, value_name = "WxH", value_parser = parse_size)]
     pub probe_size: Option<(u32, u32)>,
+    /// Replace the plan's stage lines by a uniform grid of at least N probes over the free
+    /// space the first stage probe stands in (cells of equal size per axis, kept 0.2 scene
+    /// units from the mesh, each run along +X one stage line `grid-<row>-<height>-<run>`):
+    /// to compare a placement against the plan's (`sslf tradeoffs`). Exposure brackets,
+    /// which name the plan's groups, are left out.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=i64::from(sslf_sim::capture::MAX_GRID_PROBES)))]
+    pub probe_grid: Option<u32>,
 }
 
 /// Parses `WxH` (each side 1–16384).
@@ -78,12 +85,43 @@ impl SimulateArgs {
             spp: None,
             view: Vec::new(),
             probe_size: None,
+            probe_grid: None,
         }
     }
 
     fn wants(&self, set: CaptureSet) -> bool {
         (self.only.is_empty() || self.only.contains(&set)) && !self.skip.contains(&set)
     }
+}
+
+/// The stage lines of a uniform grid of at least `n` probes over the free space of `scene`
+/// that the first stage probe of `spec` stands in (`--probe-grid`).
+pub fn probe_grid(
+    scene: &Scene,
+    spec: &sslf_io::scene::CaptureSpec,
+    n: u32,
+) -> anyhow::Result<Vec<sslf_io::scene::StageGroup>> {
+    let first = spec
+        .groups
+        .first()
+        .context("the plan has no stage group whose first probe marks the free space")?;
+    Ok(sslf_sim::capture::grid_groups(
+        scene,
+        glam::Vec3::from_array(first.start),
+        n,
+    )?)
+}
+
+/// [`probe_grid`] of the scene file at `path`.
+pub fn probe_grid_of(
+    path: &std::path::Path,
+    n: u32,
+) -> anyhow::Result<Vec<sslf_io::scene::StageGroup>> {
+    let (scene, file) = Scene::load(path).with_context(|| format!("loading {}", path.display()))?;
+    let spec = file
+        .capture
+        .with_context(|| format!("{}: no capture section", path.display()))?;
+    probe_grid(&scene, &spec, n)
 }
 
 /// Renders the capture with a progress bar on a terminal and prints the effect plan and summary.
@@ -107,6 +145,11 @@ pub fn capture(args: &SimulateArgs) -> anyhow::Result<sslf_sim::CaptureSummary> 
         .capture
         .clone()
         .with_context(|| format!("{}: no capture section", args.scene.display()))?;
+    if let Some(n) = args.probe_grid {
+        spec.groups = probe_grid(&scene, &spec, n)
+            .with_context(|| format!("{}: --probe-grid {n}", args.scene.display()))?;
+        spec.brackets = None;
+    }
     if !args.wants(CaptureSet::Probes) {
         anyhow::ensure!(
             !args.wants(CaptureSet::Brackets) || spec.brackets.is_none(),

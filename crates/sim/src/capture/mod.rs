@@ -30,10 +30,12 @@ use crate::plan::{EffectPlan, RenderSettings, analyse};
 use crate::render::Rendered;
 use crate::scene::Scene;
 
+mod grid;
 mod objects;
 mod planes;
 mod probes;
 
+pub use grid::{GRID_MARGIN, MAX_GRID_PROBES, grid_groups};
 use objects::object_views;
 use planes::{ilf_planes, slabs};
 pub use probes::expose;

@@ -40,6 +40,9 @@ pub enum Capture {
         spp: u32,
         /// Width × height of every probe.
         size: (u32, u32),
+        /// A uniform grid of about this many probes over the room's free space instead of
+        /// the scene's stage lines (`sslf simulate --probe-grid`).
+        grid: Option<u32>,
     },
 }
 
@@ -101,6 +104,8 @@ pub struct CaptureDefaults {
     pub spp: u32,
     /// Their width × height.
     pub size: (u32, u32),
+    /// How many there are (a grid placement is asked for as many).
+    pub probes: u32,
 }
 
 /// The default configuration: the committed probes, the manifest's parameters, the reader's
@@ -204,8 +209,21 @@ fn numeric(
 pub fn full(capture: CaptureDefaults) -> Vec<Knob> {
     let (w, h) = capture.size;
     let sim = move |spp: u32, size: (u32, u32)| -> Change {
-        Box::new(move |p: &mut Point| p.capture = Capture::Simulated { spp, size })
+        Box::new(move |p: &mut Point| {
+            p.capture = Capture::Simulated {
+                spp,
+                size,
+                grid: None,
+            }
+        })
     };
+    let grid: Change = Box::new(move |p: &mut Point| {
+        p.capture = Capture::Simulated {
+            spp: capture.spp,
+            size: capture.size,
+            grid: Some(capture.probes),
+        }
+    });
     let spp_label = |s: u32| format!("{s} spp");
     let size_label = |(a, b): (u32, u32)| format!("{a}x{b}");
     let mut spps = vec![16, 64, capture.spp];
@@ -246,6 +264,17 @@ pub fn full(capture: CaptureDefaults) -> Vec<Knob> {
             vec![
                 (size_label(half), sim(capture.spp, half)),
                 (size_label(capture.size), sim(capture.spp, capture.size)),
+            ],
+        ),
+        knob(
+            "placement",
+            "where the probes stand, as many at the committed spp and size: the scene's stage \
+             lines, or a uniform grid over the room's free space (`sslf simulate --probe-grid`)",
+            Stage::Capture,
+            "stage lines",
+            vec![
+                ("stage lines".into(), sim(capture.spp, capture.size)),
+                ("uniform grid".into(), grid),
             ],
         ),
         knob(
@@ -477,6 +506,7 @@ mod tests {
         let knobs = full(CaptureDefaults {
             spp: 256,
             size: (128, 64),
+            probes: 163,
         });
         for k in knobs.iter().chain(&quick()) {
             let defaults: Vec<_> = k.settings.iter().filter(|s| s.is_default).collect();
@@ -488,6 +518,7 @@ mod tests {
                 Capture::Simulated {
                     spp: 256,
                     size: (128, 64),
+                    grid: None,
                 } => Point {
                     capture: d.capture.clone(),
                     ..default_point()

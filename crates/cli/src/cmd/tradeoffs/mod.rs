@@ -41,6 +41,11 @@ pub struct TradeoffsArgs {
     /// Keep `work/` (the containers and the simulated captures) after the run.
     #[arg(long)]
     pub keep_work: bool,
+    /// Sweep only these knobs (repeat the flag, or separate with commas; e.g. `--knob
+    /// placement,k`), with the defaults beside them: to measure one knob again without the
+    /// whole sweep [default: every knob of the sweep].
+    #[arg(long, value_delimiter = ',')]
+    pub knob: Vec<String>,
     /// Internal: run one conversion or read of a sweep in this process (a stage spec the
     /// sweep wrote) and write its result beside it.
     #[arg(long, hide = true, value_name = "SPEC")]
@@ -102,6 +107,7 @@ impl SceneDir {
             capture: CaptureDefaults {
                 spp: probes.spp,
                 size: (probes.width, probes.height),
+                probes: u32::try_from(probes.images.len()).unwrap_or(u32::MAX),
             },
             probes: probes.images.len(),
         })
@@ -175,10 +181,11 @@ impl Sweep<'_> {
                     .to_path_buf(),
                 None,
             ),
-            Capture::Simulated { spp, size } => {
+            Capture::Simulated { spp, size, grid } => {
+                let placement = grid.map_or(String::new(), |n| format!("-grid{n}"));
                 let dir = self
                     .work
-                    .join(format!("capture-{spp}spp-{}x{}", size.0, size.1));
+                    .join(format!("capture-{spp}spp-{}x{}{placement}", size.0, size.1));
                 let mut args =
                     crate::cmd::simulate::SimulateArgs::all(self.scene.scene.clone(), dir.clone());
                 args.only = vec![
@@ -187,6 +194,7 @@ impl Sweep<'_> {
                 ];
                 args.spp = Some(spp);
                 args.probe_size = Some(size);
+                args.probe_grid = grid;
                 let ((), cost) =
                     measure::cost(|| crate::cmd::simulate::capture(&args).map(|_| ()))?;
                 (dir, Some(cost))
@@ -215,7 +223,13 @@ impl Sweep<'_> {
         variant::rebase(&mut m, &images, mesh_dir)?;
         match point.capture {
             Capture::Committed { stride } => variant::subsample(&mut m, stride)?,
-            Capture::Simulated { size, .. } => variant::set_size(&mut m, size)?,
+            Capture::Simulated { size, grid, .. } => {
+                variant::set_size(&mut m, size)?;
+                if let Some(n) = grid {
+                    let lines = crate::cmd::simulate::probe_grid_of(&self.scene.scene, n)?;
+                    variant::set_stages(&mut m, &lines, &images)?;
+                }
+            }
         }
         variant::set_params(&mut m, &point.params)?;
         let n = self.made.len();
@@ -327,11 +341,24 @@ pub fn run(args: &TradeoffsArgs) -> anyhow::Result<()> {
         let work = work.join(&scene.name);
         std::fs::create_dir_all(&work)
             .with_context(|| format!("cannot create {}", work.display()))?;
-        let knobs = if args.quick {
+        let mut knobs = if args.quick {
             knobs::quick()
         } else {
             knobs::full(scene.capture)
         };
+        if let Some(bad) = args
+            .knob
+            .iter()
+            .find(|n| !knobs.iter().any(|k| k.name == n.as_str()))
+        {
+            bail!(
+                "--knob {bad}: no such knob in this sweep (knobs: {})",
+                knobs.iter().map(|k| k.name).collect::<Vec<_>>().join(", ")
+            );
+        }
+        if !args.knob.is_empty() {
+            knobs.retain(|k| args.knob.iter().any(|n| n == k.name));
+        }
         let total: usize = 1 + knobs.iter().map(|k| k.settings.len()).sum::<usize>();
         let mut sweep = Sweep {
             scene: &scene,

@@ -23,6 +23,7 @@ fn capture_seconds(m: &Measured, r: &SceneResult) -> Option<(f64, bool)> {
             == Capture::Simulated {
                 spp: d.spp,
                 size: d.size,
+                grid: None,
             }
     })?;
     let c = again.capture?;

@@ -163,6 +163,40 @@ pub fn set_size(m: &mut Value, (w, h): (u32, u32)) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Replaces the manifest's stages by `lines` (a probe grid's, as `sslf simulate
+/// --probe-grid` rendered them into `images_dir/probes/`: `<line>_<kk>.exr`), without
+/// brackets (they named the replaced stages' probes).
+pub fn set_stages(
+    m: &mut Value,
+    lines: &[sslf_io::scene::StageGroup],
+    images_dir: &Path,
+) -> anyhow::Result<()> {
+    let stages: Vec<Value> = lines
+        .iter()
+        .map(|g| {
+            let images: Vec<String> = (0..g.count)
+                .map(|k| {
+                    images_dir
+                        .join("probes")
+                        .join(format!("{}_{k:02}.exr", g.name))
+                        .to_string_lossy()
+                        .into_owned()
+                })
+                .collect();
+            serde_json::json!({
+                "name": g.name,
+                "start": g.start,
+                "end": g.end,
+                "count": g.count,
+                "images": images,
+            })
+        })
+        .collect();
+    let obj = m.as_object_mut().context("the manifest is not an object")?;
+    obj.insert("stages".into(), Value::Array(stages));
+    Ok(())
+}
+
 /// Replaces the manifest's `parameters` listed in `params`.
 pub fn set_params(m: &mut Value, params: &[(&str, Value)]) -> anyhow::Result<()> {
     let obj = m.as_object_mut().context("the manifest is not an object")?;
@@ -227,6 +261,41 @@ mod tests {
         subsample(&mut m, 2).unwrap();
         assert_eq!(m["stages"][1]["images"], json!(["x.exr", "z.exr"]));
         assert_eq!(m["stages"][1]["end"], json!([4.0 / 3.0, 0.0, 0.0]));
+    }
+
+    #[test]
+    fn grid_stages_name_the_files_the_simulator_rendered_where_it_rendered_them() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../samples/room");
+        let dir = tempfile::tempdir().unwrap();
+        let mut args = crate::cmd::simulate::SimulateArgs::all(
+            root.join("scene.json"),
+            dir.path().to_path_buf(),
+        );
+        args.only = vec![crate::cmd::simulate::CaptureSet::Probes];
+        (args.spp, args.probe_size, args.probe_grid) = (Some(1), Some((8, 4)), Some(40));
+        crate::cmd::simulate::capture(&args).unwrap();
+        let rendered =
+            sslf_io::sidecar::Sidecar::read(&dir.path().join("probes/sidecar.json")).unwrap();
+        let lines = crate::cmd::simulate::probe_grid_of(&root.join("scene.json"), 40).unwrap();
+        let mut m = load(&root.join("manifest.json")).unwrap();
+        set_stages(&mut m, &lines, dir.path()).unwrap();
+        let mut files = 0;
+        for stage in m["stages"].as_array().unwrap() {
+            assert!(stage.get("brackets").is_none());
+            for (k, p) in stage_positions(stage).iter().enumerate() {
+                let file = Path::new(stage["images"][k].as_str().unwrap());
+                assert!(file.is_file(), "{}", file.display());
+                let name = file.file_name().unwrap().to_str().unwrap();
+                let rec = rendered.images.iter().find(|r| r.file == name).unwrap();
+                assert!(
+                    (0..3).all(|i| (p[i] - f64::from(rec.position[i])).abs() < 1e-5),
+                    "{name}: {p:?} against {:?}",
+                    rec.position
+                );
+                files += 1;
+            }
+        }
+        assert_eq!(files, rendered.images.len());
     }
 
     #[test]
