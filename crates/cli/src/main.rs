@@ -62,8 +62,8 @@ enum Command {
     /// a report.
     Pipeline(cmd::pipeline::PipelineArgs),
     /// Show what accuracy costs in time: sweep one knob at a time from the defaults (the
-    /// capture's probe count, spp and size; the conversion's settings; the read's k, d,
-    /// visibility, spp and distant-light map) on scenes with converged held-out references,
+    /// capture's probe count, placement, spp and size; the conversion's settings; the read's
+    /// k, d, visibility, spp and distant-light map) on scenes with converged held-out references,
     /// and write tradeoffs.md (a table per knob: every stage's time, the container's size,
     /// peak memory, the held-out error in excess of the noise floor) with an SVG plot per knob
     /// and a Pareto plot per scene.

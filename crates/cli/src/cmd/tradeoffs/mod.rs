@@ -30,7 +30,7 @@ pub struct TradeoffsArgs {
     #[arg(long)]
     pub scene: Vec<PathBuf>,
     /// The reduced sweep (one knob per stage, two settings each, nothing simulated; about
-    /// 15 s on 2 cores, where the full sweep takes about 40 minutes): checks that every table
+    /// 15 s on 2 cores, where the full sweep takes 40–80 minutes): checks that every table
     /// and plot is made and every number is finite, and fails otherwise.
     #[arg(long)]
     pub quick: bool,
