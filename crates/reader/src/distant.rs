@@ -156,7 +156,12 @@ impl DistantMap {
     /// None where the median cell is black (an opening onto black: a few noisy cells would
     /// otherwise stand out of nothing).
     pub fn bright_cells(&self, contrast: f32, max: usize) -> Vec<(Vec3, f32)> {
-        let cells = self.bright_cell_indices(contrast, max);
+        self.disc(&self.bright_cell_indices(contrast, max))
+    }
+
+    /// The centre directions of `cells`, each with its share of their light (luminance ×
+    /// solid angle; the shares sum to 1); none when they hold no light.
+    pub(crate) fn disc(&self, cells: &[u32]) -> Vec<(Vec3, f32)> {
         let dir = |c: u32| Projection::LatLong.pixel_dir(c % self.w, c / self.w, self.w, self.h);
         let mut disc: Vec<(Vec3, f32)> = cells
             .iter()

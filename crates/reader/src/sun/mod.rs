@@ -80,8 +80,8 @@ impl Sun {
     /// out [`SUN_CONTRAST`] times above the median.
     pub fn from_map(map: &DistantMap, scene: &LightFieldScene) -> Option<Sun> {
         let mut ids = map.bright_cell_indices(SUN_CONTRAST, MAX_SUN_CELLS);
+        let cells = map.disc(&ids);
         ids.sort_unstable();
-        let cells = map.bright_cells(SUN_CONTRAST, MAX_SUN_CELLS);
         let centre = cells
             .iter()
             .fold(Vec3::ZERO, |a, (d, share)| a + *d * *share)

@@ -38,8 +38,8 @@ mod probes;
 pub use grid::{GRID_MARGIN, MAX_GRID_PROBES, grid_groups};
 use objects::object_views;
 use planes::{ilf_planes, slabs};
-pub use probes::expose;
 use probes::{brackets, probe_sets};
+pub use probes::{expose, stage_probe_file};
 
 /// What a capture reports while it runs.
 #[derive(Clone, Copy, Debug)]

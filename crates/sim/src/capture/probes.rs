@@ -79,7 +79,7 @@ pub(super) fn probe_sets(ctx: &Ctx<'_>, out: &mut Written) -> Result<ProbeSets, 
             let key = key_of(&format!("{}/{}/{}", p.set, p.group, p.index));
             let r = render(scene, plan, &cam, settings.spp, settings.seed, key);
             let file = if set == "probes" {
-                format!("{}_{:02}.exr", p.group, p.index)
+                stage_probe_file(&p.group, p.index)
             } else {
                 format!("held_{:02}.exr", p.index)
             };
@@ -170,7 +170,7 @@ pub(super) fn brackets(ctx: &Ctx<'_>, sets: &ProbeSets, out: &mut Written) -> Re
                     group: Some(g.clone()),
                     index: Some(*k),
                     exposure_time: Some(t),
-                    source: Some(format!("../probes/{g}_{k:02}.exr")),
+                    source: Some(format!("../probes/{}", stage_probe_file(g, *k))),
                     noise_rms: 0.0,
                     mean: r.mean,
                     ..Default::default()
@@ -180,6 +180,12 @@ pub(super) fn brackets(ctx: &Ctx<'_>, sets: &ProbeSets, out: &mut Written) -> Re
         out.sidecars.push(w.finish()?);
     }
     Ok(())
+}
+
+/// The file name of stage probe `index` of group `group` in `probes/` (`<group>_<kk>.exr`),
+/// which a manifest written for the capture names (`sslf tradeoffs`).
+pub fn stage_probe_file(group: &str, index: u32) -> String {
+    format!("{group}_{index:02}.exr")
 }
 
 /// One exposure of an HDR image through the camera response

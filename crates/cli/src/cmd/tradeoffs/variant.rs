@@ -178,7 +178,7 @@ pub fn set_stages(
                 .map(|k| {
                     images_dir
                         .join("probes")
-                        .join(format!("{}_{k:02}.exr", g.name))
+                        .join(sslf_sim::capture::stage_probe_file(&g.name, k))
                         .to_string_lossy()
                         .into_owned()
                 })
