@@ -6,7 +6,7 @@
 //! over 1 000 probes); `-- --peers` times the kd-tree's 3-NN against scipy's cKDTree (run by
 //! `python3`, or the interpreter `SSLF_PYTHON` names; `pip install scipy`) and a plain
 //! hand-written kd-tree, and ray casting against Embree (`pip install embreex`), on the same
-//! inputs, and checks their answers agree.
+//! inputs, and checks their answers agree (`-- --peers kdtree` or `-- --peers rays`: one half).
 
 #[path = "support/peers.rs"]
 mod peers;
@@ -77,9 +77,15 @@ fn table(n: usize, rng: &mut Rng) -> RadianceTable {
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let full = args.iter().any(|a| a == "--full");
-    if args.iter().any(|a| a == "--peers") {
-        peers::kdtree();
-        peers::rays();
+    if let Some(k) = args.iter().position(|a| a == "--peers") {
+        // `--peers kdtree` or `--peers rays` runs one of the two.
+        let which = args.get(k + 1).map(String::as_str);
+        if which != Some("rays") {
+            peers::kdtree();
+        }
+        if which != Some("kdtree") {
+            peers::rays();
+        }
         return;
     }
     // `--only <word>` runs only the sections whose name contains the word.

@@ -3,6 +3,7 @@
 
 use std::collections::HashMap;
 use std::path::Path;
+use std::sync::OnceLock;
 
 use glam::{Mat3, Vec3};
 use sslf_io::scene::{Environment, Material, SceneFile, SceneGeometry, Sun};
@@ -147,6 +148,11 @@ pub struct Scene {
     pub convex: bool,
     /// Length unit of positions.
     pub units: String,
+    /// Per closed component, a caster over its triangles alone (made on first use), so the
+    /// parity test of [`Scene::enclosing`] counts each component's crossings even where its
+    /// faces coincide with another's (a table standing on the floor): with one caster for
+    /// all, such a tie reports one of the two faces and the other component's count is off.
+    shells: OnceLock<Vec<Option<RayCaster>>>,
 }
 
 /// `1/π`.
@@ -212,6 +218,7 @@ impl Scene {
             environment,
             emitters: Emitters::default(),
             units: units.to_string(),
+            shells: OnceLock::new(),
         };
         scene.emitters = scene.build_emitters();
         scene.boundary_edges = scene.topology.boundary_edges;
@@ -324,30 +331,47 @@ impl Scene {
     /// (not inside a piece of furniture, on the same side of a closed shell) answer alike.
     pub fn enclosing(&self, p: Vec3) -> Vec<bool> {
         let topo = &self.topology;
-        if !topo.closed.iter().any(|&c| c) {
-            return vec![false; topo.closed.len()];
-        }
+        let shells = self.shells.get_or_init(|| {
+            (0..topo.closed.len())
+                .map(|c| {
+                    topo.closed[c].then(|| {
+                        let tris: Vec<[u32; 3]> = self
+                            .mesh
+                            .triangles
+                            .iter()
+                            .zip(&topo.triangle_component)
+                            .filter(|&(_, &k)| k as usize == c)
+                            .map(|(t, _)| *t)
+                            .collect();
+                        RayCaster::new(&self.mesh.positions, &tris)
+                    })
+                })
+                .collect()
+        });
         let dirs = [
             Vec3::new(0.267_261_24, 0.534_522_5, 0.801_783_7),
             Vec3::new(-0.619_422_3, 0.185_826_7, -0.762_725_6),
         ];
-        let crossings = |d: Vec3| {
-            let mut n = vec![0u32; topo.closed.len()];
+        // Surface crossings along `d`, hits within the offset distance of the last counted
+        // once (a ray through an edge or a vertex may report each triangle meeting there).
+        let crossings = |caster: &RayCaster, d: Vec3| {
+            let mut n = 0u32;
             let mut t0 = 0.0f32;
-            let mut hits = 0;
-            while let Some(h) = self.caster.closest_hit_in(p, d, t0, f32::INFINITY) {
-                n[topo.triangle_component[h.triangle as usize] as usize] += 1;
-                t0 = h.t + self.caster.offset_distance(h.point);
-                hits += 1;
-                if hits > 100_000 {
+            while let Some(h) = caster.closest_hit_in(p, d, t0, f32::INFINITY) {
+                n += 1;
+                t0 = h.t + caster.offset_distance(h.point);
+                if n > 100_000 {
                     break;
                 }
             }
             n
         };
-        let (a, b) = (crossings(dirs[0]), crossings(dirs[1]));
-        (0..topo.closed.len())
-            .map(|c| topo.closed[c] && a[c] % 2 == 1 && b[c] % 2 == 1)
+        shells
+            .iter()
+            .map(|c| {
+                c.as_ref()
+                    .is_some_and(|c| dirs.iter().all(|&d| crossings(c, d) % 2 == 1))
+            })
             .collect()
     }
 }

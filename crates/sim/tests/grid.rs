@@ -97,3 +97,13 @@ fn a_grid_keeps_to_the_free_space_it_is_given() {
         assert!(grid_groups(&scene, free, n).is_err(), "{free} {n}");
     }
 }
+
+/// The table block stands on the floor, its bottom face in the floor's plane: a point inside
+/// it is inside both closed components and one beside it inside the room alone, whichever of
+/// the coincident faces a ray through them reports first.
+#[test]
+fn enclosure_counts_each_component_where_faces_coincide() {
+    let scene = room_with_table();
+    assert_eq!(scene.enclosing(Vec3::new(2.0, 1.5, 0.4)), [true, true]);
+    assert_eq!(scene.enclosing(Vec3::new(1.1, 1.5, 0.725)), [true, false]);
+}

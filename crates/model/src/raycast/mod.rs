@@ -1,4 +1,4 @@
-//! Ray casting against the scene mesh: an obvhs wide BVH for traversal ([`accel`]), a
+//! Ray casting against the scene mesh: a wide BVH for traversal ([`accel`], [`wide`]), a
 //! watertight ray–triangle test in `f64` for the leaves.
 //!
 //! obvhs's own `Triangle::intersect` is a Möller–Trumbore test whose source notes it is not
@@ -10,6 +10,7 @@
 //! precise for scenes far from the origin.
 
 mod accel;
+mod wide;
 
 use glam::{DVec3, Vec3, Vec3A};
 use obvhs::aabb::Aabb;
@@ -214,8 +215,9 @@ impl RayCaster {
         }
     }
 
-    /// The acceleration structure traversed, in words: the wide BVH, or the binary one for a
-    /// tree too deep for the wide traversal's stack; `"none"` for a mesh nothing can hit.
+    /// The acceleration structure traversed, in words: the wide BVH and which build of its
+    /// traversal runs (`"wide BVH (avx2)"` or `"(baseline)"`), or the binary one where the wide
+    /// tree cannot be made; `"none"` for a mesh nothing can hit.
     pub fn structure(&self) -> &'static str {
         self.bvh.as_ref().map_or("none", Accel::name)
     }
@@ -246,7 +248,7 @@ impl RayCaster {
         }
         let wray = WatertightRay::new(origin, dir);
         let mut best: Option<(f64, usize, [f64; 3])> = None;
-        bvh.closest(origin, dir, t_min, t_max, |k| {
+        bvh.closest((origin, dir), t_min, t_max, &self.tris, |k| {
             let limit = best.map_or(t_max as f64, |b| b.0);
             match wray.intersect(&self.tris[k], t_min as f64, limit) {
                 Some((t, w)) => {
@@ -318,7 +320,7 @@ impl RayCaster {
         let wray = WatertightRay::new(origin, dir);
         // Strictly below t_max: an end point lying on a surface does not occlude itself.
         let limit = (t_max as f64).next_down();
-        bvh.any(origin, dir, t_min, t_max, |k| {
+        bvh.any((origin, dir), t_min, t_max, &self.tris, |k| {
             wray.intersect(&self.tris[k], t_min as f64, limit).is_some()
         })
     }
@@ -354,7 +356,7 @@ impl RayCaster {
             lo as f32 * 2.0 - f32::MIN_POSITIVE,
             (len - eb).max(near as f32 * 2.0 + f32::MIN_POSITIVE),
         );
-        bvh.any(a, dir, range.0, range.1, |k| {
+        bvh.any((a, dir), range.0, range.1, &self.tris, |k| {
             let tri = &self.tris[k];
             wray.intersect(tri, lo, hi).is_some_and(|(t, _)| {
                 middle.is_some_and(|(m0, m1)| t > m0 && t <= m1)
@@ -593,21 +595,56 @@ pub(crate) mod tests {
         }
     }
 
-    /// Hits closer to the origin than the wide BVH's node test starts (1e-4) are found, on
+    /// On a soup big enough for trees several levels deep, both structures find what testing
+    /// every triangle finds, and any-hit agrees with it just short of and past each hit.
+    #[test]
+    fn deep_trees_match_brute_force() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rnd = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let mut p = Vec::new();
+        let mut t = Vec::new();
+        for k in 0..3000u32 {
+            let c = Vec3::new(rnd(), rnd(), rnd()) * 10.0;
+            for _ in 0..3 {
+                p.push(c + (Vec3::new(rnd(), rnd(), rnd()) - 0.5) * 0.8);
+            }
+            t.push([3 * k, 3 * k + 1, 3 * k + 2]);
+        }
+        for wide in [true, false] {
+            let rc = RayCaster::build(&p, &t, wide);
+            let mut hits = 0;
+            for _ in 0..3000 {
+                let o = Vec3::new(rnd(), rnd(), rnd()) * 12.0 - 1.0;
+                let d = Vec3::new(rnd(), rnd(), rnd()) - 0.5;
+                let a = rc.closest_hit(o, d, 30.0);
+                let b = rc.closest_hit_brute_force(o, d, 30.0);
+                assert_eq!(a.map(|h| h.t), b.map(|h| h.t), "{wide} {o} {d}");
+                if let Some(h) = a {
+                    hits += 1;
+                    assert!(rc.occluded(o, d, h.t * 1.0001));
+                    assert!(!rc.occluded(o, d, h.t * 0.9999));
+                }
+            }
+            // The soup fills a third of the rays' box: about a third hit (966 of 3000 here);
+            // fewer would leave the hit checks above barely exercised.
+            assert!(hits > 500, "{hits}");
+        }
+    }
+
+    /// Hits closer to the origin than obvhs's wide node test starts (1e-4) are found, on
     /// both structures, along axis-aligned rays (whose zero components are `-0.0` here).
     #[test]
     fn hits_just_ahead_of_the_origin() {
         let (p, t) = box_room(Vec3::ZERO, Vec3::splat(2.0));
         for wide in [true, false] {
             let rc = RayCaster::build(&p, &t, wide);
-            assert_eq!(
-                rc.structure(),
-                if wide {
-                    "wide BVH (CWBVH)"
-                } else {
-                    "binary BVH"
-                }
-            );
+            assert_eq!(rc.structure().starts_with("wide BVH ("), wide);
+            assert_eq!(rc.structure() == "binary BVH", !wide);
             for (o, d) in [
                 (Vec3::new(0.5, 1.0, 1e-6), -Vec3::Z),
                 (Vec3::new(2.0 - 3e-6, 1.0, 0.7), Vec3::X),
