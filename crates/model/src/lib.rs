@@ -26,6 +26,7 @@ pub mod brdf;
 pub mod camera;
 pub mod emission;
 pub mod error;
+mod hint;
 pub mod idw;
 pub mod idw_reach;
 pub mod image;

@@ -14,6 +14,8 @@ use glam::Vec3;
 use multiversion::multiversion;
 use obvhs::{aabb::Aabb, cwbvh::CwBvh};
 
+use crate::hint::prefetch;
+
 /// A slot's code: an internal child's node index, or (bit 31 set) a leaf's first primitive
 /// in bits 0–27 and its primitive count in bits 28–30.
 const LEAF: u32 = 1 << 31;
@@ -258,8 +260,9 @@ impl WideBvh {
     /// Closest-hit traversal of `origin + t·dir` for `t_min ≤ t ≤ t_max`: `test(k)` tests
     /// primitive `k` and returns the distance of a hit closer than any before, or infinity.
     /// Children are visited nearest first; boxes beyond the closest hit so far are skipped.
-    /// `prims` are the primitives as `test` reads them: a leaf's first is touched when its box
-    /// is entered, so its cache line loads while the node's other children are handled.
+    /// `prims` are the primitives as `test` reads them: a leaf's are prefetched when its box
+    /// is entered (as is a child node's memory), so their cache lines load while the node's
+    /// other children are handled.
     pub(super) fn closest(
         &self,
         ray: ([f32; 3], [f32; 3]),
@@ -286,13 +289,23 @@ impl WideBvh {
     }
 }
 
-/// Loads a leaf's first primitive (the value is not used): issued as soon as the leaf's box
-/// is entered, the load overlaps the rest of the node's work instead of stalling the test.
+/// Prefetches a leaf's primitives.
 #[inline(always)]
-fn touch(prims: &[[Vec3; 3]], code: u32) {
-    if let Some(p) = prims.get(leaf_range(code).start) {
-        std::hint::black_box(p[0].x);
-    }
+fn prefetch_leaf(prims: &[[Vec3; 3]], code: u32) {
+    let r = leaf_range(code);
+    prefetch(
+        prims.as_ptr().wrapping_add(r.start),
+        r.len() * size_of::<[Vec3; 3]>(),
+    );
+}
+
+/// Prefetches a node.
+#[inline(always)]
+fn prefetch_node(bvh: &WideBvh, code: u32) {
+    prefetch(
+        bvh.nodes.as_ptr().wrapping_add(code as usize),
+        size_of::<Node>(),
+    );
 }
 
 /// [`WideBvh::closest`], compiled per CPU feature set.
@@ -319,7 +332,9 @@ fn closest(
             mask &= mask - 1;
             let code = node.code[i];
             if code & LEAF != 0 {
-                touch(prims, code);
+                prefetch_leaf(prims, code);
+            } else {
+                prefetch_node(bvh, code);
             }
             stack.push(Entry { code, t: entry[i] });
         }
@@ -367,9 +382,10 @@ fn any(
             mask &= mask - 1;
             let code = node.code[i];
             if code & LEAF != 0 {
-                touch(prims, code);
+                prefetch_leaf(prims, code);
                 leaves |= 1 << i;
             } else {
+                prefetch_node(bvh, code);
                 stack.push(Entry { code, t: 0.0 });
             }
         }
