@@ -15,7 +15,7 @@ use obvhs::{
     ray::{Ray, RayHit},
 };
 
-use super::wide::{MAX_PRIMITIVES, WideBvh, simd_path};
+use super::wide::{self, MAX_PRIMITIVES, WideBvh, simd_path};
 
 /// The structure a caster traverses.
 #[derive(Clone)]
@@ -69,9 +69,14 @@ impl Accel {
         mut test: impl FnMut(usize) -> f32,
     ) {
         match self {
-            Accel::Wide(b) => {
-                b.closest((origin.into(), dir.into()), t_min, t_max, prims, &mut test)
-            }
+            Accel::Wide(b) => wide::closest(
+                b,
+                (origin.into(), dir.into()),
+                t_min,
+                t_max,
+                prims,
+                &mut test,
+            ),
             Accel::Binary(b) => {
                 let ray = Ray::new(origin.into(), dir.into(), t_min.max(0.0), t_max);
                 b.ray_traverse(ray, &mut RayHit::none(), |_, k| test(k));
@@ -90,7 +95,14 @@ impl Accel {
         mut test: impl FnMut(usize) -> bool,
     ) -> bool {
         match self {
-            Accel::Wide(b) => b.any((origin.into(), dir.into()), t_min, t_max, prims, &mut test),
+            Accel::Wide(b) => wide::any(
+                b,
+                (origin.into(), dir.into()),
+                t_min,
+                t_max,
+                prims,
+                &mut test,
+            ),
             Accel::Binary(b) => {
                 // A hit reports distance 0, inside any traversal ray's range; a miss infinity.
                 let mut as_t = |k| if test(k) { 0.0 } else { f32::INFINITY };

@@ -2,7 +2,7 @@
 //! binary tree into nodes of up to 8 children) with each child's box stored exactly, in `f32`,
 //! one array per plane, so a node's eight slab tests run as vector operations and no box is
 //! unpacked from 8-bit planes on the way (obvhs's own traversal's hot spot). The traversals are
-//! compiled for AVX2 + FMA as well as the baseline, the first call picking what the CPU has
+//! compiled for AVX2 as well as the baseline, the first call picking what the CPU has
 //! (`multiversion`; [`simd_path`] says which).
 //!
 //! Box tests are conservative: a box is entered when its slab interval, its far end widened by
@@ -37,6 +37,22 @@ const FIXED_STACK: usize = 96;
 struct Node {
     planes: [[f32; 8]; 6],
     code: [u32; 8],
+}
+
+impl Node {
+    /// Eight empty slots. An empty slot is never entered; were it, its code is a leaf of no
+    /// primitives.
+    const EMPTY: Node = Node {
+        planes: [
+            [f32::INFINITY; 8],
+            [f32::INFINITY; 8],
+            [f32::INFINITY; 8],
+            [f32::NEG_INFINITY; 8],
+            [f32::NEG_INFINITY; 8],
+            [f32::NEG_INFINITY; 8],
+        ],
+        code: [LEAF; 8],
+    };
 }
 
 /// The wide BVH: node 0 is the root.
@@ -209,17 +225,7 @@ impl WideBvh {
                 }
             }
         }
-        let empty = Node {
-            planes: [
-                [f32::INFINITY; 8],
-                [f32::INFINITY; 8],
-                [f32::INFINITY; 8],
-                [f32::NEG_INFINITY; 8],
-                [f32::NEG_INFINITY; 8],
-                [f32::NEG_INFINITY; 8],
-            ],
-            code: [0; 8],
-        };
+        let empty = Node::EMPTY;
         let mut nodes = vec![empty; cw.nodes.len()];
         let mut boxes = vec![Aabb::empty(); cw.nodes.len()];
         // Children come after their parent in preorder: in reverse, every child's box is known
@@ -256,37 +262,6 @@ impl WideBvh {
         }
         Some(WideBvh { nodes })
     }
-
-    /// Closest-hit traversal of `origin + t·dir` for `t_min ≤ t ≤ t_max`: `test(k)` tests
-    /// primitive `k` and returns the distance of a hit closer than any before, or infinity.
-    /// Children are visited nearest first; boxes beyond the closest hit so far are skipped.
-    /// `prims` are the primitives as `test` reads them: a leaf's are prefetched when its box
-    /// is entered (as is a child node's memory), so their cache lines load while the node's
-    /// other children are handled.
-    pub(super) fn closest(
-        &self,
-        ray: ([f32; 3], [f32; 3]),
-        t_min: f32,
-        t_max: f32,
-        prims: &[[Vec3; 3]],
-        test: &mut dyn FnMut(usize) -> f32,
-    ) {
-        closest(self, ray, t_min, t_max, prims, test);
-    }
-
-    /// Any-hit traversal: whether `test(k)` holds for some primitive `k` of a leaf whose box
-    /// the ray enters within `t_min ≤ t ≤ t_max`; stops at the first. `prims` as for
-    /// [`Self::closest`].
-    pub(super) fn any(
-        &self,
-        ray: ([f32; 3], [f32; 3]),
-        t_min: f32,
-        t_max: f32,
-        prims: &[[Vec3; 3]],
-        test: &mut dyn FnMut(usize) -> bool,
-    ) -> bool {
-        any(self, ray, t_min, t_max, prims, test)
-    }
 }
 
 /// Prefetches a leaf's primitives.
@@ -308,9 +283,14 @@ fn prefetch_node(bvh: &WideBvh, code: u32) {
     );
 }
 
-/// [`WideBvh::closest`], compiled per CPU feature set.
+/// Closest-hit traversal of `origin + t·dir` for `t_min ≤ t ≤ t_max`: `test(k)` tests
+/// primitive `k` and returns the distance of a hit closer than any before, or infinity.
+/// Children are visited nearest first; boxes beyond the closest hit so far are skipped.
+/// `prims` are the primitives as `test` reads them: a leaf's are prefetched when its box is
+/// entered (as is a child node's memory), so their cache lines load while the node's other
+/// children are handled. Compiled per CPU feature set.
 #[multiversion(targets("x86_64+avx2"))]
-fn closest(
+pub(super) fn closest(
     bvh: &WideBvh,
     (origin, dir): ([f32; 3], [f32; 3]),
     t_min: f32,
@@ -360,9 +340,11 @@ fn closest(
     }
 }
 
-/// [`WideBvh::any`], compiled per CPU feature set.
+/// Any-hit traversal: whether `test(k)` holds for some primitive `k` of a leaf whose box the
+/// ray enters within `t_min ≤ t ≤ t_max`; stops at the first. `prims` as for [`closest`].
+/// Compiled per CPU feature set.
 #[multiversion(targets("x86_64+avx2"))]
-fn any(
+pub(super) fn any(
     bvh: &WideBvh,
     (origin, dir): ([f32; 3], [f32; 3]),
     t_min: f32,
@@ -463,17 +445,7 @@ mod tests {
     /// none beside, behind, beyond `t1`, or in an empty slot.
     #[test]
     fn slab_test_enters_exactly_the_boxes_on_the_ray() {
-        let mut node = Node {
-            planes: [
-                [f32::INFINITY; 8],
-                [f32::INFINITY; 8],
-                [f32::INFINITY; 8],
-                [f32::NEG_INFINITY; 8],
-                [f32::NEG_INFINITY; 8],
-                [f32::NEG_INFINITY; 8],
-            ],
-            code: [0; 8],
-        };
+        let mut node = Node::EMPTY;
         // (min, max) per child: ahead at x 2–3, beside it (y 1–2), behind (x −3 – −2),
         // straddling the origin, far ahead (x 50–51), ahead at x 4–5 and off-centre. (A box
         // whose face the ray runs along, its direction's component zero, may go either way:
