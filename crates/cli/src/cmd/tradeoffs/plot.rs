@@ -61,17 +61,28 @@ impl Axis {
         if self.log { v.log10() } else { v }
     }
 
+    /// A tick's label: 0, 1 or 3 decimals by magnitude, and on a linear axis at least enough
+    /// that ticks a tenth of the span apart read differently (a span of 0.0254–0.0256 would
+    /// otherwise label every tick 0.025).
     fn label(self, v: f64) -> String {
         let x = if self.log { 10f64.powf(v) } else { v };
         if x == 0.0 {
-            "0".into()
-        } else if x.abs() >= 100.0 {
-            format!("{x:.0}")
-        } else if x.abs() >= 1.0 {
-            format!("{x:.1}")
-        } else {
-            format!("{x:.3}")
+            return "0".into();
         }
+        let by_magnitude = if x.abs() >= 100.0 {
+            0
+        } else if x.abs() >= 1.0 {
+            1
+        } else {
+            3
+        };
+        let step = (self.hi - self.lo) / 10.0;
+        let by_step = if self.log || step.is_nan() || step <= 0.0 {
+            0
+        } else {
+            (-step.log10()).ceil().clamp(0.0, 9.0) as usize
+        };
+        format!("{x:.*}", by_magnitude.max(by_step))
     }
 
     fn desc(self, name: &str) -> String {
@@ -213,6 +224,24 @@ mod tests {
             label: format!("{time}"),
             is_default: false,
         }
+    }
+
+    /// Ticks a tenth of the span apart get different labels on a narrow axis (the room's f32
+    /// and f16 rows differ in the fifth decimal), and a wide one keeps its short labels.
+    #[test]
+    fn tick_labels_tell_neighbouring_ticks_apart() {
+        let narrow = Axis::of([0.02541, 0.02548, 0.02556].into_iter());
+        let step = (narrow.hi - narrow.lo) / 10.0;
+        let ticks: Vec<String> = (0..10)
+            .map(|k| narrow.label(narrow.lo + k as f64 * step))
+            .collect();
+        for pair in ticks.windows(2) {
+            assert_ne!(pair[0], pair[1], "{ticks:?}");
+        }
+        let wide = Axis::of([40.0, 85.0].into_iter());
+        assert_eq!(wide.label(50.0), "50.0");
+        let seconds = Axis::of([180.0, 690.0].into_iter());
+        assert_eq!(seconds.label(300.0), "300");
     }
 
     #[test]
