@@ -1,9 +1,10 @@
 //! Container benchmarks: open cost, one-probe reads, decode throughput against raw zstd, size
 //! against a folder of float OpenEXR files.
 //!
-//! `cargo bench -p sslf-container --bench container -- [--size-mib N] [--width W] [--no-exr]`
-//! generates a synthetic light field of about N MiB (default 64; the figure uses 1024)
-//! of W × W/2 lat-long probes (default 512), and prints one table. Machines are shared and
+//! `cargo bench -p sslf-container --bench container -- [--size-mib N] [--width W] [--reps R]
+//! [--no-exr]` generates a synthetic light field of about N MiB (default 64; the figure
+//! uses 1024) of W × W/2 lat-long probes (default 512), and prints one table; each full decode
+//! is timed R times (default 5), interleaved with its reference, and the fastest kept. Machines are shared and
 //! noisy: every figure that matters is a ratio against a reference measured in the same run.
 
 use std::path::Path;
@@ -74,6 +75,7 @@ fn main() {
     let size_mib = arg("--size-mib", 64);
     let width = arg("--width", 512) as u32;
     let with_exr = !args.iter().any(|a| a == "--no-exr");
+    let reps = arg("--reps", 5).max(1) as usize;
 
     let dir = tempfile::tempdir().unwrap();
     // Stored bytes per probe: about 12 bytes per pixel at the ~1.7 ratio the noise allows.
@@ -123,31 +125,37 @@ fn main() {
     let c = Container::open(&big_path).unwrap();
     let p = c.probes().unwrap().unwrap();
     let decoded_bytes = c.section(kinds::PROBE_PIXELS).unwrap().decoded_len;
-    let t = Instant::now();
-    for i in 0..p.len() {
-        std::hint::black_box(p.image(i).unwrap());
-    }
-    let ours = t.elapsed().as_secs_f64();
-    // The same through one reused buffer (`image_into`), as a caller decoding every probe in
-    // turn would.
-    let mut img = Vec::new();
-    let t = Instant::now();
-    for i in 0..p.len() {
-        p.image_into(i, &mut img).unwrap();
-        std::hint::black_box(&img);
-    }
-    let ours_into = t.elapsed().as_secs_f64();
     let chunks = c.chunks(kinds::PROBE_PIXELS).unwrap();
     let stored = c.stored_bytes(kinds::PROBE_PIXELS).unwrap();
     // Raw zstd at its best: one context and one buffer for every chunk.
     let mut buf = vec![0u8; chunks.iter().map(|ch| ch.rows as usize * 12).max().unwrap()];
     let mut dctx = zstd::bulk::Decompressor::new().unwrap();
-    let t = Instant::now();
-    for ch in chunks.iter() {
-        let s = &stored[ch.offset as usize..ch.offset as usize + ch.stored_len as usize];
-        std::hint::black_box(dctx.decompress_to_buffer(s, &mut buf[..]).unwrap());
+    // The same through one reused buffer (`image_into`), as a caller decoding every probe in
+    // turn would.
+    let mut img = Vec::new();
+    // Each pass `reps` times, the three interleaved round by round, the fastest of each kept:
+    // a pass over the file takes a tenth of a second, and a shared machine's stalls land on
+    // one round, not on one of the three.
+    let (mut ours, mut ours_into, mut raw) = (f64::MAX, f64::MAX, f64::MAX);
+    for _ in 0..reps {
+        let t = Instant::now();
+        for i in 0..p.len() {
+            std::hint::black_box(p.image(i).unwrap());
+        }
+        ours = ours.min(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        for i in 0..p.len() {
+            p.image_into(i, &mut img).unwrap();
+            std::hint::black_box(&img);
+        }
+        ours_into = ours_into.min(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        for ch in chunks.iter() {
+            let s = &stored[ch.offset as usize..ch.offset as usize + ch.stored_len as usize];
+            std::hint::black_box(dctx.decompress_to_buffer(s, &mut buf[..]).unwrap());
+        }
+        raw = raw.min(t.elapsed().as_secs_f64());
     }
-    let raw = t.elapsed().as_secs_f64();
     let gib = |b: u64, s: f64| b as f64 / s / (1u64 << 30) as f64;
 
     println!(

@@ -40,6 +40,25 @@ pub fn unshuffle_into(data: &[u8], size: usize, out: &mut [u8]) {
     unshuffle_span(data, n, size, 0..n, &mut out[..n * size]);
 }
 
+/// [`unshuffle_into`] for 4-byte f32 scalars, each multiplied by `scale` (unless it is 1) as it
+/// is stored; says whether any value (after scaling) is not finite and non-negative. One pass:
+/// the values are written once and not read back. `out` has the length of `data`.
+pub(crate) fn unshuffle_f32_scaled_into(data: &[u8], out: &mut [u8], scale: f32) -> bool {
+    let n = data.len() / 4;
+    let plane = |b: usize| &data[b * n..(b + 1) * n];
+    let bad = crate::kernels::interleave4_scale_find_bad(
+        plane(0),
+        plane(1),
+        plane(2),
+        plane(3),
+        &mut out[..n * 4],
+        scale,
+    );
+    // Bytes past the last whole scalar (never present in a block of whole rows) as they are.
+    out[n * 4..].copy_from_slice(&data[n * 4..]);
+    bad
+}
+
 /// Appends the inverse of [`shuffle`] of `data` to `out`, writing each byte once: unlike
 /// [`unshuffle_into`] it needs no zero-filled destination, so a large block is never touched
 /// twice.

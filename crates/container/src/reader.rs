@@ -68,6 +68,21 @@ fn shuffled(e: &SectionEntry) -> bool {
     e.filter() == Some(Filter::Shuffle) && e.dtype().map_or(1, DType::size) > 1
 }
 
+/// What is done to f32 values as each decoded block lands in the caller's buffer
+/// ([`Container::read_f32_rows_scaled_into`]): each multiplied by `scale`, and whether any is
+/// then not finite and non-negative remembered.
+struct ScalePass {
+    scale: f32,
+    bad: bool,
+}
+
+impl ScalePass {
+    /// Scales and checks `bytes`, little-endian f32 values.
+    fn apply(&mut self, bytes: &mut [u8]) {
+        self.bad |= crate::kernels::scale_and_find_bad_bytes(bytes, self.scale);
+    }
+}
+
 /// Capacity of this thread's scratch buffer (for tests of its bound).
 #[cfg(test)]
 fn scratch_capacity() -> usize {
@@ -353,19 +368,40 @@ impl Container {
         Ok((bytes, len, w, abs))
     }
 
-    /// Decodes chunk `c` of entry `i` into `dst`, which has exactly its decoded length.
-    fn decode_chunk_into(&self, i: usize, c: u32, dst: &mut [u8]) -> Result<()> {
+    /// Decodes chunk `c` of entry `i` into `dst`, which has exactly its decoded length, then
+    /// applies `pass` (fused with the shuffle filter's inverse for 4-byte scalars).
+    fn decode_chunk_into(
+        &self,
+        i: usize,
+        c: u32,
+        dst: &mut [u8],
+        pass: Option<&mut ScalePass>,
+    ) -> Result<()> {
         let (stored, len, w, abs) = self.chunk_source(i, c)?;
         debug_assert_eq!(len, dst.len());
         let e = &self.entries[i];
         if shuffled(e) {
+            let size = e.dtype().map_or(1, DType::size) as usize;
             with_scratch(|s| -> Result<()> {
                 codec::decompress_to_vec(stored, len, s, &w, abs)?;
-                codec::unshuffle_into(s, e.dtype().map_or(1, DType::size) as usize, dst);
+                match pass {
+                    Some(p) if size == 4 => {
+                        p.bad |= codec::unshuffle_f32_scaled_into(s, dst, p.scale);
+                    }
+                    p => {
+                        codec::unshuffle_into(s, size, dst);
+                        if let Some(p) = p {
+                            p.apply(dst);
+                        }
+                    }
+                }
                 Ok(())
             })?;
         } else {
             codec::decompress_into(stored, dst, &w, abs)?;
+            if let Some(p) = pass {
+                p.apply(dst);
+            }
         }
         self.count_decoded(len);
         Ok(())
@@ -441,7 +477,7 @@ impl Container {
             });
         }
         let mut out = Vec::new();
-        self.fill_entry_rows(i, rows, (a, b), &mut out)?;
+        self.fill_entry_rows(i, rows, (a, b), &mut out, None)?;
         Ok(Cow::Owned(out))
     }
 
@@ -457,7 +493,38 @@ impl Container {
     ) -> Result<()> {
         let i = self.require(kind)?;
         let span = self.row_span::<T>(i, &rows)?;
-        self.fill_entry_rows(i, rows, span, out)
+        self.fill_entry_rows(i, rows, span, out, None)
+    }
+
+    /// [`Self::read_rows_into`] for a section of f32 values, each multiplied by `scale` (1
+    /// leaves them as stored); returns whether any value is then not finite and non-negative
+    /// (−0 counts as non-negative). The scaling and the check are done to each block as it
+    /// is decoded, while it is still in cache — for shuffled blocks in the same pass as the
+    /// filter's inverse — instead of in a second pass over the whole read. Asking this of a
+    /// section that is not f32 is an error.
+    pub fn read_f32_rows_scaled_into<const N: usize>(
+        &self,
+        kind: Kind,
+        rows: Range<u64>,
+        scale: f32,
+        out: &mut Vec<[f32; N]>,
+    ) -> Result<bool> {
+        let i = self.require(kind)?;
+        let e = &self.entries[i];
+        if e.dtype() != Some(DType::F32) {
+            return Err(ContainerError::format(
+                e.kind.name(),
+                e.offset,
+                format!(
+                    "values are {}; asked as f32",
+                    e.dtype().map_or("unknown", DType::name)
+                ),
+            ));
+        }
+        let span = self.row_span::<[f32; N]>(i, &rows)?;
+        let mut pass = ScalePass { scale, bad: false };
+        self.fill_entry_rows(i, rows, span, out, Some(&mut pass))?;
+        Ok(pass.bad)
     }
 
     /// The byte span `(a, b)` of rows `rows` of entry `i` read as `T` values, with the type's
@@ -502,10 +569,23 @@ impl Container {
         rows: Range<u64>,
         (a, b): (u64, u64),
         out: &mut Vec<T>,
+        mut pass: Option<&mut ScalePass>,
     ) -> Result<()> {
         let e = &self.entries[i];
         let n = ((b - a) / std::mem::size_of::<T>() as u64) as usize;
-        if out.len() != n {
+        if out.capacity() < n {
+            // Fresh memory from the allocator's zeroed path (for a large block, pages the
+            // system hands over zeroed), not filled with zeros here only to be overwritten.
+            *out = bytemuck::allocation::try_zeroed_vec(n).map_err(|()| {
+                ContainerError::LimitExceeded {
+                    where_: e.kind.name(),
+                    offset: e.offset,
+                    requested: b - a,
+                    limit: (out.capacity() * std::mem::size_of::<T>()) as u64,
+                    what: "memory the allocator could give",
+                }
+            })?;
+        } else if out.len() != n {
             out.clear();
             out.resize(n, T::zeroed());
         }
@@ -514,14 +594,20 @@ impl Container {
             Some(Codec::Raw) => {
                 self.verify_section(i)?;
                 dst.copy_from_slice(&self.stored(i)[a as usize..b as usize]);
+                if let Some(p) = pass.as_deref_mut() {
+                    p.apply(dst);
+                }
                 Ok(())
             }
             Some(Codec::Zstd) => {
                 let d = self.decoded_chunk(i, 0)?;
                 dst.copy_from_slice(&d[a as usize..b as usize]);
+                if let Some(p) = pass.as_deref_mut() {
+                    p.apply(dst);
+                }
                 Ok(())
             }
-            Some(Codec::ChunkedZstd) => self.fill_chunked(i, rows, dst),
+            Some(Codec::ChunkedZstd) => self.fill_chunked(i, rows, dst, pass),
             None => Err(ContainerError::format(
                 e.kind.name(),
                 e.offset,
@@ -531,8 +617,14 @@ impl Container {
     }
 
     /// Decodes rows `rows` of chunked entry `i` into `dst` (their bytes exactly), touching
-    /// only the chunks that hold them.
-    fn fill_chunked(&self, i: usize, rows: Range<u64>, dst: &mut [u8]) -> Result<()> {
+    /// only the chunks that hold them, and applies `pass` to each chunk's part as it lands.
+    fn fill_chunked(
+        &self,
+        i: usize,
+        rows: Range<u64>,
+        dst: &mut [u8],
+        mut pass: Option<&mut ScalePass>,
+    ) -> Result<()> {
         let rb = self.entries[i].row_bytes();
         let ix = self.chunk_index(i)?;
         let mut at = 0usize;
@@ -551,10 +643,13 @@ impl Container {
             if whole && !self.cached(i, ci as u32) {
                 // A whole chunk goes straight to the caller: caching it would only keep a
                 // second copy of what the caller now owns.
-                self.decode_chunk_into(i, ci as u32, &mut dst[at..at + n])?;
+                self.decode_chunk_into(i, ci as u32, &mut dst[at..at + n], pass.as_deref_mut())?;
             } else {
                 let d = self.decoded_chunk(i, ci as u32)?;
                 dst[at..at + n].copy_from_slice(&d[lo as usize..hi as usize]);
+                if let Some(p) = pass.as_deref_mut() {
+                    p.apply(&mut dst[at..at + n]);
+                }
             }
             at += n;
         }

@@ -235,19 +235,25 @@ impl ProbesView<'_> {
         let f32_pixels = c
             .section(kinds::PROBE_PIXELS)
             .is_some_and(|e| e.dtype() == Some(crate::DType::F32));
-        if f32_pixels {
-            // A failed decode may have filled part of it: nothing is left.
-            if let Err(e) = c.read_rows_into(kinds::PROBE_PIXELS, rows, out) {
-                out.clear();
-                return Err(e);
+        let scale = self.params[i][0];
+        // Spec §6.3: radiance is finite and non-negative (a damaged file whose checksum
+        // still holds, or a writer that broke the rule, is refused here, not rendered).
+        let bad = if f32_pixels {
+            // Scaled and checked block by block as decoded. A failed decode may have filled
+            // part of `out`: nothing is left.
+            match c.read_f32_rows_scaled_into(kinds::PROBE_PIXELS, rows, scale, out) {
+                Ok(bad) => bad.then(|| first_bad(out)).flatten(),
+                Err(e) => {
+                    out.clear();
+                    return Err(e);
+                }
             }
         } else {
             out.clear();
             out.extend_from_slice(&c.read_f32_rows::<3>(kinds::PROBE_PIXELS, rows)?);
-        }
-        // Spec §6.3: radiance is finite and non-negative (a damaged file whose checksum
-        // still holds, or a writer that broke the rule, is refused here, not rendered).
-        if let Some(k) = scale_and_check(out, self.params[i][0]) {
+            scale_and_check(out, scale)
+        };
+        if let Some(k) = bad {
             let e = ContainerError::format(
                 "probe.pixels",
                 c.section(kinds::PROBE_PIXELS).map_or(0, |e| e.offset),
@@ -269,11 +275,16 @@ impl ProbesView<'_> {
 /// there is one.
 fn scale_and_check(px: &mut [[f32; 3]], scale: f32) -> Option<usize> {
     if crate::kernels::scale_and_find_bad(px.as_flattened_mut(), scale) {
-        px.iter()
-            .position(|p| p.iter().any(|&v| crate::kernels::is_bad(v)))
+        first_bad(px)
     } else {
         None
     }
+}
+
+/// The first pixel with a value that is not finite and non-negative.
+fn first_bad(px: &[[f32; 3]]) -> Option<usize> {
+    px.iter()
+        .position(|p| p.iter().any(|&v| crate::kernels::is_bad(v)))
 }
 
 impl Container {
