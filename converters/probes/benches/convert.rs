@@ -55,17 +55,18 @@ fn convert_one(manifest: &Path, out: &Path, stride: u32, half: bool) {
                 vm_hwm_kib(),
                 s.output_bytes,
                 s.input_image_bytes,
-                s.probes as f64 / (secs("extract") + secs("tables") + secs("probes")).max(1e-9),
+                s.probes as f64 / (secs("extract") + secs("tables")).max(1e-9),
                 rate("extract"),
                 rate("tables"),
-                rate("probes"),
+                // Probes decoded, checked, cast and streamed into the container, in pass 1.
+                s.probes as f64 / secs("extract").max(1e-9),
                 s.light_triangles.len(),
                 s.tables,
                 s.samples_stats().1,
                 secs("validate") + secs("merge"),
                 secs("extract"),
                 secs("tables"),
-                secs("probes") + secs("write"),
+                secs("write"),
             );
         }
         Err(e) => {
@@ -117,7 +118,7 @@ fn print_table(title: &str, rows: &[Row]) {
         "probes/s",
         "rays/s",
         "segs/s",
-        "write p/s",
+        "pass 1 p/s",
         "peak MiB",
         "out MiB",
         "out/in",
@@ -359,10 +360,10 @@ fn main() {
         );
     }
     print_table(
-        "val/extr/tbl/write: seconds of validate+merge, pass 1 (decode, Otsu, cast), pass 2 \
-         (vertex samples, tables), pass 3 (stream probes, kd-tree, commit); probes/s: probes over the three passes; rays/s: bright-pixel rays of the extraction; \
-         segs/s: vertex–probe samples; write p/s: probes decoded and streamed into the \
-         container; peak: the converting process's VmHWM; out/in: container bytes over input \
+        "val/extr/tbl/write: seconds of validate+merge, pass 1 (decode, Otsu, cast, stream probes \
+         into the container, kd-tree), pass 2 (vertex samples, tables), write (mesh, tables, \
+         commit); probes/s: probes over the two passes; rays/s: bright-pixel rays of the \
+         extraction; segs/s: vertex–probe samples; pass 1 p/s: probes through pass 1; peak: the converting process's VmHWM; out/in: container bytes over input \
          image bytes; held-out: the tables' prediction of the held-out probes' lamp pixels",
         &rows,
     );

@@ -1,8 +1,8 @@
-//! The converter's three passes over the probes (Sec. 3.1): pass 1 decodes every probe and
-//! counts where its bright pixels land on the mesh ([`count_hits`]); pass 2 reads each
-//! light-source vertex's samples and builds its radiance table ([`build_tables`]); pass 3
-//! streams mesh, tables and probe images into the file ([`write_probes`]). Each pass decodes
-//! the probes again in batches ([`Loader`]) rather than keep every image in memory.
+//! The converter's passes over the probes (Sec. 3.1): pass 1 decodes every probe, counts where
+//! its bright pixels land on the mesh and streams the image into the file ([`count_hits`],
+//! [`stream_batch`]); pass 2 reads each light-source vertex's samples and builds its radiance
+//! table ([`build_tables`]); then mesh and tables are written ([`write_scene`]). Each pass
+//! decodes the probes again in batches ([`Loader`]) rather than keep every image in memory.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -11,9 +11,10 @@ use std::sync::Arc;
 use glam::Vec3;
 use rayon::prelude::*;
 use sslf_container::WriteOptions;
-use sslf_field::{LightFieldWriter, ProbeInfo};
+use sslf_field::{FieldError, LightFieldWriter, ProbeInfo, ProbeStream};
 use sslf_model::light_read::{LightSample, smooth_solved};
-use sslf_model::lights::extract_light_triangles;
+use sslf_model::lights::extract_light_triangles_with;
+use sslf_model::projection::PixelDirs;
 use sslf_model::table::{RadianceTable, mean_axis, vertex_samples};
 use sslf_model::{HdrImage, LightGroups, LightReader, ProbeLights, ProbeView, RayCaster};
 
@@ -152,12 +153,16 @@ pub(crate) struct HitCounts {
 }
 
 /// Pass 1: every probe decoded and checked, its bright pixels cast onto the mesh of
-/// `triangles` triangles and counted (and, with `fraction`, what each triangle is seen by).
+/// `triangles` triangles and counted (and, with `fraction`, what each triangle is seen by),
+/// while the same decoded batch is streamed into `stream` (the file at `out`): the pool's
+/// threads cast rays as the images are compressed, and no pass decodes them again to write
+/// them.
 pub(crate) fn count_hits(
     load: &Loader<'_>,
     caster: &RayCaster,
     triangles: usize,
     fraction: bool,
+    (stream, out): (&mut ProbeStream<'_>, &Path),
     progress: &(dyn Fn(Progress<'_>) + Sync),
 ) -> Result<HitCounts, ConvertError> {
     let probes = load.probes;
@@ -169,24 +174,49 @@ pub(crate) fn count_hits(
         repairs: ImageRepairs::default(),
         no_threshold: 0,
     };
+    // The pixel directions of the latest batch's first probe's format, computed once for all
+    // the probes that share it (one table, so memory stays that of one image's directions).
+    let mut dirs: Option<PixelDirs> = None;
     for lo in (0..probes.len()).step_by(load.batch) {
         let hi = (lo + load.batch).min(probes.len());
         let idx: Vec<usize> = (lo..hi).collect();
         let images = load.batch(&idx)?;
-        let results: Vec<_> = images
-            .par_iter()
-            .zip(&probes[lo..hi])
-            .zip(&idx)
-            .map(|(((img, _), p), &i)| {
-                let ex = extract_light_triangles(&[view(p, img)], caster);
-                let seen = if fraction {
-                    seen_counts_of(p, &load.masks[i], caster, load.params.visibility_rays)
-                } else {
-                    Vec::new()
-                };
-                (ex, seen)
-            })
-            .collect();
+        let f = probes[lo].format;
+        if !dirs
+            .as_ref()
+            .is_some_and(|d| d.is_for(f.projection, f.width, f.height, f.missing_cone))
+        {
+            dirs = Some(PixelDirs::new(
+                f.projection,
+                f.width,
+                f.height,
+                f.missing_cone,
+            ));
+        }
+        let dirs = dirs.as_ref();
+        let (results, streamed) = rayon::join(
+            || {
+                images
+                    .par_iter()
+                    .zip(&probes[lo..hi])
+                    .zip(&idx)
+                    .map(|(((img, _), p), &i)| {
+                        let ex = extract_light_triangles_with(&[view(p, img)], caster, dirs);
+                        let seen = if fraction {
+                            seen_counts_of(p, &load.masks[i], caster, load.params.visibility_rays)
+                        } else {
+                            Vec::new()
+                        };
+                        (ex, seen)
+                    })
+                    .collect::<Vec<_>>()
+            },
+            || stream_batch(&mut *stream, &probes[lo..hi], &images),
+        );
+        streamed.map_err(|source| ConvertError::Write {
+            path: out.to_path_buf(),
+            source,
+        })?;
         for ((_, r), (ex, seen)) in images.iter().zip(results) {
             for (t, c) in counts.seen.iter_mut().zip(&seen) {
                 *t += *c as u64;
@@ -339,32 +369,58 @@ pub(crate) fn build_tables(
     })
 }
 
-/// Pass 3: the mesh (with its light-source flags), the tables and every probe image streamed
-/// into the file at `out`, not yet committed; returns the writer and how many tables it
-/// wrote.
-pub(crate) fn write_probes(
+/// The file at `out`, not yet committed, written with the parameters' storage options.
+pub(crate) fn open_writer(
     out: &Path,
-    load: &Loader<'_>,
+    params: &Parameters,
+) -> Result<LightFieldWriter, ConvertError> {
+    LightFieldWriter::create(
+        out,
+        WriteOptions {
+            zstd_level: params.zstd_level,
+            shuffle: params.shuffle,
+            half_radiance: params.half,
+            ..WriteOptions::default()
+        },
+    )
+    .map_err(|source| ConvertError::Write {
+        path: out.to_path_buf(),
+        source,
+    })
+}
+
+/// Streams the decoded `images` of `probes` (in order) into the file.
+pub(crate) fn stream_batch(
+    stream: &mut ProbeStream<'_>,
+    probes: &[ProbeEntry],
+    images: &[(HdrImage, ImageRepairs)],
+) -> Result<(), FieldError> {
+    for ((img, _), p) in images.iter().zip(probes) {
+        let info = ProbeInfo {
+            pose: p.pose,
+            projection: p.format.projection,
+            width: p.format.width,
+            height: p.format.height,
+            missing_cone: p.format.missing_cone,
+        };
+        stream.push(&info, img)?;
+    }
+    Ok(())
+}
+
+/// The mesh (with its light-source flags) and the tables written into the file at `out`;
+/// returns how many tables it wrote.
+pub(crate) fn write_scene(
+    (writer, out): (&mut LightFieldWriter, &Path),
     mesh: &sslf_model::Mesh,
     light_flag: &[bool],
     light_vertices: &[u32],
     built: &[Option<RadianceTable>],
-    progress: &(dyn Fn(Progress<'_>) + Sync),
-) -> Result<(LightFieldWriter, usize), ConvertError> {
+) -> Result<usize, ConvertError> {
     let write_err = |source| ConvertError::Write {
         path: out.to_path_buf(),
         source,
     };
-    let mut writer = LightFieldWriter::create(
-        out,
-        WriteOptions {
-            zstd_level: load.params.zstd_level,
-            shuffle: load.params.shuffle,
-            half_radiance: load.params.half,
-            ..WriteOptions::default()
-        },
-    )
-    .map_err(write_err)?;
     writer
         .write_mesh(mesh, light_flag, None)
         .map_err(write_err)?;
@@ -374,28 +430,5 @@ pub(crate) fn write_probes(
         .filter_map(|(&v, t)| t.as_ref().map(|t| (v, t)))
         .collect();
     writer.write_tables(&tables).map_err(write_err)?;
-    let mut stream = writer.begin_probes().map_err(write_err)?;
-    let probes = load.probes;
-    for lo in (0..probes.len()).step_by(load.batch) {
-        let hi = (lo + load.batch).min(probes.len());
-        let idx: Vec<usize> = (lo..hi).collect();
-        let images = load.batch(&idx)?;
-        for ((img, _), p) in images.iter().zip(&probes[lo..hi]) {
-            let info = ProbeInfo {
-                pose: p.pose,
-                projection: p.format.projection,
-                width: p.format.width,
-                height: p.format.height,
-                missing_cone: p.format.missing_cone,
-            };
-            stream.push(&info, img).map_err(write_err)?;
-        }
-        progress(Progress::Item {
-            stage: "probes",
-            done: hi,
-            total: probes.len(),
-        });
-    }
-    stream.finish().map_err(write_err)?;
-    Ok((writer, tables.len()))
+    Ok(tables.len())
 }

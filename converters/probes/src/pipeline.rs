@@ -5,13 +5,15 @@
 //! 3. **extract** (pass 1 over the probes) — each probe decoded (brackets merged), checked,
 //!    Otsu on its log luminance, its bright pixels cast onto the mesh; hit counts per triangle
 //!    summed; the selection rule gives the light-source triangles (Sec. 3.1.1); the default
-//!    rule reads the probes that its energy test needs once more (`sslf_model::emission`);
+//!    rule reads the probes that its energy test needs once more (`sslf_model::emission`).
+//!    Each decoded batch is streamed into the container at the same time (the images are
+//!    compressed while the other threads cast rays), then the kd-tree over the probe
+//!    positions is written (Sec. 3.2);
 //! 4. **tables** (pass 2) — for every vertex of a light-source triangle, one sample per probe
 //!    that sees it unoccluded (Eq. 5 direction, radiance read from the probe), then its angular
 //!    table (Sec. 3.1.2–3.1.3);
-//! 5. **probes** (pass 3) — mesh and tables written, then every probe streamed into the
-//!    container one image at a time, then the kd-tree over their positions (Sec. 3.2);
-//! 6. **write** — provenance metadata, and the file appears atomically.
+//! 5. **write** — mesh (with the light-source flags) and tables, provenance metadata, and the
+//!    file appears atomically.
 //!
 //! No pass holds more than one batch of probe images (one per worker thread), so peak memory
 //! does not grow with the probe count. Nothing is created at the output path unless every
@@ -29,7 +31,9 @@ use sslf_model::{HdrImage, Mesh, RayCaster};
 use crate::Progress;
 use crate::error::ConvertError;
 use crate::manifest::{LightSelection, Manifest, Parameters, ProbeEntry, Source};
-use crate::passes::{HitCounts, Loader, Tables, build_tables, count_hits, write_probes};
+use crate::passes::{
+    HitCounts, Loader, Tables, build_tables, count_hits, open_writer, write_scene,
+};
 use crate::report::{StageTime, Summary};
 use crate::validate::{
     ImageRepairs, ValidatedCapture, response_curves, valid_mask, validate_capture,
@@ -467,10 +471,25 @@ fn convert_in_pool(
         batch,
     };
 
-    // 3. Pass 1: decode, check, extract light sources.
+    // 3. Pass 1: decode, check, extract light sources; the probes streamed into the file.
     clock.begin("extract");
+    let write_err = |source| ConvertError::Write {
+        path: out.to_path_buf(),
+        source,
+    };
+    let mut writer = open_writer(out, &params)?;
+    let mut stream = writer.begin_probes().map_err(write_err)?;
     let fraction = params.light_selection == LightSelection::BrightFraction;
-    let hits = count_hits(&load, &caster, mesh.triangles.len(), fraction, progress)?;
+    let hits = count_hits(
+        &load,
+        &caster,
+        mesh.triangles.len(),
+        fraction,
+        (&mut stream, out),
+        progress,
+    )?;
+    // The probe records and the kd-tree over their positions.
+    stream.finish().map_err(write_err)?;
     let (light_triangles, threshold, light_tests) =
         choose_lights(&load, mesh, &caster, &hits, &params)?;
     let rays_hit: u64 = hits.hit.iter().sum();
@@ -516,25 +535,15 @@ fn convert_in_pool(
     )?;
     clock.end("tables", segment_tests, "segments");
 
-    // 5. Pass 3: write mesh, tables, probes, kd-tree.
-    clock.begin("probes");
-    let write_err = |source| ConvertError::Write {
-        path: out.to_path_buf(),
-        source,
-    };
-    let (writer, tables) = write_probes(
-        out,
-        &load,
+    // 5. Mesh, tables, provenance; commit.
+    clock.begin("write");
+    let tables = write_scene(
+        (&mut writer, out),
         mesh,
         &light_flag,
         &light_vertices,
         &built,
-        progress,
     )?;
-    clock.end("probes", probes.len() as u64, "probes");
-
-    // 6. Provenance and commit.
-    clock.begin("write");
     let metadata = container_metadata(&manifest, &manifest_bytes, &capture, &params, max_distance);
     writer.commit(&metadata).map_err(write_err)?;
     let output_bytes = std::fs::metadata(out).map(|m| m.len()).unwrap_or(0);

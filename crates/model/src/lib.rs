@@ -45,7 +45,10 @@ pub use idw::{IdwQuery, IdwSample, idw_estimate, idw_weights};
 pub use image::HdrImage;
 pub use kdtree::{KdTree, KdTreeView, Neighbor};
 pub use light_read::{LightGroups, LightReader, ProbeLights};
-pub use lights::{LightExtraction, ProbeView, extract_light_triangles, light_source_vertices};
+pub use lights::{
+    LightExtraction, ProbeView, extract_light_triangles, extract_light_triangles_with,
+    light_source_vertices,
+};
 pub use mesh::Mesh;
 pub use pose::{Pose, stage_positions};
 pub use projection::{Projection, from_spherical, sample_bilinear, sample_world, spherical_angles};

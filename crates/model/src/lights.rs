@@ -12,7 +12,7 @@ use glam::Vec3;
 
 use crate::image::{HdrImage, luminance};
 use crate::pose::Pose;
-use crate::projection::{Projection, in_missing_cone};
+use crate::projection::{PixelDirs, Projection};
 use crate::raycast::RayCaster;
 
 /// Histogram bins used by [`otsu_threshold`].
@@ -254,6 +254,17 @@ pub fn split_light_seams(
 /// Pixels outside the projection's valid region or in the missing cone are left out of both
 /// the thresholds and the casting.
 pub fn extract_light_triangles(probes: &[ProbeView<'_>], caster: &RayCaster) -> LightExtraction {
+    extract_light_triangles_with(probes, caster, None)
+}
+
+/// [`extract_light_triangles`] reading the pixel directions of probes of `dirs`'s format from
+/// it instead of computing them (a capture's probes mostly share one format); probes of
+/// another format get theirs computed.
+pub fn extract_light_triangles_with(
+    probes: &[ProbeView<'_>],
+    caster: &RayCaster,
+    dirs: Option<&PixelDirs>,
+) -> LightExtraction {
     let mut hit_counts = vec![0u32; caster.triangle_count()];
     let mut candidate_counts = vec![0u32; caster.triangle_count()];
     let mut pixel_thresholds = Vec::with_capacity(probes.len());
@@ -267,19 +278,18 @@ pub fn extract_light_triangles(probes: &[ProbeView<'_>], caster: &RayCaster) -> 
         }
         // Valid pixels only: outside the disk or in the missing cone there is no light, and
         // their zeros would skew the histogram.
-        let dirs: Vec<Option<Vec3>> = (0..img.pixels.len())
-            .map(|k| {
-                let (i, j) = ((k % w as usize) as u32, (k / w as usize) as u32);
-                probe
-                    .projection
-                    .pixel_dir(i, j, w, h)
-                    .filter(|d| !in_missing_cone(*d, probe.missing_cone))
-            })
-            .collect();
+        let own;
+        let dirs = match dirs.filter(|t| t.is_for(probe.projection, w, h, probe.missing_cone)) {
+            Some(t) => t.dirs(),
+            None => {
+                own = PixelDirs::new(probe.projection, w, h, probe.missing_cone);
+                own.dirs()
+            }
+        };
         let thr = luminance_thresholds(
             img.pixels
                 .iter()
-                .zip(&dirs)
+                .zip(dirs)
                 .filter(|(_, d)| d.is_some())
                 .map(|(p, _)| luminance(*p)),
         );
@@ -290,7 +300,7 @@ pub fn extract_light_triangles(probes: &[ProbeView<'_>], caster: &RayCaster) -> 
         if !probe.pose.position.is_finite() {
             continue;
         }
-        for (p, d) in img.pixels.iter().zip(&dirs) {
+        for (p, d) in img.pixels.iter().zip(dirs) {
             let Some(d) = d else {
                 continue;
             };

@@ -9,8 +9,10 @@ use glam::{Vec2, Vec3};
 
 use crate::image::HdrImage;
 
+mod pixel_dirs;
 mod window;
 
+pub use pixel_dirs::PixelDirs;
 pub use window::{Window, WindowRows};
 
 /// How a probe image maps pixels to directions (the `projection` code of a probe).
