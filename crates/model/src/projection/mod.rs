@@ -86,6 +86,17 @@ pub fn in_missing_cone(d: Vec3, alpha: f32) -> bool {
     if alpha <= 0.0 || alpha.is_nan() {
         return false;
     }
+    // Most directions are far from a cone of the usual size, and need no `atan2` to say so:
+    // for α ≤ π/2 nothing at or above the horizon is in it (θ ≤ π/2 ≤ π − α, in floats too:
+    // π/2 is half of π exactly); for α ≤ 0.78, somewhat under π/4, nothing with x² + y² above
+    // z² (θ below 3π/4 = 2.3562, where π − α ≥ 2.3616: a margin far beyond the rounding of
+    // either side). The same answers as the angle comparison below, sooner.
+    if alpha <= std::f32::consts::FRAC_PI_2 && d.z >= 0.0 {
+        return false;
+    }
+    if alpha <= 0.78 && d.x * d.x + d.y * d.y > 1.0001 * (d.z * d.z) {
+        return false;
+    }
     let theta = if !d.is_finite() || d == Vec3::ZERO {
         0.0
     } else {
@@ -584,7 +595,23 @@ mod tests {
         }
         for k in 0..2000 {
             let d = from_spherical(k as f32 * 0.0016, k as f32 * 0.7) * (1.0 + k as f32);
-            for alpha in [0.0, 0.3, 1.2, 3.0] {
+            // Either side of the shortcuts' limits (π/2, 0.78) and the sample's 20°.
+            for alpha in [
+                0.0,
+                0.3,
+                0.349,
+                0.7799,
+                0.78,
+                0.7801,
+                0.8,
+                0.85,
+                1.2,
+                std::f32::consts::FRAC_PI_2 - 1e-4,
+                std::f32::consts::FRAC_PI_2,
+                std::f32::consts::FRAC_PI_2 + 1e-4,
+                1.65,
+                3.0,
+            ] {
                 let (theta, _) = spherical_angles(d);
                 assert_eq!(in_missing_cone(d, alpha), alpha > 0.0 && theta > PI - alpha);
             }
