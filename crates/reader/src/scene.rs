@@ -9,6 +9,7 @@ use std::sync::atomic::{AtomicU16, AtomicU64, Ordering};
 
 use glam::Vec3;
 use sslf_field::{LightField, ProbeInfo};
+use sslf_model::projection::PixelDirs;
 use sslf_model::{HdrImage, KdTree, KdTreeView, Mesh, RadianceTable, RayCaster};
 
 use crate::distant::{DistantMap, DistantSettings};
@@ -99,6 +100,12 @@ pub struct LightFieldScene {
     mixed: Vec<OnceLock<Vec<AtomicU16>>>,
     /// Per probe, per pixel: where its centre ray meets the mesh ([`Self::pixel_centre_hit`]).
     centre_hits: Vec<OnceLock<Vec<AtomicU64>>>,
+    /// Per probe, which entry of `format_dirs` holds its pixels' directions: probes in a run of
+    /// one format (projection and size) share one.
+    format_of: Vec<usize>,
+    /// The probe-frame direction of every pixel centre of each run's format, made on first
+    /// use ([`Self::pixel_centre_hit`] reads it instead of computing it each time).
+    format_dirs: Vec<OnceLock<PixelDirs>>,
     /// The distant-light map's sun, found on first use.
     sun: OnceLock<Option<crate::sun::Sun>>,
     /// Leave out probe images that cannot be read instead of failing ([`Self::set_best_effort`]).
@@ -165,6 +172,22 @@ impl LightFieldScene {
         let images = (0..probes.len()).map(|_| OnceLock::new()).collect();
         let mixed = (0..probes.len()).map(|_| OnceLock::new()).collect();
         let centre_hits = (0..probes.len()).map(|_| OnceLock::new()).collect();
+        let mut format_of = Vec::with_capacity(probes.len());
+        for (k, p) in probes.iter().enumerate() {
+            let same = k > 0 && {
+                let q = &probes[k - 1];
+                (q.projection, q.width, q.height) == (p.projection, p.width, p.height)
+            };
+            let previous = format_of.last().copied().unwrap_or(0);
+            format_of.push(if same {
+                previous
+            } else {
+                previous + usize::from(k > 0)
+            });
+        }
+        let format_dirs = (0..format_of.last().map_or(0, |&f| f + 1))
+            .map(|_| OnceLock::new())
+            .collect();
         Ok(LightFieldScene {
             lf,
             mesh,
@@ -179,6 +202,8 @@ impl LightFieldScene {
             distant: OnceLock::new(),
             mixed,
             centre_hits,
+            format_of,
+            format_dirs,
             sun: OnceLock::new(),
             best_effort: false,
         })
@@ -302,19 +327,27 @@ impl LightFieldScene {
 
     /// Where the centre ray of pixel `(i, j)` of probe `probe` first meets the mesh: the
     /// triangle and the point; `None` where it leaves the mesh or outside the image. Cast the
-    /// first time, then kept (8 bytes per pixel of the probes asked about).
+    /// first time, then kept (8 bytes per pixel of the probes asked about, and the pixels'
+    /// directions 16 bytes per pixel of each probe format asked about).
     pub fn pixel_centre_hit(&self, probe: u32, i: u32, j: u32) -> Option<(u32, Vec3)> {
         let info = self.probes.get(probe as usize)?;
         let (w, h) = (info.width, info.height);
+        if i >= w || j >= h {
+            return None;
+        }
+        let dirs = self
+            .format_dirs
+            .get(*self.format_of.get(probe as usize)?)?
+            .get_or_init(|| PixelDirs::new(info.projection, w, h, 0.0));
         let d = info
             .pose
-            .dir_to_world(info.projection.pixel_dir(i, j, w, h)?);
+            .dir_to_world((*dirs.dirs().get(j as usize * w as usize + i as usize)?)?);
         let cells = self.centre_hits[probe as usize].get_or_init(|| {
             (0..w as usize * h as usize)
                 .map(|_| AtomicU64::new(0))
                 .collect()
         });
-        let cell = &cells[(j * w + i) as usize];
+        let cell = cells.get(j as usize * w as usize + i as usize)?;
         // 0: not cast yet; u64::MAX: leaves the mesh; else (triangle + 1) << 32 | t's bits.
         let mut v = cell.load(Ordering::Relaxed);
         if v == 0 {

@@ -195,3 +195,91 @@ fn a_viewer_beside_the_opening_looks_through_sky_no_probe_saw() {
     let beside = render(Vec3::new(0.05, 0.5, 0.95));
     assert!(beside.gap_filled > 0, "{} gap pixels", beside.gap_filled);
 }
+
+#[test]
+fn pixel_centre_hits_are_the_pixels_own_rays_in_every_probe_format() {
+    // Probes in runs of formats — two lat-long sizes, an angular map, a rotated pose — so
+    // that the directions shared by a run's probes are checked against each probe's own.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("cube.sslf");
+    let mut mesh = open_cube();
+    mesh.compute_vertex_normals();
+    let mut w = LightFieldWriter::create(&path, WriteOptions::default()).unwrap();
+    w.write_mesh(&mesh, &vec![false; mesh.triangles.len()], None)
+        .unwrap();
+    w.write_tables(&[]).unwrap();
+    let turn = Pose {
+        position: Vec3::new(0.4, 0.6, 0.3),
+        rotation: glam::Mat3::from_rotation_z(0.7) * glam::Mat3::from_rotation_x(0.3),
+    };
+    let formats = [
+        (Pose::at(Vec3::splat(0.5)), Projection::LatLong, 32, 16),
+        (
+            Pose::at(Vec3::new(0.3, 0.3, 0.5)),
+            Projection::LatLong,
+            32,
+            16,
+        ),
+        (
+            Pose::at(Vec3::new(0.6, 0.4, 0.2)),
+            Projection::LatLong,
+            24,
+            12,
+        ),
+        (turn, Projection::LatLong, 24, 12),
+        (
+            Pose::at(Vec3::new(0.5, 0.5, 0.7)),
+            Projection::AngularMap,
+            20,
+            20,
+        ),
+        (
+            Pose::at(Vec3::new(0.2, 0.7, 0.4)),
+            Projection::LatLong,
+            32,
+            16,
+        ),
+    ];
+    let mut s = w.begin_probes().unwrap();
+    for &(pose, projection, pw, ph) in &formats {
+        let mut img = HdrImage::new(pw, ph);
+        img.pixels.iter_mut().for_each(|p| *p = [1.0; 3]);
+        let info = ProbeInfo {
+            pose,
+            projection,
+            width: pw,
+            height: ph,
+            missing_cone: 0.0,
+        };
+        s.push(&info, &img).unwrap();
+    }
+    s.finish().unwrap();
+    w.commit(&Metadata::default()).unwrap();
+    let scene = LightFieldScene::open(&path).unwrap();
+    let (mut hits, mut open) = (0, 0);
+    for (k, &(pose, projection, pw, ph)) in formats.iter().enumerate() {
+        let probe = k as u32;
+        for j in 0..ph + 1 {
+            for i in 0..pw + 1 {
+                let got = scene.pixel_centre_hit(probe, i, j);
+                let want = projection.pixel_dir(i, j, pw, ph).and_then(|d| {
+                    let d = pose.dir_to_world(d);
+                    scene
+                        .caster
+                        .closest_hit(pose.position, d, f32::INFINITY)
+                        .map(|h| (h.triangle, pose.position + d * h.t))
+                });
+                assert_eq!(got, want, "probe {k} pixel {i},{j}");
+                // Asked again: from the cache, the same.
+                assert_eq!(scene.pixel_centre_hit(probe, i, j), want);
+                match want {
+                    Some(_) => hits += 1,
+                    None if i < pw && j < ph => open += 1,
+                    None => {}
+                }
+            }
+        }
+    }
+    // Both answers occur: walls and floor, and the open top (or outside the angular map).
+    assert!(hits > 1000 && open > 100, "{hits} hits, {open} open");
+}
