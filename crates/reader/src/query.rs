@@ -246,7 +246,7 @@ impl LightFieldQuery {
                 triangle: t,
                 barycentric: w,
                 point,
-                geometric_normal: self.scene.mesh.geometric_normal(t),
+                geometric_normal: self.scene.triangle_normal(t),
             },
         ))
     }

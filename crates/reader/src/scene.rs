@@ -83,6 +83,8 @@ pub struct LightFieldScene {
     pub mesh: Mesh,
     /// Ray caster over the scene mesh.
     pub caster: RayCaster,
+    /// Per triangle, its unit geometric normal ([`Mesh::geometric_normal`], computed once).
+    triangle_normals: Vec<Vec3>,
     /// Per triangle: a light source whose three vertices all have tables.
     pub light_triangle: Vec<bool>,
     /// Light-source triangles flagged in the file but lacking a vertex table (not used).
@@ -168,6 +170,9 @@ impl LightFieldScene {
             })
             .collect();
         let caster = RayCaster::new(&mesh.positions, &mesh.triangles);
+        let triangle_normals = (0..mesh.triangles.len() as u32)
+            .map(|t| mesh.geometric_normal(t))
+            .collect();
         let convex_inside = sslf_model::mesh::plane_sides(&mesh.positions, &mesh.triangles).1;
         let images = (0..probes.len()).map(|_| OnceLock::new()).collect();
         let mixed = (0..probes.len()).map(|_| OnceLock::new()).collect();
@@ -192,6 +197,7 @@ impl LightFieldScene {
             lf,
             mesh,
             caster,
+            triangle_normals,
             light_triangle,
             light_triangles_without_tables: without,
             tables,
@@ -287,7 +293,7 @@ impl LightFieldScene {
             // Nothing in the centre: kept as not one surface.
             return self.footprint_test(probe, i, j, FOOTPRINT_ONE_SURFACE, |_, _| false);
         };
-        let n = self.mesh.geometric_normal(tri);
+        let n = self.triangle_normal(tri);
         // Coplanar within a thousandth of the centre hit's distance (about a twentieth of a
         // pixel's footprint at the sample's 128 × 64).
         let tol = 1e-3 * (c - info.pose.position).length();
@@ -363,6 +369,15 @@ impl LightFieldScene {
             let t = f32::from_bits(v as u32);
             (((v >> 32) - 1) as u32, info.pose.position + d * t)
         })
+    }
+
+    /// Triangle `t`'s unit geometric normal, as [`Mesh::geometric_normal`] gives it (zero for a
+    /// triangle that is not there), computed when the scene was opened.
+    pub fn triangle_normal(&self, t: u32) -> Vec3 {
+        self.triangle_normals
+            .get(t as usize)
+            .copied()
+            .unwrap_or(Vec3::ZERO)
     }
 
     /// Footprint test `test`'s answer for pixel `(i, j)` of probe `probe` if it was measured.

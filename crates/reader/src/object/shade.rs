@@ -321,7 +321,7 @@ impl Shader<'_> {
                 let dist = dist2.sqrt();
                 let wi = d / dist;
                 let cos_x = n.dot(wi);
-                let cos_l = -self.scene.mesh.geometric_normal(t).dot(wi);
+                let cos_l = -self.scene.triangle_normal(t).dot(wi);
                 if cos_x <= 0.0 || cos_l <= 0.0 {
                     continue;
                 }

@@ -149,9 +149,7 @@ impl Resolver<'_> {
                 return None;
             }
             let (tri, p) = scene.pixel_centre_hit(probe, i, j)?;
-            if scene.mesh.geometric_normal(tri).dot(normal) < 0.966
-                || normal.dot(p - at).abs() > tol
-            {
+            if scene.triangle_normal(tri).dot(normal) < 0.966 || normal.dot(p - at).abs() > tol {
                 return None;
             }
             if let (Some(want), Some(sun)) = (want, self.sun)
