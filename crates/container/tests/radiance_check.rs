@@ -38,6 +38,13 @@ enum Layout {
 
 /// A container holding `data` as its probe pixel section, stored as `layout` says.
 fn container(data: &[[f32; 3]], layout: Layout) -> Container {
+    let w = with_pixels(data, layout, CHUNK_ROWS);
+    Container::from_bytes(w.finish().unwrap()).unwrap()
+}
+
+/// A writer holding `data` as its probe pixel section, stored as `layout` says (chunks of
+/// `chunk_rows` rows), for more sections to follow.
+fn with_pixels(data: &[[f32; 3]], layout: Layout, chunk_rows: usize) -> ContainerWriter<Vec<u8>> {
     let shuffle = matches!(layout, Layout::Chunked { shuffle: true });
     let opts = WriteOptions {
         shuffle,
@@ -53,13 +60,13 @@ fn container(data: &[[f32; 3]], layout: Layout) -> Container {
             .unwrap(),
         Layout::Chunked { .. } => {
             let mut s = w.begin_chunked(kinds::PROBE_PIXELS, DType::F32, 3).unwrap();
-            for part in data.chunks(CHUNK_ROWS) {
+            for part in data.chunks(chunk_rows) {
                 s.push(part).unwrap();
             }
             s.finish().unwrap();
         }
     }
-    Container::from_bytes(w.finish().unwrap()).unwrap()
+    w
 }
 
 const LAYOUTS: [Layout; 4] = [
@@ -188,27 +195,8 @@ fn a_probe_with_a_bad_pixel_is_refused_and_its_neighbours_read() {
     let mut pixels: Vec<[f32; 3]> = (0..2 * px).map(|i| [i as f32, 1.0, 2.0]).collect();
     pixels[px + 21][1] = f32::NAN;
     for layout in LAYOUTS {
-        let shuffle = matches!(layout, Layout::Chunked { shuffle: true });
-        let opts = WriteOptions {
-            shuffle,
-            ..WriteOptions::default()
-        };
-        let mut w = ContainerWriter::new(Vec::new(), opts, "memory").unwrap();
-        match layout {
-            Layout::Chunked { .. } => {
-                let mut s = w.begin_chunked(kinds::PROBE_PIXELS, DType::F32, 3).unwrap();
-                for probe in pixels.chunks(px) {
-                    s.push(probe).unwrap();
-                }
-                s.finish().unwrap();
-            }
-            Layout::Raw => w
-                .write_section(kinds::PROBE_PIXELS, DType::F32, 3, &pixels, Storage::Raw)
-                .unwrap(),
-            Layout::Zstd => w
-                .write_section(kinds::PROBE_PIXELS, DType::F32, 3, &pixels, Storage::Zstd)
-                .unwrap(),
-        }
+        // A chunk per probe.
+        let mut w = with_pixels(&pixels, layout, px);
         let eye = [1.0f32, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
         w.write_section(
             kinds::PROBE_POSITIONS,

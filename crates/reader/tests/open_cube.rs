@@ -58,6 +58,15 @@ fn in_pyramid(d: Vec3, margin: f32) -> bool {
 
 /// The open cube with one 256 × 128 probe at its centre (every pixel 1), written to `path`.
 fn write_cube(path: &std::path::Path) {
+    write_cube_with(
+        path,
+        &[(Pose::at(Vec3::splat(0.5)), Projection::LatLong, 256, 128)],
+    );
+}
+
+/// The open cube with `probes` (pose, projection, width, height; every pixel 1), written to
+/// `path`.
+fn write_cube_with(path: &std::path::Path, probes: &[(Pose, Projection, u32, u32)]) {
     let mut mesh = open_cube();
     mesh.compute_vertex_normals();
     let mut w = LightFieldWriter::create(path, WriteOptions::default()).unwrap();
@@ -65,17 +74,18 @@ fn write_cube(path: &std::path::Path) {
         .unwrap();
     w.write_tables(&[]).unwrap();
     let mut s = w.begin_probes().unwrap();
-    let (pw, ph) = (256, 128);
-    let mut img = HdrImage::new(pw, ph);
-    img.pixels.iter_mut().for_each(|p| *p = [1.0; 3]);
-    let info = ProbeInfo {
-        pose: Pose::at(Vec3::splat(0.5)),
-        projection: Projection::LatLong,
-        width: pw,
-        height: ph,
-        missing_cone: 0.0,
-    };
-    s.push(&info, &img).unwrap();
+    for &(pose, projection, pw, ph) in probes {
+        let mut img = HdrImage::new(pw, ph);
+        img.pixels.iter_mut().for_each(|p| *p = [1.0; 3]);
+        let info = ProbeInfo {
+            pose,
+            projection,
+            width: pw,
+            height: ph,
+            missing_cone: 0.0,
+        };
+        s.push(&info, &img).unwrap();
+    }
     s.finish().unwrap();
     w.commit(&Metadata::default()).unwrap();
 }
@@ -200,61 +210,22 @@ fn a_viewer_beside_the_opening_looks_through_sky_no_probe_saw() {
 fn pixel_centre_hits_are_the_pixels_own_rays_in_every_probe_format() {
     // Probes in runs of formats — two lat-long sizes, an angular map, a rotated pose — so
     // that the directions shared by a run's probes are checked against each probe's own.
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("cube.sslf");
-    let mut mesh = open_cube();
-    mesh.compute_vertex_normals();
-    let mut w = LightFieldWriter::create(&path, WriteOptions::default()).unwrap();
-    w.write_mesh(&mesh, &vec![false; mesh.triangles.len()], None)
-        .unwrap();
-    w.write_tables(&[]).unwrap();
     let turn = Pose {
         position: Vec3::new(0.4, 0.6, 0.3),
         rotation: glam::Mat3::from_rotation_z(0.7) * glam::Mat3::from_rotation_x(0.3),
     };
+    let at = |x, y, z| Pose::at(Vec3::new(x, y, z));
     let formats = [
-        (Pose::at(Vec3::splat(0.5)), Projection::LatLong, 32, 16),
-        (
-            Pose::at(Vec3::new(0.3, 0.3, 0.5)),
-            Projection::LatLong,
-            32,
-            16,
-        ),
-        (
-            Pose::at(Vec3::new(0.6, 0.4, 0.2)),
-            Projection::LatLong,
-            24,
-            12,
-        ),
+        (at(0.5, 0.5, 0.5), Projection::LatLong, 32, 16),
+        (at(0.3, 0.3, 0.5), Projection::LatLong, 32, 16),
+        (at(0.6, 0.4, 0.2), Projection::LatLong, 24, 12),
         (turn, Projection::LatLong, 24, 12),
-        (
-            Pose::at(Vec3::new(0.5, 0.5, 0.7)),
-            Projection::AngularMap,
-            20,
-            20,
-        ),
-        (
-            Pose::at(Vec3::new(0.2, 0.7, 0.4)),
-            Projection::LatLong,
-            32,
-            16,
-        ),
+        (at(0.5, 0.5, 0.7), Projection::AngularMap, 20, 20),
+        (at(0.2, 0.7, 0.4), Projection::LatLong, 32, 16),
     ];
-    let mut s = w.begin_probes().unwrap();
-    for &(pose, projection, pw, ph) in &formats {
-        let mut img = HdrImage::new(pw, ph);
-        img.pixels.iter_mut().for_each(|p| *p = [1.0; 3]);
-        let info = ProbeInfo {
-            pose,
-            projection,
-            width: pw,
-            height: ph,
-            missing_cone: 0.0,
-        };
-        s.push(&info, &img).unwrap();
-    }
-    s.finish().unwrap();
-    w.commit(&Metadata::default()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("cube.sslf");
+    write_cube_with(&path, &formats);
     let scene = LightFieldScene::open(&path).unwrap();
     let (mut hits, mut open) = (0, 0);
     for (k, &(pose, projection, pw, ph)) in formats.iter().enumerate() {
