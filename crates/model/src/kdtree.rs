@@ -522,7 +522,7 @@ mod tests {
             for qy in -2..14 {
                 for qz in [-1, 2, 5, 9] {
                     let q = Vec3::new(qx as f32 * 0.5, qy as f32 * 0.5, qz as f32 * 0.5);
-                    for k in [1, 2, 3, 5, 8, 9, 27] {
+                    for k in [1, 2, 3, 5, 8, 9, 16, 27, 31, 32, 33] {
                         for d in [1.0, 1.5, f32::INFINITY] {
                             assert_eq!(
                                 t.view().knn_vec(q, k, d),
@@ -535,7 +535,7 @@ mod tests {
                 }
             }
         }
-        assert_eq!(n, 18 * 16 * 4 * 7 * 3);
+        assert_eq!(n, 18 * 16 * 4 * 11 * 3);
     }
 
     #[test]
@@ -575,7 +575,7 @@ mod tests {
         fn prop_knn_exact(
             pts in prop::collection::vec((-10.0f32..10.0, -10.0f32..10.0, -1.0f32..1.0), 0..200),
             q in (-12.0f32..12.0, -12.0f32..12.0, -2.0f32..2.0),
-            k in 1usize..12,
+            k in 1usize..40,
             d in 0.1f32..30.0,
         ) {
             // Quantize to force duplicates and ties.
