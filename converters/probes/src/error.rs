@@ -186,6 +186,16 @@ pub enum ConvertError {
 }
 
 impl ConvertError {
+    /// The error for a failed write of the output at `path`, for `map_err`.
+    pub(crate) fn writing(
+        path: &std::path::Path,
+    ) -> impl Fn(sslf_field::FieldError) -> Self + Copy + '_ {
+        move |source| ConvertError::Write {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+
     pub(crate) fn model(what: impl Into<String>, source: sslf_model::ModelError) -> Self {
         ConvertError::Model {
             what: what.into(),

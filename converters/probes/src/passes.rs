@@ -213,10 +213,7 @@ pub(crate) fn count_hits(
             },
             || stream_batch(&mut *stream, &probes[lo..hi], &images),
         );
-        streamed.map_err(|source| ConvertError::Write {
-            path: out.to_path_buf(),
-            source,
-        })?;
+        streamed.map_err(ConvertError::writing(out))?;
         for ((_, r), (ex, seen)) in images.iter().zip(results) {
             for (t, c) in counts.seen.iter_mut().zip(&seen) {
                 *t += *c as u64;
@@ -383,10 +380,7 @@ pub(crate) fn open_writer(
             ..WriteOptions::default()
         },
     )
-    .map_err(|source| ConvertError::Write {
-        path: out.to_path_buf(),
-        source,
-    })
+    .map_err(ConvertError::writing(out))
 }
 
 /// Streams the decoded `images` of `probes` (in order) into the file.
@@ -417,10 +411,7 @@ pub(crate) fn write_scene(
     light_vertices: &[u32],
     built: &[Option<RadianceTable>],
 ) -> Result<usize, ConvertError> {
-    let write_err = |source| ConvertError::Write {
-        path: out.to_path_buf(),
-        source,
-    };
+    let write_err = ConvertError::writing(out);
     writer
         .write_mesh(mesh, light_flag, None)
         .map_err(write_err)?;

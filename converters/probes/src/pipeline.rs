@@ -473,10 +473,7 @@ fn convert_in_pool(
 
     // 3. Pass 1: decode, check, extract light sources; the probes streamed into the file.
     clock.begin("extract");
-    let write_err = |source| ConvertError::Write {
-        path: out.to_path_buf(),
-        source,
-    };
+    let write_err = ConvertError::writing(out);
     let mut writer = open_writer(out, &params)?;
     let mut stream = writer.begin_probes().map_err(write_err)?;
     let fraction = params.light_selection == LightSelection::BrightFraction;

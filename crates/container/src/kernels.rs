@@ -111,13 +111,14 @@ pub(crate) fn interleave4_scale_find_bad(
         &p3[whole..n],
         &mut out[whole * 4..n * 4],
     );
-    scan.found() | scale_and_find_bad_bytes(&mut out[whole * 4..n * 4], scale)
+    scan.found() | scale_and_find_bad(&mut out[whole * 4..n * 4], scale)
 }
 
-/// [`scale_and_find_bad`] on little-endian f32 bytes of any alignment (`bytes.len()` a
-/// multiple of 4; a ragged tail is left alone).
+/// Multiplies every value of little-endian f32 `bytes` (any alignment; a ragged tail of
+/// fewer than 4 bytes is left alone) by `scale` (unless it is 1) and says whether any is not
+/// finite and non-negative; one pass without an early exit.
 #[multiversion(targets("x86_64+avx2"))]
-pub(crate) fn scale_and_find_bad_bytes(bytes: &mut [u8], scale: f32) -> bool {
+pub(crate) fn scale_and_find_bad(bytes: &mut [u8], scale: f32) -> bool {
     let mut scan = BadScan::<1>::NONE;
     for w in bytes.chunks_exact_mut(4) {
         let mut v = f32::from_le_bytes([w[0], w[1], w[2], w[3]]);
@@ -169,24 +170,6 @@ impl<const L: usize> BadScan<L> {
 pub(crate) fn is_bad(v: f32) -> bool {
     let mut scan = BadScan::<1>::NONE;
     scan.add(0, v);
-    scan.found()
-}
-
-/// Multiplies every value by `scale` (unless it is 1) and says whether any is not finite and
-/// non-negative; one pass without an early exit.
-#[multiversion(targets("x86_64+avx2"))]
-pub(crate) fn scale_and_find_bad(values: &mut [f32], scale: f32) -> bool {
-    let mut scan = BadScan::<1>::NONE;
-    if scale != 1.0 {
-        for v in values {
-            *v *= scale;
-            scan.add(0, *v);
-        }
-    } else {
-        for &v in values.iter() {
-            scan.add(0, v);
-        }
-    }
     scan.found()
 }
 

@@ -177,19 +177,18 @@ impl LightFieldScene {
         let images = (0..probes.len()).map(|_| OnceLock::new()).collect();
         let mixed = (0..probes.len()).map(|_| OnceLock::new()).collect();
         let centre_hits = (0..probes.len()).map(|_| OnceLock::new()).collect();
-        let mut format_of = Vec::with_capacity(probes.len());
-        for (k, p) in probes.iter().enumerate() {
-            let same = k > 0 && {
-                let q = &probes[k - 1];
-                (q.projection, q.width, q.height) == (p.projection, p.width, p.height)
-            };
-            let previous = format_of.last().copied().unwrap_or(0);
-            format_of.push(if same {
-                previous
-            } else {
-                previous + usize::from(k > 0)
-            });
-        }
+        // A new run wherever a probe's format differs from the one before it.
+        let format_of: Vec<usize> = probes
+            .iter()
+            .enumerate()
+            .scan(0, |run, (k, p)| {
+                let q = &probes[k.saturating_sub(1)];
+                *run += usize::from(
+                    (q.projection, q.width, q.height) != (p.projection, p.width, p.height),
+                );
+                Some(*run)
+            })
+            .collect();
         let format_dirs = (0..format_of.last().map_or(0, |&f| f + 1))
             .map(|_| OnceLock::new())
             .collect();
@@ -331,38 +330,57 @@ impl LightFieldScene {
         !self.footprint_test(probe, i, j, test, |d, info| !lit(d, info))
     }
 
+    /// Whether the per-pixel caches of a probe of `info`'s size — directions 16 bytes a pixel
+    /// per format, centre hits 8 and footprint answers 2 a pixel per probe — fit the
+    /// container's read budget (`Limits::max_read_bytes`). The size is the file's claim, and a
+    /// small file can claim billions of pixels for an image it never holds: over the budget,
+    /// answers are worked out each time instead of kept (the same answers).
+    fn pixel_caches_fit(&self, info: &ProbeInfo) -> bool {
+        u64::from(info.width)
+            .saturating_mul(u64::from(info.height))
+            .saturating_mul(16)
+            <= self.lf.container().limits().max_read_bytes
+    }
+
     /// Where the centre ray of pixel `(i, j)` of probe `probe` first meets the mesh: the
     /// triangle and the point; `None` where it leaves the mesh or outside the image. Cast the
     /// first time, then kept (8 bytes per pixel of the probes asked about, and the pixels'
-    /// directions 16 bytes per pixel of each probe format asked about).
+    /// directions 16 bytes per pixel of each probe format asked about), where
+    /// [`Self::pixel_caches_fit`].
     pub fn pixel_centre_hit(&self, probe: u32, i: u32, j: u32) -> Option<(u32, Vec3)> {
         let info = self.probes.get(probe as usize)?;
         let (w, h) = (info.width, info.height);
         if i >= w || j >= h {
             return None;
         }
+        let at = j as usize * w as usize + i as usize;
+        let cast = |d: Vec3| {
+            self.caster
+                .closest_hit(info.pose.position, d, f32::INFINITY)
+        };
+        if !self.pixel_caches_fit(info) {
+            let d = info
+                .pose
+                .dir_to_world(info.projection.pixel_dir(i, j, w, h)?);
+            return cast(d).map(|hit| (hit.triangle, info.pose.position + d * hit.t));
+        }
         let dirs = self
             .format_dirs
             .get(*self.format_of.get(probe as usize)?)?
             .get_or_init(|| PixelDirs::new(info.projection, w, h, 0.0));
-        let d = info
-            .pose
-            .dir_to_world((*dirs.dirs().get(j as usize * w as usize + i as usize)?)?);
+        let d = info.pose.dir_to_world((*dirs.dirs().get(at)?)?);
         let cells = self.centre_hits[probe as usize].get_or_init(|| {
             (0..w as usize * h as usize)
                 .map(|_| AtomicU64::new(0))
                 .collect()
         });
-        let cell = cells.get(j as usize * w as usize + i as usize)?;
+        let cell = cells.get(at)?;
         // 0: not cast yet; u64::MAX: leaves the mesh; else (triangle + 1) << 32 | t's bits.
         let mut v = cell.load(Ordering::Relaxed);
         if v == 0 {
-            v = self
-                .caster
-                .closest_hit(info.pose.position, d, f32::INFINITY)
-                .map_or(u64::MAX, |hit| {
-                    (u64::from(hit.triangle) + 1) << 32 | u64::from(hit.t.to_bits())
-                });
+            v = cast(d).map_or(u64::MAX, |hit| {
+                (u64::from(hit.triangle) + 1) << 32 | u64::from(hit.t.to_bits())
+            });
             cell.store(v, Ordering::Relaxed);
         }
         (v != u64::MAX).then(|| {
@@ -388,7 +406,7 @@ impl LightFieldScene {
         }
         let cell = self.mixed[probe as usize]
             .get()?
-            .get((j * info.width + i) as usize)?;
+            .get(j as usize * info.width as usize + i as usize)?;
         let state = cell.load(Ordering::Relaxed);
         (state & (1u16 << (2 * test)) != 0).then_some(state & (2u16 << (2 * test)) != 0)
     }
@@ -439,12 +457,17 @@ impl LightFieldScene {
         if i >= w || j >= h {
             return false;
         }
+        if !self.pixel_caches_fit(info) {
+            return answer();
+        }
         let cells = self.mixed[probe as usize].get_or_init(|| {
             (0..w as usize * h as usize)
                 .map(|_| AtomicU16::new(0))
                 .collect()
         });
-        let cell = &cells[(j * w + i) as usize];
+        let Some(cell) = cells.get(j as usize * w as usize + i as usize) else {
+            return answer();
+        };
         let (known, holds) = (1u16 << (2 * test), 2u16 << (2 * test));
         let state = cell.load(Ordering::Relaxed);
         if state & known != 0 {

@@ -226,31 +226,54 @@ fn pixel_centre_hits_are_the_pixels_own_rays_in_every_probe_format() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("cube.sslf");
     write_cube_with(&path, &formats);
-    let scene = LightFieldScene::open(&path).unwrap();
+    // Read with the default budget (every cache kept) and with one too small for the 32 × 16
+    // probes' caches (16 bytes a pixel: 8 192), which then work each answer out again: the
+    // answers are the same.
+    let tight = sslf_container::Limits {
+        max_read_bytes: 32 * 16 * 16 - 1,
+        ..sslf_container::Limits::default()
+    };
+    let scenes = [
+        LightFieldScene::open(&path).unwrap(),
+        LightFieldScene::from_light_field(
+            sslf_field::LightField::from_container(
+                sslf_container::Container::open_with(&path, tight).unwrap(),
+            )
+            .unwrap(),
+        )
+        .unwrap(),
+    ];
     let (mut hits, mut open) = (0, 0);
-    for (k, &(pose, projection, pw, ph)) in formats.iter().enumerate() {
-        let probe = k as u32;
-        for j in 0..ph + 1 {
-            for i in 0..pw + 1 {
-                let got = scene.pixel_centre_hit(probe, i, j);
-                let want = projection.pixel_dir(i, j, pw, ph).and_then(|d| {
-                    let d = pose.dir_to_world(d);
-                    scene
-                        .caster
-                        .closest_hit(pose.position, d, f32::INFINITY)
-                        .map(|h| (h.triangle, pose.position + d * h.t))
-                });
-                assert_eq!(got, want, "probe {k} pixel {i},{j}");
-                // Asked again: from the cache, the same.
-                assert_eq!(scene.pixel_centre_hit(probe, i, j), want);
-                match want {
-                    Some(_) => hits += 1,
-                    None if i < pw && j < ph => open += 1,
-                    None => {}
+    for scene in &scenes {
+        for (k, &(pose, projection, pw, ph)) in formats.iter().enumerate() {
+            let probe = k as u32;
+            for j in 0..ph + 1 {
+                for i in 0..pw + 1 {
+                    let got = scene.pixel_centre_hit(probe, i, j);
+                    let want = projection.pixel_dir(i, j, pw, ph).and_then(|d| {
+                        let d = pose.dir_to_world(d);
+                        scene
+                            .caster
+                            .closest_hit(pose.position, d, f32::INFINITY)
+                            .map(|h| (h.triangle, pose.position + d * h.t))
+                    });
+                    assert_eq!(got, want, "probe {k} pixel {i},{j}");
+                    // Asked again: from the cache (where kept), the same.
+                    assert_eq!(scene.pixel_centre_hit(probe, i, j), want);
+                    assert_eq!(
+                        scene.pixel_is_one_surface(probe, i, j),
+                        scenes[0].pixel_is_one_surface(probe, i, j),
+                        "probe {k} pixel {i},{j}"
+                    );
+                    match want {
+                        Some(_) => hits += 1,
+                        None if i < pw && j < ph => open += 1,
+                        None => {}
+                    }
                 }
             }
         }
     }
     // Both answers occur: walls and floor, and the open top (or outside the angular map).
-    assert!(hits > 1000 && open > 100, "{hits} hits, {open} open");
+    assert!(hits > 2000 && open > 200, "{hits} hits, {open} open");
 }

@@ -55,7 +55,7 @@ pub(super) struct ScalePass {
 impl ScalePass {
     /// Scales and checks `bytes`, little-endian f32 values.
     fn apply(&mut self, bytes: &mut [u8]) {
-        self.bad |= crate::kernels::scale_and_find_bad_bytes(bytes, self.scale);
+        self.bad |= crate::kernels::scale_and_find_bad(bytes, self.scale);
     }
 }
 

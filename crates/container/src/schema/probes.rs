@@ -274,7 +274,7 @@ impl ProbesView<'_> {
 /// values' bits so that it vectorizes (crate::kernels); the pixel is looked for only when
 /// there is one.
 fn scale_and_check(px: &mut [[f32; 3]], scale: f32) -> Option<usize> {
-    if crate::kernels::scale_and_find_bad(px.as_flattened_mut(), scale) {
+    if crate::kernels::scale_and_find_bad(bytemuck::cast_slice_mut(px.as_flattened_mut()), scale) {
         first_bad(px)
     } else {
         None
