@@ -95,8 +95,8 @@ struct Row {
 
 impl DistantMap {
     /// Builds the map from every probe of `scene`; `None` when no probe pixel sees out.
-    /// Stages: each probe's pixels that see out as measurements ([`probe_rows`]), the map
-    /// solved from them ([`solve`]), and the distribution that samples it ([`cell_picker`]).
+    /// Stages: each probe's pixels that see out as measurements (`probe_rows`), the map
+    /// solved from them (`solve`), and the distribution that samples it (`cell_picker`).
     pub fn build(scene: &LightFieldScene, settings: DistantSettings) -> Result<Option<Self>> {
         let widest = scene.probes.iter().map(|p| p.width).max().unwrap_or(0);
         if widest == 0 {
@@ -327,7 +327,7 @@ impl DistantMap {
 
     /// Radiance from world direction `d`, or where no probe saw out that way, from the seen
     /// cells around the gap: the nearest Chebyshev ring within `ring` cells that holds one, and
-    /// [`GAP_BLEND`] rings beyond, weighted by inverse squared distance. The sky varies slowly,
+    /// `GAP_BLEND` rings beyond, weighted by inverse squared distance. The sky varies slowly,
     /// and a capture leaves gaps in it that a viewer elsewhere looks through.
     pub fn radiance_near(&self, d: Vec3, ring: u32) -> Option<[f32; 3]> {
         let c = cell_index(self.w, self.h, d);

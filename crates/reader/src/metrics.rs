@@ -1,7 +1,7 @@
 //! The scores `check` and the object view report: one rendered panorama against its
 //! reference ([`score`]: relative RMSE and bias of luminance, inside and outside light
 //! sources, the error in excess of the reference's noise floor, the same after a 4 × 4 box
-//! filter; the definitions are in [`crate::check`]'s documentation), and a rendered object
+//! filter; the definitions are in [`mod@crate::check`]'s documentation), and a rendered object
 //! against its truth over a mask ([`object_score`]).
 
 use sslf_model::HdrImage;

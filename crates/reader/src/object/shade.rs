@@ -1,6 +1,6 @@
 //! The object view's shading: one pixel's samples ([`Shader::pixel`]), the direct and
 //! indirect light an object point receives ([`Shader::shade`]), and the room's irradiance with
-//! and without the object for its shadow ([`Shader::room_shadow_pair`]).
+//! and without the object for its shadow (`Shader::room_shadow_pair`).
 
 use glam::Vec3;
 use rand::RngExt;
@@ -548,10 +548,10 @@ impl Shader<'_> {
 }
 
 /// Light samples (per light: lamps, the sky map) and cosine rays per room sample that look
-/// for the object's shadow and occlusion ([`Shader::room_shadow_pair`]): with one each, a
+/// for the object's shadow and occlusion (`Shader::room_shadow_pair`): with one each, a
 /// floor pixel whose one sky sample or indirect ray met the object lost all of that light, a
 /// dark speckle; only the cosine rays that meet the object are resolved. 12, pooled over 9
-/// to 81 pixels' samples ([`super::shadow`]): the sample's bunny at 480 × 360 (`sslf render
+/// to 81 pixels' samples (`super::shadow`): the sample's bunny at 480 × 360 (`sslf render
 /// --scene samples/room/scene.json --plate … --truth …`), its shadow's per-pixel RMSE 0.062
 /// of the mean in 16 s, against 0.070 in 12 s with 8 and 0.058 in 17–19 s with 16.
 pub const SHADOW_RAYS: u32 = 12;
@@ -570,7 +570,7 @@ fn lobe_draws(depth: u32) -> u32 {
 /// Samples on the room per pixel at which the object's shadow is estimated (the first ones;
 /// each casts [`SHADOW_RAYS`] light samples and cosine rays): their pairs cost the most of a
 /// room pixel, and the shadow is smooth over a few pixels, so each pixel pools its
-/// neighbours' pairs ([`super::shadow`]) rather than casting more of its own.
+/// neighbours' pairs (`super::shadow`) rather than casting more of its own.
 pub const SHADOW_SAMPLES: usize = 2;
 
 /// One object-view pixel: the means of direct and indirect light on the object, of the room

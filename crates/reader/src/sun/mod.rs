@@ -75,7 +75,7 @@ pub struct Sun {
 
 impl Sun {
     /// The sun of `map`, the distant-light map of `scene`: its brightest cells' centre of
-    /// light, moved to where the sun patches' edges in the probes put it ([`fit::refine`]);
+    /// light, moved to where the sun patches' edges in the probes put it (`fit::refine`);
     /// the cells themselves where the probes show no such edge. `None` when no cell stands
     /// out [`SUN_CONTRAST`] times above the median.
     pub fn from_map(map: &DistantMap, scene: &LightFieldScene) -> Option<Sun> {
@@ -145,7 +145,7 @@ impl Sun {
     }
 
     /// The sun state of the surface seen through pixel `(i, j)` of probe `probe`
-    /// ([`FOOTPRINT_SUB`]² sub-rays), measured the first time it is asked about; `None` for a
+    /// (`FOOTPRINT_SUB`² sub-rays), measured the first time it is asked about; `None` for a
     /// probe or pixel that does not exist.
     pub fn pixel_state(
         &self,
