@@ -1,7 +1,7 @@
 //! ILF planes in (Unger's incident light fields, issue 12): a folder of probes taken on a
 //! planar grid, described by its `sidecar.json` (kind `ilf-plane`, format-spec/sidecar.md, as
 //! the simulator writes `ilf/<name>/`), becomes a capture manifest with one
-//! [`IlfPlane`](crate::manifest::IlfPlane) — the schema users write by hand too — and is
+//! [`IlfPlane`] — the schema users write by hand too — and is
 //! converted like any capture ([`crate::pipeline::convert_manifest`]).
 //!
 //! The plane is recovered from the images: probe (a, b) of an `n_u × n_v` grid (its `grid`)

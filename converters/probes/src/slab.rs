@@ -6,7 +6,7 @@
 //! (conventions.md §4, code 5).
 //!
 //! The images must be the complete grid, each cell once (`grid`), at the position the slab's
-//! uv plane gives it (the cell centre, within [`GRID_TOLERANCE`](crate::ilf::GRID_TOLERANCE)
+//! uv plane gives it (the cell centre, within [`GRID_TOLERANCE`]
 //! of the plane's extent).
 
 use std::path::Path;

@@ -1,6 +1,6 @@
 //! Checked little-endian decoding of untrusted bytes.
 //!
-//! Every read goes through [`Cursor`], which knows the absolute file offset of its slice so that an
+//! Every read goes through `Cursor`, which knows the absolute file offset of its slice so that an
 //! error can say where it happened, and which never indexes out of bounds.
 
 use crate::error::{ContainerError, Result};

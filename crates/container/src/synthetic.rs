@@ -208,7 +208,7 @@ pub fn write<W: Write>(w: &mut ContainerWriter<W>, spec: &Spec) -> Result<()> {
     write_altered(w, spec, |_, _| {}, |_| {})
 }
 
-/// [`write`] with probe records and tables changed by `record` (given the probe number) and
+/// [`write()`] with probe records and tables changed by `record` (given the probe number) and
 /// `tables` before they are written: files that break the value rules of spec §6 for tests
 /// (the writers check little; the kd-tree, whose writer refuses a non-finite position, gets
 /// the records' unchanged positions).

@@ -1,4 +1,4 @@
-//! Ray casting against the scene mesh: a wide BVH for traversal ([`accel`], [`wide`]), a
+//! Ray casting against the scene mesh: a wide BVH for traversal (`accel`, `wide`), a
 //! watertight ray–triangle test in `f64` for the leaves.
 //!
 //! obvhs's own `Triangle::intersect` is a Möller–Trumbore test whose source notes it is not
