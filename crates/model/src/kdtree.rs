@@ -340,11 +340,13 @@ struct Search<'a, B> {
 }
 
 impl<B: Best> Search<'_, B> {
-    /// Offers a probe: the distance test inline, the insertion out of line (it is rare once
-    /// `k` candidates are held). Equality goes on to the tie-break by probe number.
+    /// Offers a probe at `p` to the query `q` (the search's own, passed so a scan can hold it
+    /// in registers: the insertion could change `self`): the distance test inline, the
+    /// insertion out of line (it is rare once `k` candidates are held). Equality goes on to
+    /// the tie-break by probe number.
     #[inline(always)]
-    fn offer(&mut self, p: [f32; 3], probe: u32) {
-        let d2 = dist2(self.q, p);
+    fn offer(&mut self, q: [f32; 3], p: [f32; 3], probe: u32) {
+        let d2 = dist2(q, p);
         if d2 <= self.best.bound() {
             self.best.insert(Neighbor { probe, dist2: d2 });
         }
@@ -364,13 +366,9 @@ impl<B: Best> Search<'_, B> {
         if ((hi - lo) as usize) <= LEAF {
             let leaf = lo as usize..hi as usize;
             if let (Some(ps), Some(ids)) = (pos.get(leaf.clone()), index.get(leaf)) {
-                // The query in registers for the scan (the insertion could change `self`).
                 let q = self.q;
                 for (p, &probe) in ps.iter().zip(ids) {
-                    let d2 = dist2(q, *p);
-                    if d2 <= self.best.bound() {
-                        self.best.insert(Neighbor { probe, dist2: d2 });
-                    }
+                    self.offer(q, *p, probe);
                 }
             }
             return;
@@ -400,7 +398,7 @@ impl<B: Best> Search<'_, B> {
         // 357.9–379.9 without.)
         let rd = diff * diff;
         if rd <= self.best.bound() {
-            self.offer(*p, probe);
+            self.offer(self.q, *p, probe);
             self.range(far.0, far.1);
         }
     }

@@ -244,7 +244,7 @@ fn pixel_centre_hits_are_the_pixels_own_rays_in_every_probe_format() {
         .unwrap(),
     ];
     let (mut hits, mut open) = (0, 0);
-    for scene in &scenes {
+    for (s, scene) in scenes.iter().enumerate() {
         for (k, &(pose, projection, pw, ph)) in formats.iter().enumerate() {
             let probe = k as u32;
             for j in 0..ph + 1 {
@@ -260,11 +260,14 @@ fn pixel_centre_hits_are_the_pixels_own_rays_in_every_probe_format() {
                     assert_eq!(got, want, "probe {k} pixel {i},{j}");
                     // Asked again: from the cache (where kept), the same.
                     assert_eq!(scene.pixel_centre_hit(probe, i, j), want);
-                    assert_eq!(
-                        scene.pixel_is_one_surface(probe, i, j),
-                        scenes[0].pixel_is_one_surface(probe, i, j),
-                        "probe {k} pixel {i},{j}"
-                    );
+                    if s > 0 {
+                        // The tight read's one-surface answers are the default read's.
+                        assert_eq!(
+                            scene.pixel_is_one_surface(probe, i, j),
+                            scenes[0].pixel_is_one_surface(probe, i, j),
+                            "probe {k} pixel {i},{j}"
+                        );
+                    }
                     match want {
                         Some(_) => hits += 1,
                         None if i < pw && j < ph => open += 1,

@@ -38,11 +38,19 @@ impl Axis {
             (lo, hi) = (0.0, 1.0);
         }
         let log = lo > 0.0 && hi / lo > 10.0;
-        let (a, b) = if log {
+        let (mut a, mut b) = if log {
             (lo.log10(), hi.log10())
         } else {
             (lo, hi)
         };
+        // A linear span under a tenth of the values' size is widened to that, centred: else
+        // errors alike to the digits the tables print (0.025429 against 0.025446) would be
+        // drawn as slopes across the whole plot.
+        let least = 0.1 * a.abs().max(b.abs());
+        if !log && b - a < least {
+            let c = 0.5 * (a + b);
+            (a, b) = (c - 0.5 * least, c + 0.5 * least);
+        }
         // A margin of a tenth of the span (or of the value, when they are all equal).
         let pad = if b > a {
             0.1 * (b - a)
@@ -242,6 +250,16 @@ mod tests {
         assert_eq!(wide.label(50.0), "50.0");
         let seconds = Axis::of([180.0, 690.0].into_iter());
         assert_eq!(seconds.label(300.0), "300");
+    }
+
+    #[test]
+    fn values_alike_to_the_printed_digits_get_a_span_of_a_tenth_of_their_size() {
+        let alike = Axis::of([0.025429, 0.025446].into_iter());
+        assert!(alike.hi - alike.lo >= 0.0025, "{} … {}", alike.lo, alike.hi);
+        assert!(alike.lo < 0.025429 && alike.hi > 0.025446);
+        // A span already wider is left as it was (a tenth of it added each side).
+        let wide = Axis::of([1.0, 2.0].into_iter());
+        assert!((wide.lo - 0.9).abs() < 1e-12 && (wide.hi - 2.1).abs() < 1e-12);
     }
 
     #[test]
