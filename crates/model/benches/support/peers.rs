@@ -300,43 +300,69 @@ pub fn rays() {
     const T_OCCLUDED: f32 = 1.0;
     println!("ray casting beside Embree (embreex): {RAYS} rays a mesh from inside it, directions");
     println!(
-        "uniform; closest hit, and occlusion within t <= {T_OCCLUDED}; one thread, best of {ROUNDS}\n"
+        "uniform; closest hit, and occlusion within t <= {T_OCCLUDED}; one thread, best of {ROUNDS}"
     );
     println!(
-        "| {:<22} | {:>9} | {:<9} | {:>10} | {:>12} | {:>7} | {:>15} |",
-        "mesh", "triangles", "query", "ours Mr/s", "Embree Mr/s", "ratio", "same answer"
+        "(ours: the batch queries, as Embree is called; one by one: a call a ray; the ratio is\n\
+         the batch's to Embree's rate; same answer: the batch's against Embree's, and against\n\
+         one by one's)\n"
     );
     println!(
-        "|{:-<24}|{:-<11}|{:-<11}|{:-<12}|{:-<14}|{:-<9}|{:-<17}|",
-        "", "", "", "", "", "", ""
+        "| {:<22} | {:>9} | {:<9} | {:>10} | {:>11} | {:>12} | {:>7} | {:>15} | {:>9} |",
+        "mesh",
+        "triangles",
+        "query",
+        "ours Mr/s",
+        "one by one",
+        "Embree Mr/s",
+        "ratio",
+        "same answer",
+        "as 1 by 1"
+    );
+    println!(
+        "|{:-<24}|{:-<11}|{:-<11}|{:-<12}|{:-<13}|{:-<14}|{:-<9}|{:-<17}|{:-<11}|",
+        "", "", "", "", "", "", "", "", ""
     );
     for case in ray_cases(RAYS) {
         let t0 = Instant::now();
         let rc = RayCaster::new(&case.positions, &case.triangles);
         let build_ms = t0.elapsed().as_secs_f64() * 1e3;
+        let mut hits = Vec::with_capacity(RAYS);
+        let mut occluded = Vec::with_capacity(RAYS);
         let closest_ns = best_of(RAYS, || {
+            rc.closest_hits(black_box(&case.rays), case.t_closest, &mut hits);
+            black_box(&hits);
+        });
+        let occluded_ns = best_of(RAYS, || {
+            rc.occlusions(black_box(&case.rays), T_OCCLUDED, &mut occluded);
+            black_box(&occluded);
+        });
+        let single_closest_ns = best_of(RAYS, || {
             for (o, d) in &case.rays {
                 black_box(rc.closest_hit(*o, *d, case.t_closest));
             }
         });
-        let occluded_ns = best_of(RAYS, || {
+        let single_occluded_ns = best_of(RAYS, || {
             for (o, d) in &case.rays {
                 black_box(rc.occluded(*o, *d, T_OCCLUDED));
             }
         });
-        let ours_t: Vec<f32> = case
+        let ours_t: Vec<f32> = hits
+            .iter()
+            .map(|h| h.map_or(f32::INFINITY, |h| h.t))
+            .collect();
+        let as_single_t = case
             .rays
             .iter()
-            .map(|(o, d)| {
-                rc.closest_hit(*o, *d, case.t_closest)
-                    .map_or(f32::INFINITY, |h| h.t)
-            })
-            .collect();
-        let ours_occ: Vec<bool> = case
+            .zip(&hits)
+            .filter(|((o, d), h)| rc.closest_hit(*o, *d, case.t_closest) == **h)
+            .count();
+        let as_single_occ = case
             .rays
             .iter()
-            .map(|(o, d)| rc.occluded(*o, *d, T_OCCLUDED))
-            .collect();
+            .zip(&occluded)
+            .filter(|((o, d), a)| rc.occluded(*o, *d, T_OCCLUDED) == **a)
+            .count();
         let peer = embree(&case, T_OCCLUDED);
         let ratio = |ours: f64, theirs: Option<f64>| {
             theirs.map_or("-".to_string(), |t| format!("{:.2}x", t / ours))
@@ -350,30 +376,45 @@ pub fn rays() {
                 .count()
         });
         let same_occ = peer_ok.map(|p| {
-            ours_occ
+            occluded
                 .iter()
                 .zip(&p.occluded)
                 .filter(|(a, b)| a == b)
                 .count()
         });
         let rows = [
-            ("closest", closest_ns, peer_ok.map(|p| p.closest_ns), same_t),
+            (
+                "closest",
+                closest_ns,
+                single_closest_ns,
+                peer_ok.map(|p| p.closest_ns),
+                same_t,
+                as_single_t,
+            ),
             (
                 "occluded",
                 occluded_ns,
+                single_occluded_ns,
                 peer_ok.map(|p| p.occluded_ns),
                 same_occ,
+                as_single_occ,
             ),
         ];
-        for (query, ns, theirs, same) in rows {
+        for (query, ns, single_ns, theirs, same, as_single) in rows {
             println!(
-                "| {:<22} | {:>9} | {query:<9} | {:>10.3} | {:>12} | {:>7} | {:>15} |",
+                "| {:<22} | {:>9} | {query:<9} | {:>10.3} | {:>11.3} | {:>12} | {:>7} | {:>15} | {:>9} |",
                 case.name,
                 case.triangles.len(),
                 1e3 / ns,
+                1e3 / single_ns,
                 theirs.map_or("-".to_string(), |t| format!("{:.3}", 1e3 / t)),
                 ratio(ns, theirs),
                 same.map_or("-".to_string(), |s| format!("{s}/{RAYS}")),
+                if as_single == RAYS {
+                    "all".to_string()
+                } else {
+                    format!("{as_single}")
+                },
             );
         }
         println!(

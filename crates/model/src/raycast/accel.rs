@@ -15,7 +15,7 @@ use obvhs::{
     ray::{Ray, RayHit},
 };
 
-use super::wide::{self, MAX_PRIMITIVES, WideBvh, simd_path};
+use super::wide::{self, BatchRay, MAX_PRIMITIVES, WideBvh, simd_path};
 
 /// The structure a caster traverses.
 #[derive(Clone)]
@@ -108,6 +108,48 @@ impl Accel {
                 let mut as_t = |k| if test(k) { 0.0 } else { f32::INFINITY };
                 let ray = Ray::new(origin.into(), dir.into(), t_min.max(0.0), t_max);
                 !b.ray_traverse_miss(ray, |_, k| as_t(k))
+            }
+        }
+    }
+    /// [`Self::closest`] for every ray of `rays` (unit directions), in an order of the
+    /// structure's choosing: `test(r, k)` tests primitive `k` for ray `r` (its index in
+    /// `rays`). The wide tree advances several rays in turn; the binary one takes them one
+    /// by one.
+    pub(super) fn closest_batch(
+        &self,
+        rays: &[BatchRay],
+        t_min: f32,
+        t_max: f32,
+        prims: &[[Vec3; 3]],
+        mut test: impl FnMut(usize, usize) -> f32,
+    ) {
+        match self {
+            Accel::Wide(b) => wide::closest_batch(b, rays, t_min, t_max, prims, &mut test),
+            Accel::Binary(_) => {
+                for (r, &(o, d)) in rays.iter().enumerate() {
+                    self.closest((o.into(), d.into()), t_min, t_max, prims, |k| test(r, k));
+                }
+            }
+        }
+    }
+
+    /// [`Self::any`] for every ray of `rays`: `test(r, k)` whether primitive `k` blocks ray
+    /// `r`; `answer[r]` is set to ray `r`'s answer (`answer` as long as `rays`).
+    pub(super) fn any_batch(
+        &self,
+        rays: &[BatchRay],
+        t_min: f32,
+        t_max: f32,
+        prims: &[[Vec3; 3]],
+        mut test: impl FnMut(usize, usize) -> bool,
+        answer: &mut [bool],
+    ) {
+        match self {
+            Accel::Wide(b) => wide::any_batch(b, rays, t_min, t_max, prims, &mut test, answer),
+            Accel::Binary(_) => {
+                for ((r, &(o, d)), a) in rays.iter().enumerate().zip(answer) {
+                    *a = self.any((o.into(), d.into()), t_min, t_max, prims, |k| test(r, k));
+                }
             }
         }
     }

@@ -132,6 +132,34 @@ impl WatertightRay {
     }
 }
 
+/// Rays a batch query prepares at a time (bounding its scratch memory).
+const BATCH: usize = 256;
+
+/// A batch query's scratch: the valid rays of a chunk (unit directions) as the traversal takes
+/// them, their watertight tests, and each one's index in the chunk.
+#[derive(Default)]
+struct RayBatch {
+    rays: Vec<([f32; 3], [f32; 3])>,
+    wrays: Vec<WatertightRay>,
+    index: Vec<usize>,
+}
+
+impl RayBatch {
+    /// Prepares `chunk`'s rays, leaving out those no query hits (a zero or non-finite ray).
+    fn fill(&mut self, chunk: &[(Vec3, Vec3)]) {
+        self.rays.clear();
+        self.wrays.clear();
+        self.index.clear();
+        for (i, &(o, d)) in chunk.iter().enumerate() {
+            if let Some(d) = unit_dir(o, d) {
+                self.rays.push((o.into(), d.into()));
+                self.wrays.push(WatertightRay::new(o, d));
+                self.index.push(i);
+            }
+        }
+    }
+}
+
 /// A normalized ray direction, or `None` for zero/non-finite input.
 fn unit_dir(origin: Vec3, dir: Vec3) -> Option<Vec3> {
     if !origin.is_finite() || !dir.is_finite() {
@@ -247,22 +275,63 @@ impl RayCaster {
             return None;
         }
         let wray = WatertightRay::new(origin, dir);
-        let mut best: Option<(f64, usize, [f64; 3])> = None;
+        let mut best = None;
         bvh.closest((origin, dir), t_min, t_max, &self.tris, |k| {
-            let limit = best.map_or(t_max as f64, |b| b.0);
-            match wray.intersect(&self.tris[k], t_min as f64, limit) {
-                Some((t, w)) => {
-                    // Keep the exact closest in f64, report an f32 t to the traversal.
-                    if best.is_none_or(|b| t < b.0) {
-                        best = Some((t, k, w));
-                    }
-                    t as f32
-                }
-                None => f32::INFINITY,
-            }
+            self.offer(&wray, k, (t_min, t_max), &mut best)
         });
         let (t, k, w) = best?;
         Some(self.hit(t, k, w))
+    }
+
+    /// The closest hits of many rays, `out[i]` the answer [`Self::closest_hit`] gives for
+    /// `rays[i]` (origin, direction) within `0 < t ≤ t_max`. `out` is emptied first, so one
+    /// buffer serves many calls. Faster than one call a ray: several rays' traversals advance
+    /// in turn, so one's memory loads overlap another's tests.
+    pub fn closest_hits(&self, rays: &[(Vec3, Vec3)], t_max: f32, out: &mut Vec<Option<Hit>>) {
+        out.clear();
+        out.resize(rays.len(), None);
+        let Some(bvh) = self.bvh.as_ref() else {
+            return;
+        };
+        if t_max.is_nan() || t_max <= 0.0 {
+            return;
+        }
+        let mut batch = RayBatch::default();
+        let mut best = Vec::new();
+        for (rays, out) in rays.chunks(BATCH).zip(out.chunks_mut(BATCH)) {
+            batch.fill(rays);
+            best.clear();
+            best.resize(batch.rays.len(), None);
+            bvh.closest_batch(&batch.rays, 0.0, t_max, &self.tris, |r, k| {
+                self.offer(&batch.wrays[r], k, (0.0, t_max), &mut best[r])
+            });
+            for (&i, b) in batch.index.iter().zip(&best) {
+                out[i] = b.map(|(t, k, w)| self.hit(t, k, w));
+            }
+        }
+    }
+
+    /// Tests stored triangle `k` for a closest-hit search within `t_min < t ≤ t_max`, keeping
+    /// in `best` the closest hit so far exactly (`f64`): the hit's distance as the traversal
+    /// takes it (`f32`), or infinity for none closer.
+    #[inline(always)]
+    fn offer(
+        &self,
+        wray: &WatertightRay,
+        k: usize,
+        (t_min, t_max): (f32, f32),
+        best: &mut Option<(f64, usize, [f64; 3])>,
+    ) -> f32 {
+        let limit = best.map_or(t_max as f64, |b| b.0);
+        match wray.intersect(&self.tris[k], t_min as f64, limit) {
+            Some((t, w)) => {
+                if best.is_none_or(|b| t < b.0) {
+                    *best = Some((t, k, w));
+                }
+                t as f32
+            }
+            None => f32::INFINITY,
+        }
     }
 
     /// The hit on stored triangle `k` at distance `t` with barycentric weights `w`.
@@ -323,6 +392,37 @@ impl RayCaster {
         bvh.any((origin, dir), t_min, t_max, &self.tris, |k| {
             wray.intersect(&self.tris[k], t_min as f64, limit).is_some()
         })
+    }
+
+    /// Whether each of many rays is occluded, `out[i]` the answer [`Self::occluded`] gives for
+    /// `rays[i]` (origin, direction) within `0 < t < t_max`. `out` is emptied first. Faster
+    /// than one call a ray, as [`Self::closest_hits`] is.
+    pub fn occlusions(&self, rays: &[(Vec3, Vec3)], t_max: f32, out: &mut Vec<bool>) {
+        out.clear();
+        out.resize(rays.len(), false);
+        let Some(bvh) = self.bvh.as_ref() else {
+            return;
+        };
+        if t_max.is_nan() || t_max <= 0.0 {
+            return;
+        }
+        let limit = (t_max as f64).next_down();
+        let mut batch = RayBatch::default();
+        let mut answer = Vec::new();
+        for (rays, out) in rays.chunks(BATCH).zip(out.chunks_mut(BATCH)) {
+            batch.fill(rays);
+            answer.clear();
+            answer.resize(batch.rays.len(), false);
+            let test = |r: usize, k| {
+                batch.wrays[r]
+                    .intersect(&self.tris[k], 0.0, limit)
+                    .is_some()
+            };
+            bvh.any_batch(&batch.rays, 0.0, t_max, &self.tris, test, &mut answer);
+            for (&i, &a) in batch.index.iter().zip(&answer) {
+                out[i] = a;
+            }
+        }
     }
 
     /// Whether the segment from `a` (a probe) to `b` (a scene point) is blocked.
@@ -595,11 +695,9 @@ pub(crate) mod tests {
         }
     }
 
-    /// On a soup big enough for trees several levels deep, both structures find what testing
-    /// every triangle finds, and any-hit agrees with it just short of and past each hit.
-    #[test]
-    fn deep_trees_match_brute_force() {
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+    /// `n` random triangles (edges up to 0.8) with centres in a 10 m cube, from a linear
+    /// congruential generator seeded with `seed`, and the generator, to draw on.
+    fn random_soup(mut seed: u64, n: u32) -> (Vec<Vec3>, Vec<[u32; 3]>, impl FnMut() -> f32) {
         let mut rnd = move || {
             seed = seed
                 .wrapping_mul(6364136223846793005)
@@ -608,13 +706,21 @@ pub(crate) mod tests {
         };
         let mut p = Vec::new();
         let mut t = Vec::new();
-        for k in 0..3000u32 {
+        for k in 0..n {
             let c = Vec3::new(rnd(), rnd(), rnd()) * 10.0;
             for _ in 0..3 {
                 p.push(c + (Vec3::new(rnd(), rnd(), rnd()) - 0.5) * 0.8);
             }
             t.push([3 * k, 3 * k + 1, 3 * k + 2]);
         }
+        (p, t, rnd)
+    }
+
+    /// On a soup big enough for trees several levels deep, both structures find what testing
+    /// every triangle finds, and any-hit agrees with it just short of and past each hit.
+    #[test]
+    fn deep_trees_match_brute_force() {
+        let (p, t, mut rnd) = random_soup(0x9e37_79b9_7f4a_7c15, 3000);
         for wide in [true, false] {
             let rc = RayCaster::build(&p, &t, wide);
             let mut hits = 0;
@@ -633,6 +739,45 @@ pub(crate) mod tests {
             // The soup fills a third of the rays' box: about a third hit (966 of 3000 here);
             // fewer would leave the hit checks above barely exercised.
             assert!(hits > 500, "{hits}");
+        }
+    }
+
+    /// The batch queries answer every ray exactly as the one-ray queries do (the same hit,
+    /// triangle and weights included), on both structures, over batches longer than a chunk
+    /// and holding rays no query hits (zero direction, non-finite origin) among the rest; an
+    /// invalid `t_max` answers every ray with a miss.
+    #[test]
+    fn batches_answer_as_single_rays() {
+        let (p, t, mut rnd) = random_soup(0x2545_f491_4f6c_dd1d, 2000);
+        let mut rays: Vec<(Vec3, Vec3)> = (0..3 * BATCH + 7)
+            .map(|_| {
+                let o = Vec3::new(rnd(), rnd(), rnd()) * 12.0 - 1.0;
+                (o, Vec3::new(rnd(), rnd(), rnd()) - 0.5)
+            })
+            .collect();
+        rays[3].1 = Vec3::ZERO;
+        rays[BATCH + 1].0 = Vec3::NAN;
+        rays[2 * BATCH].1 = Vec3::new(f32::INFINITY, 0.0, 0.0);
+        for wide in [true, false] {
+            let rc = RayCaster::build(&p, &t, wide);
+            let (mut hits, mut occluded) = (Vec::new(), Vec::new());
+            rc.closest_hits(&rays, 30.0, &mut hits);
+            rc.occlusions(&rays, 2.0, &mut occluded);
+            assert_eq!((hits.len(), occluded.len()), (rays.len(), rays.len()));
+            for (i, &(o, d)) in rays.iter().enumerate() {
+                assert_eq!(hits[i], rc.closest_hit(o, d, 30.0), "{wide} ray {i}");
+                assert_eq!(occluded[i], rc.occluded(o, d, 2.0), "{wide} ray {i}");
+            }
+            // Both answers occur, so a batch answering all alike would fail.
+            let n_hits = hits.iter().filter(|h| h.is_some()).count();
+            let n_occ = occluded.iter().filter(|&&o| o).count();
+            assert!(n_hits > 100 && n_hits < rays.len() - 100, "{n_hits}");
+            assert!(n_occ > 50 && n_occ < rays.len() - 50, "{n_occ}");
+            assert!(hits[3].is_none() && hits[BATCH + 1].is_none() && !occluded[3]);
+            rc.closest_hits(&rays, f32::NAN, &mut hits);
+            rc.occlusions(&rays, -1.0, &mut occluded);
+            assert!(hits.iter().all(Option::is_none) && occluded.iter().all(|&o| !o));
+            assert_eq!((hits.len(), occluded.len()), (rays.len(), rays.len()));
         }
     }
 

@@ -62,19 +62,19 @@ pub(super) struct WideBvh {
 }
 
 /// A ray prepared for the slab tests: origin, reciprocal direction (no zero component, so no
-/// `0 · ∞`), and for each axis which plane row it enters a box through.
+/// `0 · ∞`), and for each axis whether it runs backwards (it then enters a box through the
+/// max plane). The flag, not a plane index, is stored so the plane rows it picks are known to
+/// be in range without a check.
 struct SlabRay {
     origin: [f32; 3],
     inv: [f32; 3],
-    near: [usize; 3],
-    far: [usize; 3],
+    back: [bool; 3],
 }
 
 impl SlabRay {
     fn new(origin: [f32; 3], dir: [f32; 3]) -> Self {
         let mut inv = [0.0; 3];
-        let mut near = [0; 3];
-        let mut far = [0; 3];
+        let mut back = [false; 3];
         for a in 0..3 {
             // A zero component becomes a tiny one of the same sign: the ray then crosses the
             // slab's planes at ±huge distances (or at 0 when it starts on one), never NaN
@@ -86,18 +86,17 @@ impl SlabRay {
                 dir[a]
             };
             inv[a] = 1.0 / d;
-            (near[a], far[a]) = if inv[a] >= 0.0 {
-                (a, a + 3)
-            } else {
-                (a + 3, a)
-            };
+            back[a] = inv[a] < 0.0;
         }
-        SlabRay {
-            origin,
-            inv,
-            near,
-            far,
-        }
+        SlabRay { origin, inv, back }
+    }
+
+    /// The plane row axis `a`'s slab is entered through (min for a forward component, max
+    /// for a backward one) and the row it is left through.
+    #[inline(always)]
+    fn rows(&self, a: usize) -> (usize, usize) {
+        let back = usize::from(self.back[a]);
+        (a + 3 * back, a + 3 - 3 * back)
     }
 
     /// Which of `node`'s children the ray enters within `t0 ≤ t ≤ t1` (bit `i` for child `i`),
@@ -107,16 +106,9 @@ impl SlabRay {
     fn hits(&self, node: &Node, t0: f32, t1: f32, entry: &mut [f32; 8]) -> u32 {
         let [ox, oy, oz] = self.origin;
         let [ix, iy, iz] = self.inv;
-        let (nx, ny, nz) = (
-            &node.planes[self.near[0]],
-            &node.planes[self.near[1]],
-            &node.planes[self.near[2]],
-        );
-        let (fx, fy, fz) = (
-            &node.planes[self.far[0]],
-            &node.planes[self.far[1]],
-            &node.planes[self.far[2]],
-        );
+        let ((nx, fx), (ny, fy), (nz, fz)) = (self.rows(0), self.rows(1), self.rows(2));
+        let (nx, ny, nz) = (&node.planes[nx], &node.planes[ny], &node.planes[nz]);
+        let (fx, fy, fz) = (&node.planes[fx], &node.planes[fy], &node.planes[fz]);
         let mut mask = 0;
         for i in 0..8 {
             let tn = max(
@@ -177,6 +169,12 @@ impl Stack {
         } else {
             self.spill.push(e);
         }
+    }
+
+    /// Empties the stack, keeping its memory.
+    fn clear(&mut self) {
+        self.len = 0;
+        self.spill.clear();
     }
 
     #[inline(always)]
@@ -264,14 +262,17 @@ impl WideBvh {
     }
 }
 
-/// Prefetches a leaf's primitives.
+/// Prefetches a leaf's primitives: the cache lines of its first, middle and last bytes, which
+/// are all its lines when it spans at most 128 bytes (three triangles, the most obvhs's wide
+/// leaves hold), without the loop a general length needs.
 #[inline(always)]
 fn prefetch_leaf(prims: &[[Vec3; 3]], code: u32) {
     let r = leaf_range(code);
-    prefetch(
-        prims.as_ptr().wrapping_add(r.start),
-        r.len() * size_of::<[Vec3; 3]>(),
-    );
+    let first = prims.as_ptr().wrapping_add(r.start).cast::<u8>();
+    let last = (r.len() * size_of::<[Vec3; 3]>()).saturating_sub(1);
+    for at in [0, last / 2, last] {
+        prefetch(first.wrapping_add(at), 1);
+    }
 }
 
 /// Prefetches a node.
@@ -283,32 +284,75 @@ fn prefetch_node(bvh: &WideBvh, code: u32) {
     );
 }
 
-/// Closest-hit traversal of `origin + t·dir` for `t_min ≤ t ≤ t_max`: `test(k)` tests
-/// primitive `k` and returns the distance of a hit closer than any before, or infinity.
-/// Children are visited nearest first; boxes beyond the closest hit so far are skipped.
-/// `prims` are the primitives as `test` reads them: a leaf's are prefetched when its box is
-/// entered (as is a child node's memory), so their cache lines load while the node's other
-/// children are handled. Compiled per CPU feature set.
-#[multiversion(targets("x86_64+avx2"))]
-pub(super) fn closest(
-    bvh: &WideBvh,
-    (origin, dir): ([f32; 3], [f32; 3]),
+/// A ray in a batch: origin and unit direction.
+pub(super) type BatchRay = ([f32; 3], [f32; 3]);
+
+/// Rays a batch traversal advances in turn. Each ray's next node is loaded from memory while
+/// the others' boxes are tested, so the loads' latency overlaps work instead of stalling it.
+const LANES: usize = 4;
+
+/// One ray's traversal in progress, advanced a node at a time: closest-hit or any-hit.
+struct Walk {
+    ray: SlabRay,
     t_min: f32,
+    /// The far end of the range searched: for a closest hit, the closest hit so far.
     t_max: f32,
-    prims: &[[Vec3; 3]],
-    test: &mut dyn FnMut(usize) -> f32,
-) {
-    let ray = SlabRay::new(origin, dir);
-    let mut closest = t_max;
-    let mut stack = Stack::new();
-    let mut entry = [0.0; 8];
-    let mut node = &bvh.nodes[0];
-    loop {
-        let mut mask = ray.hits(node, t_min, closest, &mut entry);
+    /// The node to test next.
+    node: u32,
+    stack: Stack,
+}
+
+/// Where an any-hit walk stands after a step.
+#[derive(Clone, Copy, PartialEq)]
+enum AnyStep {
+    /// A node is left to test.
+    Going,
+    /// A primitive was hit.
+    Hit,
+    /// Nothing left: no hit.
+    Missed,
+}
+
+impl Walk {
+    fn new((origin, dir): BatchRay, t_min: f32, t_max: f32) -> Self {
+        Walk {
+            ray: SlabRay::new(origin, dir),
+            t_min,
+            t_max,
+            node: 0,
+            stack: Stack::new(),
+        }
+    }
+
+    /// Starts the walk over for another ray, reusing the stack.
+    fn restart(&mut self, (origin, dir): BatchRay, t_min: f32, t_max: f32) {
+        self.ray = SlabRay::new(origin, dir);
+        self.t_min = t_min;
+        self.t_max = t_max;
+        self.node = 0;
+        self.stack.clear();
+    }
+
+    /// A closest-hit step: tests the current node's children, then pops entries until the
+    /// next node to enter, testing the leaves popped on the way (`test` as for [`closest`]).
+    /// False when nothing is left: the walk is over. Children are visited nearest first;
+    /// boxes beyond the closest hit so far are skipped. A leaf's primitives are prefetched
+    /// when its box is entered (as is a child node's memory), so their cache lines load while
+    /// other work goes on.
+    #[inline(always)]
+    fn closest_step(
+        &mut self,
+        bvh: &WideBvh,
+        prims: &[[Vec3; 3]],
+        mut test: impl FnMut(usize) -> f32,
+    ) -> bool {
+        let node = &bvh.nodes[self.node as usize];
+        let mut entry = [0.0; 8];
+        let mut mask = self.ray.hits(node, self.t_min, self.t_max, &mut entry);
         // The hit children, pushed farthest first so the nearest is popped next.
-        let base = stack.len;
+        let base = self.stack.len;
         while mask != 0 {
-            let i = mask.trailing_zeros() as usize;
+            let i = mask.trailing_zeros() as usize & 7;
             mask &= mask - 1;
             let code = node.code[i];
             if code & LEAF != 0 {
@@ -316,28 +360,149 @@ pub(super) fn closest(
             } else {
                 prefetch_node(bvh, code);
             }
-            stack.push(Entry { code, t: entry[i] });
+            self.stack.push(Entry { code, t: entry[i] });
         }
-        sort_top(&mut stack, base);
+        sort_top(&mut self.stack, base);
         loop {
-            let Some(e) = stack.pop() else {
-                return;
+            let Some(e) = self.stack.pop() else {
+                return false;
             };
-            if e.t > closest + closest.abs() * FAR_SLACK {
+            if e.t > self.t_max + self.t_max.abs() * FAR_SLACK {
                 continue;
             }
             if e.code & LEAF == 0 {
-                node = &bvh.nodes[e.code as usize];
-                break;
+                self.node = e.code;
+                return true;
             }
             for k in leaf_range(e.code) {
                 let t = test(k);
-                if t < closest {
-                    closest = t;
+                if t < self.t_max {
+                    self.t_max = t;
                 }
             }
         }
     }
+
+    /// An any-hit step: tests the current node's children and the primitives of the leaves
+    /// among them (`test(k)`: whether primitive `k` is hit), then pops the next node to enter.
+    #[inline(always)]
+    fn any_step(
+        &mut self,
+        bvh: &WideBvh,
+        prims: &[[Vec3; 3]],
+        mut test: impl FnMut(usize) -> bool,
+    ) -> AnyStep {
+        let node = &bvh.nodes[self.node as usize];
+        let mut entry = [0.0; 8];
+        let mut mask = self.ray.hits(node, self.t_min, self.t_max, &mut entry);
+        let mut leaves = 0u32;
+        while mask != 0 {
+            let i = mask.trailing_zeros() as usize & 7;
+            mask &= mask - 1;
+            let code = node.code[i];
+            if code & LEAF != 0 {
+                prefetch_leaf(prims, code);
+                leaves |= 1 << i;
+            } else {
+                prefetch_node(bvh, code);
+                self.stack.push(Entry { code, t: 0.0 });
+            }
+        }
+        while leaves != 0 {
+            let i = leaves.trailing_zeros() as usize & 7;
+            leaves &= leaves - 1;
+            if leaf_range(node.code[i]).any(&mut test) {
+                return AnyStep::Hit;
+            }
+        }
+        match self.stack.pop() {
+            Some(e) => {
+                self.node = e.code;
+                AnyStep::Going
+            }
+            None => AnyStep::Missed,
+        }
+    }
+}
+
+/// Walks every ray of `rays` over `t_min ≤ t ≤ t_max`, [`LANES`] of them advanced in turn:
+/// `step(walk, r)` advances ray `r`'s walk a node, returning its answer once the walk is
+/// over, which `finish(r, answer)` takes; a lane whose ray is done starts the next.
+#[inline(always)]
+fn in_lanes<A>(
+    rays: &[BatchRay],
+    (t_min, t_max): (f32, f32),
+    mut step: impl FnMut(&mut Walk, usize) -> Option<A>,
+    mut finish: impl FnMut(usize, A),
+) {
+    let mut lanes: [Option<(usize, Walk)>; LANES] = Default::default();
+    let mut next = 0;
+    for lane in &mut lanes {
+        if let Some(&ray) = rays.get(next) {
+            *lane = Some((next, Walk::new(ray, t_min, t_max)));
+            next += 1;
+        }
+    }
+    let mut live = lanes.iter().filter(|l| l.is_some()).count();
+    while live > 0 {
+        for lane in &mut lanes {
+            let Some((r, walk)) = lane else {
+                continue;
+            };
+            let Some(answer) = step(walk, *r) else {
+                continue;
+            };
+            finish(*r, answer);
+            match rays.get(next) {
+                Some(&ray) => {
+                    walk.restart(ray, t_min, t_max);
+                    *r = next;
+                    next += 1;
+                }
+                None => {
+                    *lane = None;
+                    live -= 1;
+                }
+            }
+        }
+    }
+}
+
+/// Closest-hit traversal of `origin + t·dir` for `t_min ≤ t ≤ t_max`: `test(k)` tests
+/// primitive `k` and returns the distance of a hit closer than any before, or infinity.
+/// `prims` are the primitives as `test` reads them (for prefetching). Compiled per CPU
+/// feature set.
+#[multiversion(targets("x86_64+avx2"))]
+pub(super) fn closest(
+    bvh: &WideBvh,
+    ray: BatchRay,
+    t_min: f32,
+    t_max: f32,
+    prims: &[[Vec3; 3]],
+    test: &mut dyn FnMut(usize) -> f32,
+) {
+    let mut walk = Walk::new(ray, t_min, t_max);
+    while walk.closest_step(bvh, prims, &mut *test) {}
+}
+
+/// [`closest`] for every ray of `rays`, several advanced in turn (so one's memory loads
+/// overlap another's tests): `test(r, k)` tests primitive `k` for ray `r` (its index in
+/// `rays`) as `test(k)` does for one ray. Compiled per CPU feature set.
+#[multiversion(targets("x86_64+avx2"))]
+pub(super) fn closest_batch(
+    bvh: &WideBvh,
+    rays: &[BatchRay],
+    t_min: f32,
+    t_max: f32,
+    prims: &[[Vec3; 3]],
+    test: &mut dyn FnMut(usize, usize) -> f32,
+) {
+    in_lanes(
+        rays,
+        (t_min, t_max),
+        |walk, r| (!walk.closest_step(bvh, prims, |k| test(r, k))).then_some(()),
+        |_, ()| {},
+    );
 }
 
 /// Any-hit traversal: whether `test(k)` holds for some primitive `k` of a leaf whose box the
@@ -346,43 +511,48 @@ pub(super) fn closest(
 #[multiversion(targets("x86_64+avx2"))]
 pub(super) fn any(
     bvh: &WideBvh,
-    (origin, dir): ([f32; 3], [f32; 3]),
+    ray: BatchRay,
     t_min: f32,
     t_max: f32,
     prims: &[[Vec3; 3]],
     test: &mut dyn FnMut(usize) -> bool,
 ) -> bool {
-    let ray = SlabRay::new(origin, dir);
-    let mut stack = Stack::new();
-    let mut entry = [0.0; 8];
-    let mut node = &bvh.nodes[0];
+    let mut walk = Walk::new(ray, t_min, t_max);
     loop {
-        let mut mask = ray.hits(node, t_min, t_max, &mut entry);
-        let mut leaves = 0u32;
-        while mask != 0 {
-            let i = mask.trailing_zeros() as usize;
-            mask &= mask - 1;
-            let code = node.code[i];
-            if code & LEAF != 0 {
-                prefetch_leaf(prims, code);
-                leaves |= 1 << i;
-            } else {
-                prefetch_node(bvh, code);
-                stack.push(Entry { code, t: 0.0 });
-            }
+        match walk.any_step(bvh, prims, &mut *test) {
+            AnyStep::Going => {}
+            AnyStep::Hit => return true,
+            AnyStep::Missed => return false,
         }
-        while leaves != 0 {
-            let i = leaves.trailing_zeros() as usize;
-            leaves &= leaves - 1;
-            if leaf_range(node.code[i]).any(&mut *test) {
-                return true;
-            }
-        }
-        let Some(e) = stack.pop() else {
-            return false;
-        };
-        node = &bvh.nodes[e.code as usize];
     }
+}
+
+/// [`any`] for every ray of `rays`, several advanced in turn: `test(r, k)` whether primitive
+/// `k` blocks ray `r`; `answer[r]` is set to ray `r`'s answer (`answer` as long as `rays`).
+/// Compiled per CPU feature set.
+#[multiversion(targets("x86_64+avx2"))]
+pub(super) fn any_batch(
+    bvh: &WideBvh,
+    rays: &[BatchRay],
+    t_min: f32,
+    t_max: f32,
+    prims: &[[Vec3; 3]],
+    test: &mut dyn FnMut(usize, usize) -> bool,
+    answer: &mut [bool],
+) {
+    in_lanes(
+        rays,
+        (t_min, t_max),
+        |walk, r| match walk.any_step(bvh, prims, |k| test(r, k)) {
+            AnyStep::Going => None,
+            step => Some(step == AnyStep::Hit),
+        },
+        |r, hit| {
+            if let Some(a) = answer.get_mut(r) {
+                *a = hit;
+            }
+        },
+    );
 }
 
 /// Which build of the traversals runs on this CPU: `"avx2"` or `"baseline"` (SSE2 on x86-64).
