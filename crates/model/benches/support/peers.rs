@@ -303,12 +303,12 @@ pub fn rays() {
         "uniform; closest hit, and occlusion within t <= {T_OCCLUDED}; one thread, best of {ROUNDS}"
     );
     println!(
-        "(ours: the batch queries, as Embree is called; one by one: a call a ray; the ratio is\n\
-         the batch's to Embree's rate; same answer: the batch's against Embree's, and against\n\
-         one by one's)\n"
+        "(ours: the batch queries, as Embree is called; one by one: a call a ray, and the batch's\n\
+         rate to it; the ratio is the batch's to Embree's rate; same answer: the batch's against\n\
+         Embree's, and against one by one's)\n"
     );
     println!(
-        "| {:<22} | {:>9} | {:<9} | {:>10} | {:>11} | {:>12} | {:>7} | {:>15} | {:>9} |",
+        "| {:<22} | {:>9} | {:<9} | {:>10} | {:>16} | {:>12} | {:>7} | {:>15} | {:>9} |",
         "mesh",
         "triangles",
         "query",
@@ -320,7 +320,7 @@ pub fn rays() {
         "as 1 by 1"
     );
     println!(
-        "|{:-<24}|{:-<11}|{:-<11}|{:-<12}|{:-<13}|{:-<14}|{:-<9}|{:-<17}|{:-<11}|",
+        "|{:-<24}|{:-<11}|{:-<11}|{:-<12}|{:-<18}|{:-<14}|{:-<9}|{:-<17}|{:-<11}|",
         "", "", "", "", "", "", "", "", ""
     );
     for case in ray_cases(RAYS) {
@@ -402,11 +402,11 @@ pub fn rays() {
         ];
         for (query, ns, single_ns, theirs, same, as_single) in rows {
             println!(
-                "| {:<22} | {:>9} | {query:<9} | {:>10.3} | {:>11.3} | {:>12} | {:>7} | {:>15} | {:>9} |",
+                "| {:<22} | {:>9} | {query:<9} | {:>10.3} | {:>16} | {:>12} | {:>7} | {:>15} | {:>9} |",
                 case.name,
                 case.triangles.len(),
                 1e3 / ns,
-                1e3 / single_ns,
+                format!("{:.3} ({:.2}x)", 1e3 / single_ns, single_ns / ns),
                 theirs.map_or("-".to_string(), |t| format!("{:.3}", 1e3 / t)),
                 ratio(ns, theirs),
                 same.map_or("-".to_string(), |s| format!("{s}/{RAYS}")),

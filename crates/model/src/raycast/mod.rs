@@ -285,8 +285,9 @@ impl RayCaster {
 
     /// The closest hits of many rays, `out[i]` the answer [`Self::closest_hit`] gives for
     /// `rays[i]` (origin, direction) within `0 < t ≤ t_max`. `out` is emptied first, so one
-    /// buffer serves many calls. Faster than one call a ray: several rays' traversals advance
-    /// in turn, so one's memory loads overlap another's tests.
+    /// buffer serves many calls. Several rays' traversals advance in turn, so one ray's memory
+    /// loads overlap another's tests (`cargo bench -p sslf-model --bench model -- --peers
+    /// rays` times it beside one call a ray).
     pub fn closest_hits(&self, rays: &[(Vec3, Vec3)], t_max: f32, out: &mut Vec<Option<Hit>>) {
         out.clear();
         out.resize(rays.len(), None);
@@ -395,8 +396,8 @@ impl RayCaster {
     }
 
     /// Whether each of many rays is occluded, `out[i]` the answer [`Self::occluded`] gives for
-    /// `rays[i]` (origin, direction) within `0 < t < t_max`. `out` is emptied first. Faster
-    /// than one call a ray, as [`Self::closest_hits`] is.
+    /// `rays[i]` (origin, direction) within `0 < t < t_max`. `out` is emptied first; the rays
+    /// are traversed as [`Self::closest_hits`] traverses them.
     pub fn occlusions(&self, rays: &[(Vec3, Vec3)], t_max: f32, out: &mut Vec<bool>) {
         out.clear();
         out.resize(rays.len(), false);
