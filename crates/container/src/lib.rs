@@ -9,6 +9,15 @@
 //! and kinds), [`chunk`] (chunk index), [`codec`] (shuffle and zstd), [`schema`] (what the
 //! sections mean together), [`reader`], [`writer`], [`validate`].
 
+// File values are little-endian (format-spec/container.md) and the reader hands decoded bytes
+// to callers as native `f32`, `u32` and `f16` slices (bytemuck casts, no per-value swap): right
+// on little-endian targets only, so say so at build time rather than misread files.
+#[cfg(target_endian = "big")]
+compile_error!(
+    "sslf-container reads the file's little-endian values as native ones: big-endian targets \
+     are not supported"
+);
+
 pub mod bytes;
 mod cache;
 pub mod chunk;

@@ -60,12 +60,12 @@ impl std::fmt::Debug for RayCaster {
     }
 }
 
-/// Precomputed per-ray data of the watertight test.
+/// Precomputed per-ray data of the watertight test (Woop, Benthin and Wald 2013), in `f64`:
+/// the axes permuted so the direction's largest component is the third (`k`), the origin in
+/// that order, and the shear taking the direction to +z.
 struct WatertightRay {
-    origin: DVec3,
-    kx: usize,
-    ky: usize,
-    kz: usize,
+    origin: [f64; 3],
+    k: [usize; 3],
     sx: f64,
     sy: f64,
     sz: f64,
@@ -87,30 +87,41 @@ impl WatertightRay {
         if d[kz] < 0.0 {
             std::mem::swap(&mut kx, &mut ky);
         }
+        let o = origin.as_dvec3().to_array();
         WatertightRay {
-            origin: origin.as_dvec3(),
-            kx,
-            ky,
-            kz,
+            origin: [o[kx], o[ky], o[kz]],
+            k: [kx, ky, kz],
             sx: d[kx] / d[kz],
             sy: d[ky] / d[kz],
             sz: 1.0 / d[kz],
         }
     }
 
+    /// Corner `v` relative to the origin, in the permuted axes (array indexing: one compare a
+    /// component, where a vector's `Index` branches three ways).
+    #[inline(always)]
+    fn relative(&self, v: Vec3) -> [f64; 3] {
+        let v = v.to_array();
+        let [kx, ky, kz] = self.k;
+        [
+            f64::from(v[kx]) - self.origin[0],
+            f64::from(v[ky]) - self.origin[1],
+            f64::from(v[kz]) - self.origin[2],
+        ]
+    }
+
     /// `(t, [wa, wb, wc])` of a hit with `t_min < t ≤ t_max`, else `None`. Degenerate triangles
     /// (zero determinant) never hit.
     fn intersect(&self, tri: &[Vec3; 3], t_min: f64, t_max: f64) -> Option<(f64, [f64; 3])> {
-        let a = tri[0].as_dvec3() - self.origin;
-        let b = tri[1].as_dvec3() - self.origin;
-        let c = tri[2].as_dvec3() - self.origin;
-        let (kx, ky, kz) = (self.kx, self.ky, self.kz);
-        let ax = a[kx] - self.sx * a[kz];
-        let ay = a[ky] - self.sy * a[kz];
-        let bx = b[kx] - self.sx * b[kz];
-        let by = b[ky] - self.sy * b[kz];
-        let cx = c[kx] - self.sx * c[kz];
-        let cy = c[ky] - self.sy * c[kz];
+        let a = self.relative(tri[0]);
+        let b = self.relative(tri[1]);
+        let c = self.relative(tri[2]);
+        let ax = a[0] - self.sx * a[2];
+        let ay = a[1] - self.sy * a[2];
+        let bx = b[0] - self.sx * b[2];
+        let by = b[1] - self.sy * b[2];
+        let cx = c[0] - self.sx * c[2];
+        let cy = c[1] - self.sy * c[2];
         let u = cx * by - cy * bx;
         let v = ax * cy - ay * cx;
         let w = bx * ay - by * ax;
@@ -121,9 +132,9 @@ impl WatertightRay {
         if det == 0.0 || !det.is_finite() {
             return None;
         }
-        let az = self.sz * a[kz];
-        let bz = self.sz * b[kz];
-        let cz = self.sz * c[kz];
+        let az = self.sz * a[2];
+        let bz = self.sz * b[2];
+        let cz = self.sz * c[2];
         let t = (u * az + v * bz + w * cz) / det;
         if t.is_nan() || t <= t_min || t > t_max {
             return None;
