@@ -296,9 +296,9 @@ impl RayCaster {
 
     /// The closest hits of many rays, `out[i]` the answer [`Self::closest_hit`] gives for
     /// `rays[i]` (origin, direction) within `0 < t ≤ t_max`. `out` is emptied first, so one
-    /// buffer serves many calls. Several rays' traversals advance in turn, so one ray's memory
-    /// loads overlap another's tests (`cargo bench -p sslf-model --bench model -- --peers
-    /// rays` times it beside one call a ray).
+    /// buffer serves many calls. Several rays' traversals advance in turn (`cargo bench -p
+    /// sslf-model --bench model -- --peers rays` times it beside one call a ray: no faster for
+    /// closest hits on its meshes, faster for occlusion).
     pub fn closest_hits(&self, rays: &[(Vec3, Vec3)], t_max: f32, out: &mut Vec<Option<Hit>>) {
         out.clear();
         out.resize(rays.len(), None);
