@@ -17,6 +17,16 @@ use obvhs::{
 
 use super::wide::{self, BatchRay, MAX_PRIMITIVES, WideBvh, simd_path};
 
+/// How the wide tree is built: obvhs's medium preset with reinsertion run over the whole
+/// tree (ratio 1.0, as in its slowest preset, against the medium preset's 0.05). Reinsertion
+/// moves subtrees to where they lower the tree's surface-area cost, which rays pay in boxes
+/// tested; the build takes about four times as long. `cargo bench -p sslf-model --bench model
+/// -- --peers rays` prints both the build's time and the rays' rate.
+const WIDE_BUILD: BvhBuildParams = BvhBuildParams {
+    reinsertion_batch_ratio: 1.0,
+    ..BvhBuildParams::medium_build()
+};
+
 /// The structure a caster traverses.
 #[derive(Clone)]
 pub(super) enum Accel {
@@ -29,11 +39,7 @@ impl Accel {
     /// primitive order its leaves number primitives in (the callbacks get positions in it).
     pub(super) fn build(aabbs: &[Aabb], wide: bool) -> (Accel, Vec<u32>) {
         if wide && aabbs.len() < MAX_PRIMITIVES {
-            let tree = build_cwbvh(
-                aabbs,
-                BvhBuildParams::medium_build(),
-                &mut Duration::default(),
-            );
+            let tree = build_cwbvh(aabbs, WIDE_BUILD, &mut Duration::default());
             if let Some(w) = WideBvh::from_cwbvh(&tree, aabbs) {
                 return (Accel::Wide(w), tree.primitive_indices);
             }

@@ -284,28 +284,41 @@ fn prefetch_node(bvh: &WideBvh, code: u32) {
     );
 }
 
+/// Prefetches a pushed child's memory: a node's, or a leaf's primitives'.
+#[inline(always)]
+fn prefetch_child(bvh: &WideBvh, prims: &[[Vec3; 3]], code: u32) {
+    if code & LEAF != 0 {
+        prefetch_leaf(prims, code);
+    } else {
+        prefetch_node(bvh, code);
+    }
+}
+
 /// A ray in a batch: origin and unit direction.
 pub(super) type BatchRay = ([f32; 3], [f32; 3]);
 
-/// Rays a batch traversal advances in turn. Each ray's next node is loaded from memory while
-/// the others' boxes are tested, so the loads' latency overlaps work instead of stalling it.
+/// Rays a batch traversal advances in turn, an entry each: an entry's memory, prefetched when
+/// it was pushed, has the other lanes' steps to arrive in before it is read.
 const LANES: usize = 4;
 
-/// One ray's traversal in progress, advanced a node at a time: closest-hit or any-hit.
+/// One ray's traversal in progress, advanced an entry (a node or a leaf) at a time:
+/// closest-hit or any-hit.
 struct Walk {
     ray: SlabRay,
     t_min: f32,
     /// The far end of the range searched: for a closest hit, the closest hit so far.
     t_max: f32,
-    /// The node to test next.
-    node: u32,
+    /// The entry to process next: a node's or a leaf's code. An entry is popped (its memory
+    /// prefetched when it was pushed) at the end of one step and processed at the next, so in
+    /// a batch the other lanes' steps run while its memory loads.
+    next: u32,
     stack: Stack,
 }
 
 /// Where an any-hit walk stands after a step.
 #[derive(Clone, Copy, PartialEq)]
 enum AnyStep {
-    /// A node is left to test.
+    /// An entry is left to process.
     Going,
     /// A primitive was hit.
     Hit,
@@ -319,7 +332,7 @@ impl Walk {
             ray: SlabRay::new(origin, dir),
             t_min,
             t_max,
-            node: 0,
+            next: 0,
             stack: Stack::new(),
         }
     }
@@ -329,16 +342,15 @@ impl Walk {
         self.ray = SlabRay::new(origin, dir);
         self.t_min = t_min;
         self.t_max = t_max;
-        self.node = 0;
+        self.next = 0;
         self.stack.clear();
     }
 
-    /// A closest-hit step: tests the current node's children, then pops entries until the
-    /// next node to enter, testing the leaves popped on the way (`test` as for [`closest`]).
-    /// False when nothing is left: the walk is over. Children are visited nearest first;
-    /// boxes beyond the closest hit so far are skipped. A leaf's primitives are prefetched
-    /// when its box is entered (as is a child node's memory), so their cache lines load while
-    /// other work goes on.
+    /// A closest-hit step: processes the next entry (a leaf's primitives tested with `test`,
+    /// as for [`closest`]; a node's children tested and the entered ones pushed, nearest on
+    /// top), then pops the next entry not beyond the closest hit so far. False when nothing
+    /// is left: the walk is over. A child's memory (a node's, or a leaf's primitives) is
+    /// prefetched when it is pushed.
     #[inline(always)]
     fn closest_step(
         &mut self,
@@ -346,45 +358,42 @@ impl Walk {
         prims: &[[Vec3; 3]],
         mut test: impl FnMut(usize) -> f32,
     ) -> bool {
-        let node = &bvh.nodes[self.node as usize];
-        let mut entry = [0.0; 8];
-        let mut mask = self.ray.hits(node, self.t_min, self.t_max, &mut entry);
-        // The hit children, pushed farthest first so the nearest is popped next.
-        let base = self.stack.len;
-        while mask != 0 {
-            let i = mask.trailing_zeros() as usize & 7;
-            mask &= mask - 1;
-            let code = node.code[i];
-            if code & LEAF != 0 {
-                prefetch_leaf(prims, code);
-            } else {
-                prefetch_node(bvh, code);
-            }
-            self.stack.push(Entry { code, t: entry[i] });
-        }
-        sort_top(&mut self.stack, base);
-        loop {
-            let Some(e) = self.stack.pop() else {
-                return false;
-            };
-            if e.t > self.t_max + self.t_max.abs() * FAR_SLACK {
-                continue;
-            }
-            if e.code & LEAF == 0 {
-                self.node = e.code;
-                return true;
-            }
-            for k in leaf_range(e.code) {
+        if self.next & LEAF != 0 {
+            for k in leaf_range(self.next) {
                 let t = test(k);
                 if t < self.t_max {
                     self.t_max = t;
                 }
             }
+        } else {
+            let node = &bvh.nodes[self.next as usize];
+            let mut entry = [0.0; 8];
+            let mut mask = self.ray.hits(node, self.t_min, self.t_max, &mut entry);
+            // The hit children, pushed farthest first so the nearest is popped next.
+            let base = self.stack.len;
+            while mask != 0 {
+                let i = mask.trailing_zeros() as usize & 7;
+                mask &= mask - 1;
+                let code = node.code[i];
+                prefetch_child(bvh, prims, code);
+                self.stack.push(Entry { code, t: entry[i] });
+            }
+            sort_top(&mut self.stack, base);
+        }
+        loop {
+            let Some(e) = self.stack.pop() else {
+                return false;
+            };
+            if e.t <= self.t_max + self.t_max.abs() * FAR_SLACK {
+                self.next = e.code;
+                return true;
+            }
         }
     }
 
-    /// An any-hit step: tests the current node's children and the primitives of the leaves
-    /// among them (`test(k)`: whether primitive `k` is hit), then pops the next node to enter.
+    /// An any-hit step: processes the next entry (a leaf's primitives tested with `test(k)`,
+    /// whether primitive `k` is hit; a node's children tested and the entered ones pushed,
+    /// leaves on top), then pops the next.
     #[inline(always)]
     fn any_step(
         &mut self,
@@ -392,32 +401,33 @@ impl Walk {
         prims: &[[Vec3; 3]],
         mut test: impl FnMut(usize) -> bool,
     ) -> AnyStep {
-        let node = &bvh.nodes[self.node as usize];
-        let mut entry = [0.0; 8];
-        let mut mask = self.ray.hits(node, self.t_min, self.t_max, &mut entry);
-        let mut leaves = 0u32;
-        while mask != 0 {
-            let i = mask.trailing_zeros() as usize & 7;
-            mask &= mask - 1;
-            let code = node.code[i];
-            if code & LEAF != 0 {
-                prefetch_leaf(prims, code);
-                leaves |= 1 << i;
-            } else {
-                prefetch_node(bvh, code);
-                self.stack.push(Entry { code, t: 0.0 });
-            }
-        }
-        while leaves != 0 {
-            let i = leaves.trailing_zeros() as usize & 7;
-            leaves &= leaves - 1;
-            if leaf_range(node.code[i]).any(&mut test) {
+        if self.next & LEAF != 0 {
+            if leaf_range(self.next).any(&mut test) {
                 return AnyStep::Hit;
+            }
+        } else {
+            let node = &bvh.nodes[self.next as usize];
+            let mut entry = [0.0; 8];
+            let hit = self.ray.hits(node, self.t_min, self.t_max, &mut entry);
+            let leaves = node
+                .code
+                .iter()
+                .enumerate()
+                .fold(0u32, |m, (i, &c)| m | (u32::from(c & LEAF != 0) << i));
+            // Nodes first, then leaves, so the leaves (which may end the walk) pop first.
+            for mut mask in [hit & !leaves, hit & leaves] {
+                while mask != 0 {
+                    let i = mask.trailing_zeros() as usize & 7;
+                    mask &= mask - 1;
+                    let code = node.code[i];
+                    prefetch_child(bvh, prims, code);
+                    self.stack.push(Entry { code, t: 0.0 });
+                }
             }
         }
         match self.stack.pop() {
             Some(e) => {
-                self.node = e.code;
+                self.next = e.code;
                 AnyStep::Going
             }
             None => AnyStep::Missed,
@@ -426,7 +436,7 @@ impl Walk {
 }
 
 /// Walks every ray of `rays` over `t_min ≤ t ≤ t_max`, [`LANES`] of them advanced in turn:
-/// `step(walk, r)` advances ray `r`'s walk a node, returning its answer once the walk is
+/// `step(walk, r)` advances ray `r`'s walk an entry, returning its answer once the walk is
 /// over, which `finish(r, answer)` takes; a lane whose ray is done starts the next.
 #[inline(always)]
 fn in_lanes<A>(
@@ -485,9 +495,9 @@ pub(super) fn closest(
     while walk.closest_step(bvh, prims, &mut *test) {}
 }
 
-/// [`closest`] for every ray of `rays`, several advanced in turn (so one's memory loads
-/// overlap another's tests): `test(r, k)` tests primitive `k` for ray `r` (its index in
-/// `rays`) as `test(k)` does for one ray. Compiled per CPU feature set.
+/// [`closest`] for every ray of `rays`, several advanced in turn: `test(r, k)` tests
+/// primitive `k` for ray `r` (its index in `rays`) as `test(k)` does for one ray. Compiled
+/// per CPU feature set.
 #[multiversion(targets("x86_64+avx2"))]
 pub(super) fn closest_batch(
     bvh: &WideBvh,
