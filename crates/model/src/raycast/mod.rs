@@ -73,20 +73,20 @@ struct WatertightRay {
 
 impl WatertightRay {
     fn new(origin: Vec3, dir: Vec3) -> Self {
-        let d = dir.as_dvec3();
-        let a = d.abs();
-        let kz = if a.x >= a.y && a.x >= a.z {
+        // Arrays, not `DVec3`, whose `Index` branches on the component: the axis picked
+        // depends on the direction, so those branches mispredict.
+        let d = dir.as_dvec3().to_array();
+        let a = d.map(f64::abs);
+        let kz = if a[0] >= a[1] && a[0] >= a[2] {
             0
-        } else if a.y >= a.z {
+        } else if a[1] >= a[2] {
             1
         } else {
             2
         };
-        let mut kx = (kz + 1) % 3;
-        let mut ky = (kx + 1) % 3;
-        if d[kz] < 0.0 {
-            std::mem::swap(&mut kx, &mut ky);
-        }
+        const NEXT: [usize; 3] = [1, 2, 0];
+        let (kx, ky) = (NEXT[kz], NEXT[NEXT[kz]]);
+        let (kx, ky) = if d[kz] < 0.0 { (ky, kx) } else { (kx, ky) };
         let o = origin.as_dvec3().to_array();
         WatertightRay {
             origin: [o[kx], o[ky], o[kz]],
