@@ -125,7 +125,10 @@ impl WatertightRay {
         let u = cx * by - cy * bx;
         let v = ax * cy - ay * cx;
         let w = bx * ay - by * ax;
-        if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
+        // Mixed signs: the ray passes outside. Evaluated without short-circuits, so one
+        // branch (on the whole answer) instead of one a comparison, whose outcomes are random.
+        let mixed = ((u < 0.0) | (v < 0.0) | (w < 0.0)) & ((u > 0.0) | (v > 0.0) | (w > 0.0));
+        if mixed {
             return None;
         }
         let det = u + v + w;

@@ -39,6 +39,10 @@ struct Node {
     code: [u32; 8],
 }
 
+// A node, wherever its alignment puts it in a cache line, spans at most the four lines
+// `prefetch_child` asks for.
+const _: () = assert!(size_of::<Node>() + 64 - align_of::<Node>() <= 4 * 64);
+
 impl Node {
     /// Eight empty slots. An empty slot is never entered; were it, its code is a leaf of no
     /// primitives.
@@ -262,35 +266,19 @@ impl WideBvh {
     }
 }
 
-/// Prefetches a leaf's primitives: the cache lines of its first, middle and last bytes, which
-/// are all its lines when it spans at most 128 bytes (three triangles, the most obvhs's wide
-/// leaves hold), without the loop a general length needs.
-#[inline(always)]
-fn prefetch_leaf(prims: &[[Vec3; 3]], code: u32) {
-    let r = leaf_range(code);
-    let first = prims.as_ptr().wrapping_add(r.start).cast::<u8>();
-    let last = (r.len() * size_of::<[Vec3; 3]>()).saturating_sub(1);
-    for at in [0, last / 2, last] {
-        prefetch(first.wrapping_add(at), 1);
-    }
-}
-
-/// Prefetches a node.
-#[inline(always)]
-fn prefetch_node(bvh: &WideBvh, code: u32) {
-    prefetch(
-        bvh.nodes.as_ptr().wrapping_add(code as usize),
-        size_of::<Node>(),
-    );
-}
-
-/// Prefetches a pushed child's memory: a node's, or a leaf's primitives'.
+/// Prefetches a pushed child's memory: a node's, or a leaf's primitives', four cache lines
+/// from its start (a node spans four; a leaf's three triangles at most three). The address is
+/// selected, not branched to: whether a child is a leaf has no pattern to predict.
 #[inline(always)]
 fn prefetch_child(bvh: &WideBvh, prims: &[[Vec3; 3]], code: u32) {
-    if code & LEAF != 0 {
-        prefetch_leaf(prims, code);
-    } else {
-        prefetch_node(bvh, code);
+    let node = bvh.nodes.as_ptr().wrapping_add(code as usize).cast::<u8>();
+    let leaf = prims
+        .as_ptr()
+        .wrapping_add(leaf_range(code).start)
+        .cast::<u8>();
+    let at = if code & LEAF != 0 { leaf } else { node };
+    for line in 0..4 {
+        prefetch(at.wrapping_add(64 * line), 1);
     }
 }
 
