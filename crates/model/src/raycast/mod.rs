@@ -300,8 +300,7 @@ impl RayCaster {
     /// The closest hits of many rays, `out[i]` the answer [`Self::closest_hit`] gives for
     /// `rays[i]` (origin, direction) within `0 < t ≤ t_max`. `out` is emptied first, so one
     /// buffer serves many calls. Several rays' traversals advance in turn (`cargo bench -p
-    /// sslf-model --bench model -- --peers rays` times it beside one call a ray: no faster for
-    /// closest hits on its meshes, faster for occlusion).
+    /// sslf-model --bench model -- --peers rays` times it beside one call a ray).
     pub fn closest_hits(&self, rays: &[(Vec3, Vec3)], t_max: f32, out: &mut Vec<Option<Hit>>) {
         out.clear();
         out.resize(rays.len(), None);
