@@ -14,7 +14,7 @@ use glam::Vec3;
 use multiversion::multiversion;
 use obvhs::{aabb::Aabb, cwbvh::CwBvh};
 
-use crate::hint::prefetch;
+use crate::hint::prefetch_lines;
 
 /// A slot's code: an internal child's node index, or (bit 31 set) a leaf's first primitive
 /// in bits 0–27 and its primitive count in bits 28–30.
@@ -276,10 +276,7 @@ fn prefetch_child(bvh: &WideBvh, prims: &[[Vec3; 3]], code: u32) {
         .as_ptr()
         .wrapping_add(leaf_range(code).start)
         .cast::<u8>();
-    let at = if code & LEAF != 0 { leaf } else { node };
-    for line in 0..4 {
-        prefetch(at.wrapping_add(64 * line), 1);
-    }
+    prefetch_lines(if code & LEAF != 0 { leaf } else { node }, 4);
 }
 
 /// A ray in a batch: origin and unit direction.
